@@ -1,0 +1,19 @@
+"""`fk FILE --out P.npy [--end-sites]`: (F, J[+E], 3) float64 global positions, file units."""
+import numpy as np
+
+from ..fileio import atomic_path
+from ..io import bvh
+
+
+def add_arguments(p):
+    p.add_argument("file")
+    p.add_argument("--out", required=True, help="output .npy path")
+    p.add_argument("--end-sites", action="store_true", help="append end sites after the joints")
+
+
+def run(args):
+    pos = bvh.load(args.file).global_positions(end_sites=args.end_sites)
+    with atomic_path(args.out, suffix=".npy") as tmp:
+        np.save(tmp, np.ascontiguousarray(pos, dtype=np.float64))
+    print(f"wrote {args.out}: {pos.shape[0]} frames x {pos.shape[1]} points")
+    return 0

@@ -1,0 +1,1 @@
+"""File formats: BVH in and out."""

@@ -1,0 +1,53 @@
+"""Forward kinematics: local rotations/translations -> world (model) rotations/positions."""
+from numba import njit
+
+from .quat import q_mul, q_rotate
+
+
+@njit(cache=True, inline="always")
+def _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
+    p = parents[j]
+    if p < 0:
+        for c in range(4):
+            out_rot[n, j, c] = rot_ls[n, j, c]
+        for c in range(3):
+            out_pos[n, j, c] = pos_ls[n, j, c]
+        return
+    pw, px, py, pz = out_rot[n, p, 0], out_rot[n, p, 1], out_rot[n, p, 2], out_rot[n, p, 3]
+    out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
+        pw, px, py, pz, rot_ls[n, j, 0], rot_ls[n, j, 1], rot_ls[n, j, 2], rot_ls[n, j, 3])
+    dx, dy, dz = q_rotate(pw, px, py, pz, pos_ls[n, j, 0], pos_ls[n, j, 1], pos_ls[n, j, 2])
+    out_pos[n, j, 0] = out_pos[n, p, 0] + dx
+    out_pos[n, j, 1] = out_pos[n, p, 1] + dy
+    out_pos[n, j, 2] = out_pos[n, p, 2] + dz
+
+
+@njit(cache=True)
+def fk_into(out_rot, out_pos, rot_ls, pos_ls, parents):
+    """Batch FK over (N, J, 4) rotations and (N, J, 3) translations -> world (N, J, 4/3)."""
+    for n in range(rot_ls.shape[0]):
+        for j in range(rot_ls.shape[1]):
+            _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+
+
+@njit(cache=True)
+def fk_range_into(out_rot, out_pos, rot_ls, pos_ls, parents, start, stop):
+    """Recompute joints [start, stop) of every pose; joints before `start` must already be
+    world-space in out_*. Parent-before-child order makes a subtree (hip -> ankle after IK) a
+    contiguous range in most skeletons; otherwise pass the range that covers it."""
+    for n in range(rot_ls.shape[0]):
+        for j in range(start, stop):
+            _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+
+
+@njit(cache=True)
+def end_sites_into(out_pos, rot_ws, pos_ws, site_parents, site_offsets):
+    """World positions (N, E, 3) of end sites from their parent joints' world transforms."""
+    for n in range(rot_ws.shape[0]):
+        for e in range(site_parents.shape[0]):
+            p = site_parents[e]
+            dx, dy, dz = q_rotate(rot_ws[n, p, 0], rot_ws[n, p, 1], rot_ws[n, p, 2], rot_ws[n, p, 3],
+                                  site_offsets[e, 0], site_offsets[e, 1], site_offsets[e, 2])
+            out_pos[n, e, 0] = pos_ws[n, p, 0] + dx
+            out_pos[n, e, 1] = pos_ws[n, p, 1] + dy
+            out_pos[n, e, 2] = pos_ws[n, p, 2] + dz

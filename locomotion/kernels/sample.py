@@ -1,0 +1,58 @@
+"""Clip sampling and posture blending over a leading character axis."""
+import math
+
+from numba import njit
+
+from .quat import q_slerp
+
+
+@njit(cache=True, inline="always")
+def frame_and_alpha(t, frame_time, n_frames, loop):
+    """Frame index k and fraction a in [0, 1) with t between frames k and k+1.
+
+    A clip's duration is (F - 1) * frame_time. Looping treats the last frame as the first
+    again (cycles are cut so frame F-1 repeats frame 0), clamping holds the end frames."""
+    if n_frames < 2:
+        return 0, 0.0
+    duration = (n_frames - 1) * frame_time
+    if loop:
+        t = t - math.floor(t / duration) * duration
+    elif t <= 0.0:
+        return 0, 0.0
+    elif t >= duration:
+        return n_frames - 2, 1.0
+    u = t / frame_time
+    k = int(math.floor(u))
+    if k >= n_frames - 1:
+        k = n_frames - 2
+    return k, min(1.0, max(0.0, u - k))
+
+
+@njit(cache=True)
+def sample_into(out_rot, out_pos, clip_rot, clip_pos, times, frame_time, loop):
+    """Sample one clip at per-character times: out (N, J, 4/3), clip (F, J, 4/3), times (N,).
+
+    Rotations slerp on the shorter arc between neighbouring frames, translations lerp."""
+    F, J = clip_rot.shape[0], clip_rot.shape[1]
+    for n in range(out_rot.shape[0]):
+        k, a = frame_and_alpha(times[n], frame_time, F, loop)
+        k1 = min(k + 1, F - 1)
+        for j in range(J):
+            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_slerp(
+                clip_rot[k, j, 0], clip_rot[k, j, 1], clip_rot[k, j, 2], clip_rot[k, j, 3],
+                clip_rot[k1, j, 0], clip_rot[k1, j, 1], clip_rot[k1, j, 2], clip_rot[k1, j, 3], a)
+            for c in range(3):
+                out_pos[n, j, c] = (1.0 - a) * clip_pos[k, j, c] + a * clip_pos[k1, j, c]
+
+
+@njit(cache=True)
+def blend_into(out_rot, out_pos, a_rot, a_pos, b_rot, b_pos, weights):
+    """Two-way posture blend per character: slerp rotations, lerp translations, weight of b."""
+    for n in range(out_rot.shape[0]):
+        w = weights[n]
+        for j in range(out_rot.shape[1]):
+            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_slerp(
+                a_rot[n, j, 0], a_rot[n, j, 1], a_rot[n, j, 2], a_rot[n, j, 3],
+                b_rot[n, j, 0], b_rot[n, j, 1], b_rot[n, j, 2], b_rot[n, j, 3], w)
+            for c in range(3):
+                out_pos[n, j, c] = (1.0 - w) * a_pos[n, j, c] + w * b_pos[n, j, c]

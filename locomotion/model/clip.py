@@ -1,0 +1,102 @@
+"""Clip: a skeleton's motion, one local posture per frame."""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernels.fk import end_sites_into, fk_into
+from .skeleton import Skeleton, _frozen
+
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "in": 0.0254}
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """Frozen motion data in the source file's units and axes (float64, contiguous).
+
+    rotations    (F, J, 4) local joint rotations, unit quaternions w x y z
+    translations (F, J, 3) local joint translations: the offset, or the animated value where
+                 the file animates that joint; translations[:, 0] is the root translation
+    frame_time   seconds per frame; duration = (F - 1) * frame_time
+    units        'm' | 'cm' | 'in' as detected from the skeleton's height; up_axis 'Y' | 'Z'
+    """
+    skeleton: Skeleton
+    rotations: np.ndarray
+    translations: np.ndarray
+    frame_time: float
+    name: str = ""
+    units: str = "m"
+    up_axis: str = "Y"
+
+    def __post_init__(self):
+        J = self.skeleton.num_joints
+        rot = _frozen(self.rotations, np.float64)
+        pos = _frozen(self.translations, np.float64)
+        if rot.ndim != 3 or rot.shape[1:] != (J, 4) or pos.shape != rot.shape[:2] + (3,):
+            raise ValueError(f"clip {self.name}: rotations {rot.shape} / translations {pos.shape} "
+                             f"do not fit a {J}-joint skeleton")
+        if rot.shape[0] < 1 or not (self.frame_time > 0):
+            raise ValueError(f"clip {self.name}: needs >= 1 frame and a positive frame time")
+        object.__setattr__(self, "rotations", rot)
+        object.__setattr__(self, "translations", pos)
+        object.__setattr__(self, "frame_time", float(self.frame_time))
+
+    @property
+    def num_frames(self):
+        return self.rotations.shape[0]
+
+    @property
+    def duration(self):
+        return (self.num_frames - 1) * self.frame_time
+
+    @property
+    def fps(self):
+        return 1.0 / self.frame_time
+
+    @property
+    def root_translation(self):
+        return self.translations[:, 0]
+
+    @property
+    def scale_to_metres(self):
+        return UNIT_SCALE[self.units]
+
+    def global_transforms(self):
+        """World rotations (F, J, 4) and positions (F, J, 3) of every frame, in file units."""
+        F, J = self.rotations.shape[:2]
+        rot, pos = np.empty((F, J, 4)), np.empty((F, J, 3))
+        fk_into(rot, pos, self.rotations, self.translations, self.skeleton.parents)
+        return rot, pos
+
+    def global_positions(self, end_sites=False):
+        """(F, J[+E], 3) world positions in file units; end sites after the joints, file order."""
+        rot, pos = self.global_transforms()
+        if not end_sites or self.skeleton.num_end_sites == 0:
+            return pos
+        sites = np.empty((pos.shape[0], self.skeleton.num_end_sites, 3))
+        end_sites_into(sites, rot, pos, self.skeleton.site_parents, self.skeleton.site_offsets)
+        return np.concatenate([pos, sites], axis=1)
+
+    def height(self):
+        """Up-axis extent of the body's joints and end sites in the first frame, file units
+        (dummy roots above the hips are left out: they sit at the origin, not on the body)."""
+        from ..io.bvh import body_extent
+        return float(body_extent(self)[1 if self.up_axis == "Y" else 2])
+
+    def to_metres_y_up(self):
+        """The same motion in metres with +Y up: scale every translation, and for a Z-up file
+        rotate the root's frame by -90 deg about X (Z up -> Y up, Y forward -> -Z... kept
+        right-handed). Done once, when a clip enters the library."""
+        s = self.scale_to_metres
+        rot = self.rotations.copy()
+        pos = self.translations * s
+        if self.up_axis == "Z":
+            from .. import quat
+            c = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0])
+            rot[:, 0] = quat.mul(c, rot[:, 0])
+            pos[:, 0] = quat.rotate(c, pos[:, 0])
+        return Clip(self.skeleton.scaled(s), rot, pos, self.frame_time, self.name, "m", "Y")
+
+    def frames(self, start, stop):
+        """Sub-clip of frames [start, stop)."""
+        return Clip(self.skeleton, self.rotations[start:stop], self.translations[start:stop],
+                    self.frame_time, self.name, self.units, self.up_axis)

@@ -1,0 +1,37 @@
+"""Shared fixtures. Real mocap lives in ../shared/mocap (CI has it; a user's machine may not)."""
+import os
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+MOCAP_DIR = ROOT.parent / "shared" / "mocap" / "bandai-namco-2"
+ASSETS = ROOT / "assets"
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+
+def mocap_files(pattern="*.bvh"):
+    return sorted(MOCAP_DIR.glob(pattern)) if MOCAP_DIR.is_dir() else []
+
+
+needs_mocap = pytest.mark.skipif(not MOCAP_DIR.is_dir(),
+                                 reason="../shared/mocap is absent (only CI and developers have it)")
+
+
+@pytest.fixture(scope="session")
+def mocap_dir():
+    if not MOCAP_DIR.is_dir():
+        pytest.skip("../shared/mocap is absent (only CI and developers have it)")
+    return MOCAP_DIR
+
+
+@pytest.fixture(scope="session")
+def walk_file(mocap_dir):
+    return mocap_dir / "dataset-2_walk_normal_001.bvh"
+
+
+@pytest.fixture(scope="session")
+def run_file(mocap_dir):
+    return mocap_dir / "dataset-2_run_normal_001.bvh"
