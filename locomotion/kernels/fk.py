@@ -6,20 +6,24 @@ from .quat import q_mul, q_rotate
 
 @njit(cache=True, inline="always")
 def _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
+    # Every input of the joint is read into locals before anything is stored: out_* might
+    # alias the inputs as far as LLVM knows, so a load issued after a store cannot be hoisted
+    # and the loop ran ~4x slower (25 vs 105 M joints/s at N=100,000, float64, this machine).
+    lw, lx, ly, lz = rot_ls[n, j, 0], rot_ls[n, j, 1], rot_ls[n, j, 2], rot_ls[n, j, 3]
+    tx, ty, tz = pos_ls[n, j, 0], pos_ls[n, j, 1], pos_ls[n, j, 2]
     p = parents[j]
     if p < 0:
-        for c in range(4):
-            out_rot[n, j, c] = rot_ls[n, j, c]
-        for c in range(3):
-            out_pos[n, j, c] = pos_ls[n, j, c]
+        out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = lw, lx, ly, lz
+        out_pos[n, j, 0], out_pos[n, j, 1], out_pos[n, j, 2] = tx, ty, tz
         return
     pw, px, py, pz = out_rot[n, p, 0], out_rot[n, p, 1], out_rot[n, p, 2], out_rot[n, p, 3]
+    ox, oy, oz = out_pos[n, p, 0], out_pos[n, p, 1], out_pos[n, p, 2]
     out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-        pw, px, py, pz, rot_ls[n, j, 0], rot_ls[n, j, 1], rot_ls[n, j, 2], rot_ls[n, j, 3])
-    dx, dy, dz = q_rotate(pw, px, py, pz, pos_ls[n, j, 0], pos_ls[n, j, 1], pos_ls[n, j, 2])
-    out_pos[n, j, 0] = out_pos[n, p, 0] + dx
-    out_pos[n, j, 1] = out_pos[n, p, 1] + dy
-    out_pos[n, j, 2] = out_pos[n, p, 2] + dz
+        pw, px, py, pz, lw, lx, ly, lz)
+    dx, dy, dz = q_rotate(pw, px, py, pz, tx, ty, tz)
+    out_pos[n, j, 0] = ox + dx
+    out_pos[n, j, 1] = oy + dy
+    out_pos[n, j, 2] = oz + dz
 
 
 @njit(cache=True)
