@@ -1,0 +1,4 @@
+"""Clip analysis: feet, contacts, key times, cycles, blend windows, features, roles, mirroring."""
+from .annotation import Analysis, Annotation, analyse, annotate
+
+__all__ = ["Annotation", "Analysis", "annotate", "analyse"]

@@ -1,0 +1,90 @@
+"""Facing, ground trajectory and the per-clip features roles are assigned from.
+
+Facing comes from the body's left-right span (hip joints, shoulders) crossed with up, never
+from a local bone axis: forward = left x up, yaw = atan2(forward.x, forward.z) (0 faces +Z,
+positive turns left). It is smoothed over a fixed time so the pelvis's per-step swing and the
+shoulders' counter-swing do not show as turning.
+"""
+import numpy as np
+
+FACING_SMOOTH_S = 0.25      # Gaussian sigma of the facing smoothing
+STATIONARY_SPEED = 0.1      # body heights per second under which a clip is not travelling
+STATIONARY_TURN = 0.25      # rad/s under which a clip is not turning on the spot
+
+
+def gaussian_smooth(x, sigma_frames):
+    """Smooth along axis 0 with a normalised Gaussian, edges held (no decay to zero)."""
+    if sigma_frames <= 0.5 or x.shape[0] < 3:
+        return x.copy()
+    r = int(3 * sigma_frames)
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma_frames) ** 2)
+    k /= k.sum()
+    pad = np.concatenate([np.repeat(x[:1], r, 0), x, np.repeat(x[-1:], r, 0)], axis=0)
+    flat = pad.reshape(pad.shape[0], -1)
+    out = np.empty((x.shape[0], flat.shape[1]))
+    for c in range(flat.shape[1]):
+        out[:, c] = np.convolve(flat[:, c], k, mode="valid")
+    return out.reshape(x.shape)
+
+
+def facing_yaw(positions, pairs, frame_time):
+    """(F,) unwrapped facing yaw from (F, J, 3) Y-up positions and (left, right) joint pairs."""
+    span = np.zeros((positions.shape[0], 3))
+    for left, right in pairs:
+        d = positions[:, left] - positions[:, right]
+        d[:, 1] = 0.0
+        span += d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    span = gaussian_smooth(span, FACING_SMOOTH_S / frame_time)
+    # forward = left x up = (-left.z, 0, left.x) for up = +Y
+    return np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
+
+
+def ground_trajectory(positions, hips):
+    """(F, 3) the hips projected onto y = 0: the motion root the pose is expressed against."""
+    traj = positions[:, hips].copy()
+    traj[:, 1] = 0.0
+    return traj
+
+
+def travel(traj, yaw, frame_time):
+    """Speed (m/s over the clip's path), turn rate (rad/s) and direction of travel relative
+    to facing (0 forward, +pi/2 to the left, +-pi backward), weighted by distance."""
+    F = traj.shape[0]
+    duration = (F - 1) * frame_time
+    if F < 2:
+        return 0.0, 0.0, 0.0
+    step = np.diff(traj, axis=0)
+    path = float(np.linalg.norm(step[:, [0, 2]], axis=1).sum())
+    mid = 0.5 * (yaw[1:] + yaw[:-1])
+    fwd = step[:, 0] * np.sin(mid) + step[:, 2] * np.cos(mid)
+    left = step[:, 0] * np.cos(mid) - step[:, 2] * np.sin(mid)
+    direction = float(np.arctan2(left.sum(), fwd.sum())) if path > 0 else 0.0
+    return path / duration, float(yaw[-1] - yaw[0]) / duration, direction
+
+
+def gait_rhythm(key_times, traj, frame_time):
+    """Cadence (steps per minute: two per stride) and stride length (m) from full strides."""
+    if len(key_times) == 0:
+        return 0.0, 0.0
+    period = float(np.median(key_times[:, 4] - key_times[:, 0]))
+    lengths = []
+    for t0, t4 in key_times[:, [0, 4]]:
+        a, b = int(round(t0 / frame_time)), int(round(t4 / frame_time))
+        lengths.append(np.linalg.norm(np.diff(traj[a:b + 1, [0, 2]], axis=0), axis=1).sum())
+    return 120.0 / period, float(np.median(lengths))
+
+
+def is_locomotion(num_strides, speed, turn_rate, body_height):
+    """A cycle of steps that travels or turns; otherwise the clip is stationary (idle)."""
+    moving = speed > STATIONARY_SPEED * body_height or abs(turn_rate) > STATIONARY_TURN
+    return bool(num_strides > 0 and moving)
+
+
+def flight_fraction(contacts):
+    """Share of frames with both feet off the ground, between the first and last contact."""
+    any_down = contacts.any(axis=1)
+    idx = np.flatnonzero(any_down)
+    if len(idx) < 2:
+        return 0.0
+    inside = ~any_down[idx[0]:idx[-1] + 1]
+    return float(inside.mean())
