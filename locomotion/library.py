@@ -93,18 +93,16 @@ class ClipLibrary:
     @classmethod
     def load(cls, folder, progress=False):
         files = _bvh_files(folder)
-        raw = []
+        raw, clips = [], []
         for i, f in enumerate(files):
             if progress:
-                print(f"loading {i + 1}/{len(files)} {f.name}", file=sys.stderr, flush=True)
-            raw.append(bvh.load(f))
+                print(f"library: {i + 1}/{len(files)} {f.name}", file=sys.stderr, flush=True)
+            c = bvh.load(f)
+            raw.append(c)
+            if raw[0].skeleton.same_topology(c.skeleton) is None:
+                m = c.to_metres_y_up()
+                clips.append(make_clip(f.stem, f, m, _read_sidecar(f, m)))
         _check_skeletons(raw, files)
-        clips = []
-        for i, (c, f) in enumerate(zip(raw, files)):
-            if progress:
-                print(f"annotating {i + 1}/{len(files)} {f.name}", file=sys.stderr, flush=True)
-            m = c.to_metres_y_up()
-            clips.append(make_clip(f.stem, f, m, _read_sidecar(f, m)))
         return cls(clips[0].clip.skeleton, clips)
 
     @classmethod

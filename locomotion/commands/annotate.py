@@ -1,0 +1,78 @@
+"""`annotate FILE [--json] [--write] [--plot OUT.png]`: contacts, key times, cycle, blend
+windows and features of one clip. A sidecar FILE.clip.json, when present, overrides detection
+field by field; `--write` saves the annotation as that sidecar (never next to read-only files
+or the shared mocap folder)."""
+import json
+import os
+import pathlib
+
+from ..analysis import annotate as analysis
+from ..analysis import sidecar
+from ..analysis.plot import plot
+from ..analysis.roles import classify
+from ..errors import LocomotionError
+from ..fileio import atomic_write_text
+from ..io import bvh
+from . import print_json
+
+SHARED = pathlib.Path(__file__).resolve().parents[3] / "shared"
+
+
+def add_arguments(p):
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--write", action="store_true", help="save the annotation as FILE.clip.json")
+    p.add_argument("--plot", metavar="OUT.png", help="draw feet, contacts, key times and cycle")
+
+
+def _check_writable(path):
+    """Refuse to put a sidecar next to someone else's files: the shared folder, read-only ones."""
+    real = pathlib.Path(path).resolve()
+    if SHARED.is_dir() and (real == SHARED or SHARED in real.parents):
+        raise LocomotionError(path, f"refusing to write a sidecar into the shared, read-only "
+                              f"folder {SHARED}: copy the clip to your own folder first")
+    if not os.access(real.parent, os.W_OK):
+        raise LocomotionError(path, f"refusing to write a sidecar: {real.parent} is read-only")
+
+
+def _text(result, side_used):
+    r = result
+    lines = [f"{r['file']}: {r['frames']} frames at {1 / r['frame_time']:.1f} fps"
+             + (" (sidecar overrides applied)" if side_used else ""),
+             f"feet: left {' / '.join(r['feet']['left'])}, right {' / '.join(r['feet']['right'])}; "
+             f"ground {r['ground']:.3f} m",
+             f"role {r['role']}: speed {r['speed']:.2f} m/s, turn {r['turn_rate']:+.2f} rad/s, "
+             f"direction {r['direction']:+.2f} rad, cadence {r['cadence']:.0f} steps/min, "
+             f"stride {r['stride_length']:.2f} m, flight {r['flight']:.0%}"]
+    for side in ("left", "right"):
+        lines.append(f"{side} contacts (frames): "
+                     + ", ".join(f"[{s}, {e})" for s, e in r["contacts"][side]))
+    for row in r["key_times"]:
+        lines.append("stride: " + " ".join(f"{t:.3f}" for t in row))
+    c, b = r["cycle"], r["blend"]
+    lines.append(f"cycle {c['begin']:.3f}-{c['end']:.3f} s, seam error {c['seam_error']:.3f} m")
+    lines.append(f"blend: begin {b['begin']:.3f}, blend_end {b['blend_end']:.3f}, "
+                 f"blend_begin {b['blend_begin']:.3f}, end {b['end']:.3f} s")
+    return "\n".join(lines)
+
+
+def run(args):
+    clip = bvh.load(args.file)
+    side = sidecar.sidecar_path(args.file)
+    overrides = sidecar.read(side, clip) if os.path.exists(side) else {}
+    if args.write:
+        _check_writable(args.file)
+    ann = analysis(clip, overrides)
+    role = overrides["role"] if "role" in overrides else classify(ann)
+    result = sidecar.to_json(ann, clip, role=role, file=args.file)
+    if args.plot:
+        plot(clip, ann, args.plot)
+    if args.write:
+        atomic_write_text(side, json.dumps(result, indent=1) + "\n")
+    if args.json:
+        print_json(result)
+    else:
+        print(_text(result, bool(overrides)))
+        if args.write:
+            print(f"wrote {side}")
+    return 0
