@@ -299,29 +299,40 @@ def load(path, name=None):
 
 
 # ---------------------------------------------------------------- writer
-def _write_channels(skeleton, j):
+def _write_channels(skeleton, j, moves):
     """The joint's own channel layout; a joint that has fewer than three rotation channels gets
-    ZXY rotation channels added, so any rotation the clip holds can be written exactly."""
+    ZXY rotation channels added, so any rotation the clip holds can be written exactly, and a
+    joint whose translation `moves` off its offset gets position channels."""
     chans = skeleton.channels[j] if skeleton.channels else ()
     if not chans:
         chans = POSITION + ("Zrotation", "Xrotation", "Yrotation") if j == 0 else ("Zrotation", "Xrotation", "Yrotation")
     rot = [c for c in chans if c in ROTATION]
     if len(rot) != 3:
         chans = tuple(c for c in chans if c in POSITION) + ("Zrotation", "Xrotation", "Yrotation")
+    if moves and not any(c in POSITION for c in chans):
+        chans = POSITION + tuple(chans)
     return tuple(chans)
+
+
+def _num(x):
+    """Fixed point, 8 decimals, trailing zeros trimmed: exact enough for a round trip in
+    metres (5e-9) and never an exponent, which some BVH readers reject."""
+    s = f"{x:.8f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
 
 
 def dumps(clip):
     """BVH text of a clip, in its own units and axes."""
     sk = clip.skeleton
-    layout = [_write_channels(sk, j) for j in range(sk.num_joints)]
+    moves = np.abs(clip.translations - sk.offsets).max(axis=(0, 2)) > 0
+    layout = [_write_channels(sk, j, moves[j]) for j in range(sk.num_joints)]
     sites = {}
     for e, p in enumerate(sk.site_parents):
         sites.setdefault(int(p), []).append(sk.site_offsets[e])
     out = ["HIERARCHY"]
 
     def fmt(v):
-        return " ".join(f"{x:.6f}" for x in v)
+        return " ".join(map(_num, v))
 
     def emit(j, depth):
         ind = "\t" * depth
@@ -344,7 +355,6 @@ def dumps(clip):
             cols.append(clip.translations[:, j, POSITION.index(c)] if c in POSITION
                         else euler[:, rot.index(c)])
     data = np.stack(cols, axis=1) if cols else np.zeros((clip.num_frames, 0))
-    data[np.abs(data) < 5e-7] = 0.0  # no "-0.000000" noise in the file
     out += ["MOTION", f"Frames: {clip.num_frames}", f"Frame Time: {clip.frame_time!r}"]
     out += [fmt(row) for row in data]
     return "\n".join(out) + "\n"
