@@ -132,14 +132,13 @@ def _segment(u, knot_u):
 
 
 @njit(cache=True)
-def advance_phase_into(phase, wrapped, weights, knot_u, knot_t, synced, dt):
+def advance_phase_into(phase, weights, knot_u, knot_t, synced, dt):
     """Advance each character's shared phase by dt seconds of the *blended* timing: segment i of
-    the blend lasts the weighted mean of the clips' durations of that segment, so the phase (in
-    segment units) never jumps when the weights change. wrapped[n] is set when the phase passes
-    the end of the cycle. Characters with no weight on a synchronised clip keep their phase."""
+    the blend lasts the weighted mean of the synchronised clips' durations of that segment, so
+    the phase (in segment units) never jumps when the weights change; it wraps at knot_u[-1].
+    Characters with no weight on a synchronised clip keep their phase."""
     N, K, M = phase.shape[0], knot_t.shape[0], knot_u.shape[0] - 1
     for n in range(N):
-        wrapped[n] = False
         ws = 0.0
         for k in range(K):
             if synced[k] and weights[n, k] > 0.0:
@@ -164,31 +163,28 @@ def advance_phase_into(phase, wrapped, weights, knot_u, knot_t, synced, dt):
             u = knot_u[i]
             if i == M:
                 i, u = 0, knot_u[0]
-                wrapped[n] = True
         phase[n] = u
 
 
 @njit(cache=True)
-def clip_times_into(out_t, out_wrap, phase, wrapped, knot_u, knot_t, synced, span_begin,
-                    span_end, dt):
-    """Each clip's local time: synchronised clips map the phase through their knots (piecewise
-    linear); other clips (idle) advance in real time and loop over their span. out_t holds the
-    previous times on entry."""
+def clip_times_into(out_t, out_wrap, phase, knot_u, knot_t, synced, span_begin, span_end, dt):
+    """Each clip's local time in its span [begin, end): synchronised clips map the phase through
+    their knots (piecewise linear, then wrapped into the span); the others (idle) advance in real
+    time and loop. out_t holds the previous times on entry; out_wrap[n, k] says the step passed
+    the span's end (time only moves forward, so the new time is then below the old one)."""
     N, K = out_t.shape[0], out_t.shape[1]
     for n in range(N):
         i = _segment(phase[n], knot_u)
         s = (phase[n] - knot_u[i]) / (knot_u[i + 1] - knot_u[i])
         for k in range(K):
+            begin, length = span_begin[k], span_end[k] - span_begin[k]
             if synced[k]:
-                out_t[n, k] = knot_t[k, i] + s * (knot_t[k, i + 1] - knot_t[k, i])
-                out_wrap[n, k] = wrapped[n]
+                t = knot_t[k, i] + s * (knot_t[k, i + 1] - knot_t[k, i])
             else:
                 t = out_t[n, k] + dt
-                length = span_end[k] - span_begin[k]
-                out_wrap[n, k] = t >= span_end[k]
-                if out_wrap[n, k]:
-                    t -= math.floor((t - span_begin[k]) / length) * length
-                out_t[n, k] = t
+            t -= math.floor((t - begin) / length) * length
+            out_wrap[n, k] = t < out_t[n, k]
+            out_t[n, k] = t
 
 
 # ---------------------------------------------------------------- root motion
@@ -250,23 +246,38 @@ def root_motion_into(root_pos, root_yaw, traj, first, count, t0, frame_time, spa
 
 
 @njit(cache=True)
-def contacts_into(out, labels, first, count, t0, frame_time, times, weights):
-    """Foot contacts (N, 2) of the blend: a weighted vote of each clip's labels (P, 2) at its
-    nearest frame; a foot is planted when clips holding at least half the weight say so."""
+def contacts_into(out, phase, knot_u, stance, labels, first, count, t0, frame_time, times,
+                  weights):
+    """Foot contacts (N, 2) of the blend.
+
+    Synchronised clips contribute their stance intervals in phase, stance (K, 2, 2) = (start,
+    length) per foot (length < 0: none known): the blend's interval is the weighted mean of
+    theirs (starts unwrapped against each other when packing), so contacts follow the blended
+    key times. Other clips vote with their labels (P, 2) at the nearest frame. A foot is planted
+    when more than half of the weight says so."""
     N, K = out.shape[0], times.shape[1]
+    M = knot_u[knot_u.shape[0] - 1]
     for n in range(N):
-        wsum, left, right = 0.0, 0.0, 0.0
-        for k in range(K):
-            w = weights[n, k]
-            if w <= 0.0:
-                continue
-            f = int(math.floor((times[n, k] - t0[k]) / frame_time[k] + 0.5))
-            r = first[k] + min(max(f, 0), count[k] - 1)
-            wsum += w
-            left += w * labels[r, 0]
-            right += w * labels[r, 1]
-        out[n, 0] = wsum > 0.0 and left >= 0.5 * wsum
-        out[n, 1] = wsum > 0.0 and right >= 0.5 * wsum
+        for foot in range(2):
+            wsum, ws, vote, start, length = 0.0, 0.0, 0.0, 0.0, 0.0
+            for k in range(K):
+                w = weights[n, k]
+                if w <= 0.0:
+                    continue
+                wsum += w
+                if stance[k, foot, 1] >= 0.0:
+                    ws += w
+                    start += w * stance[k, foot, 0]
+                    length += w * stance[k, foot, 1]
+                else:
+                    f = int(math.floor((times[n, k] - t0[k]) / frame_time[k] + 0.5))
+                    vote += w * labels[first[k] + min(max(f, 0), count[k] - 1), foot]
+            if ws > 0.0:
+                into = phase[n] - start / ws
+                into -= math.floor(into / M) * M
+                if into < length / ws:
+                    vote += ws
+            out[n, foot] = wsum > 0.0 and vote > 0.5 * wsum
 
 
 @njit(cache=True)
