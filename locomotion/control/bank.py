@@ -1,0 +1,177 @@
+"""ClipBank: a library's clips packed for the pipeline kernels, plus what the controller needs
+to know about each one (cycle, blend windows, gait phase, foot plants, travel).
+
+Built once per library and shared, frozen, by every character. Each clip is stored against its
+motion root (`connection.motion_root`), so the kernels place any clip anywhere with one
+horizontal transform. A library without an idle clip gets a held posture instead: the double
+support frame of its walk where the feet are closest, so stopping still has somewhere to go.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import LocomotionError
+from . import connection
+
+SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
+HELD_IDLE = "idle.held"  # name of the synthesised idle posture
+
+
+@dataclass(frozen=True, eq=False)
+class ClipInfo:
+    """One clip as the controller sees it (times in the clip's seconds)."""
+    index: int
+    name: str
+    role: object
+    frame_time: float
+    num_frames: int
+    cycle: tuple          # (begin, end) seconds of the stride that loops
+    seamless: bool        # the cycle wraps by itself (M = M_end . M_begin^-1, no blend)
+    blend: dict           # {"begin", "blend_end", "blend_begin", "end"}
+    phase_keys: object    # (R lift, L lift, next R lift) of the cycle, or None
+    downs: np.ndarray     # times a foot is planted (contact starts), sorted
+    contacts: np.ndarray  # (F, 2) bool, (left, right)
+    speed: float          # m/s of the motion root over the cycle
+    turn_rate: float      # rad/s of the motion root over the cycle
+    direction: float      # travel direction relative to facing (0 forward, +pi/2 left)
+    locomotion: bool
+
+    @property
+    def duration(self):
+        return (self.num_frames - 1) * self.frame_time
+
+    def contacts_at(self, t):
+        f = int(round(min(max(t, 0.0), self.duration) / self.frame_time))
+        return bool(self.contacts[f, 0]), bool(self.contacts[f, 1])
+
+
+def _frozen(a, dtype=np.float64):
+    a = np.ascontiguousarray(a, dtype=dtype)
+    a.flags.writeable = False
+    return a
+
+
+def _travel(root, b, e, frame_time):
+    """Speed, turn rate and direction of travel of a motion root over frames [b, e]."""
+    steps = [connection.compose(connection.inverse(tuple(root[f])), tuple(root[f + 1]))
+             for f in range(b, e)]
+    if not steps:
+        return 0.0, 0.0, 0.0
+    d = np.array(steps)
+    span = (e - b) * frame_time
+    speed = float(np.hypot(d[:, 0], d[:, 1]).sum() / span)
+    direction = float(np.arctan2(d[:, 0].sum(), d[:, 1].sum())) if speed > 1e-3 else 0.0
+    return speed, float((root[e, 2] - root[b, 2]) / span), direction
+
+
+def _downs(contacts, frame_time):
+    starts = []
+    for side in (0, 1):
+        c = contacts[:, side].astype(np.int8)
+        starts.extend(np.nonzero(np.diff(c) == 1)[0] + 1)
+    return np.sort(np.asarray(starts, float)) * frame_time
+
+
+def _phase_keys(ann):
+    rows = ann.key_times[np.isclose(ann.key_times[:, 0], ann.cycle[0])] if len(ann.key_times) else []
+    if len(rows) == 0:
+        return None
+    r = rows[0]
+    return (float(r[0]), float(r[2]), float(r[4]))
+
+
+class ClipBank:
+    """Packed arrays (see `kernels.pipeline`) and per-clip `ClipInfo`, in library name order."""
+
+    def __init__(self, library):
+        self.skeleton = library.skeleton
+        J = self.skeleton.num_joints
+        rots, poss, trajs, infos = [], [], [], []
+        for lc in library.clips.values():
+            info, rot, pos, root = self._entry(len(infos), lc)
+            infos.append(info)
+            rots.append(rot)
+            poss.append(pos)
+            trajs.append(root)
+        self.roles = dict(library.roles)
+        if "idle" not in self.roles:
+            entry = self._held_idle(library, len(infos), infos, rots, poss)
+            if entry is not None:
+                infos.append(entry[0])
+                rots.append(entry[1])
+                poss.append(entry[2])
+                trajs.append(np.zeros((2, 3)))
+                self.roles["idle"] = HELD_IDLE
+        self.infos = tuple(infos)
+        self.index = {c.name: c.index for c in infos}
+        counts = np.array([c.num_frames for c in infos], np.int64)
+        self.clip_start = _frozen(np.concatenate([[0], np.cumsum(counts)[:-1]]), np.int64)
+        self.clip_frames = _frozen(counts, np.int64)
+        self.clip_dt = _frozen([c.frame_time for c in infos])
+        self.clip_wrap = _frozen([c.cycle if c.seamless else (0.0, 0.0) for c in infos])
+        self.rel_rot = _frozen(np.concatenate(rots).reshape(-1, J, 4))
+        self.rel_pos = _frozen(np.concatenate(poss).reshape(-1, J, 3))
+        self.traj = _frozen(np.concatenate(trajs).reshape(-1, 3))
+        ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
+        self.feet = (ref.ann.feet["left"][0], ref.ann.feet["right"][0])
+        self.height = float(ref.ann.body_height or ref.clip.height())
+
+    @staticmethod
+    def _entry(index, lc):
+        clip, ann = lc.clip, lc.ann
+        dt, F = clip.frame_time, clip.num_frames
+        b, e, seam = ann.cycle
+        fb, fe = int(round(b / dt)), int(round(e / dt))
+        whole = fb == 0 and fe == F - 1
+        seamless = bool(seam < SEAMLESS_M and fe > fb)
+        period = (e - b) if (ann.locomotion and e > b) else 1.0
+        root = connection.motion_root(lc.traj_pos, lc.traj_yaw, dt, period, whole and seamless)
+        rot, pos = connection.relative_postures(clip.rotations, clip.translations, root)
+        speed, turn, direction = _travel(root, fb, fe, dt)
+        info = ClipInfo(index, lc.name, lc.role, dt, F, (float(b), float(e)), seamless,
+                        dict(ann.blend), _phase_keys(ann), _frozen(_downs(ann.contacts, dt)),
+                        _frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
+        return info, rot, pos, root
+
+    def _held_idle(self, library, index, infos, rots, poss):
+        """A two-frame still clip of the walk's most upright double-support posture."""
+        walk = library.by_role("walk")
+        if walk is None:
+            return None
+        w = infos[list(library.clips).index(walk.name)]
+        rot, pos = rots[w.index], poss[w.index]
+        fb, fe = (int(round(t / w.frame_time)) for t in w.cycle)
+        both = [f for f in range(fb, fe + 1) if w.contacts[f].all()]
+        if not both:
+            return None
+        world = walk.clip.global_positions()
+        la, ra = self.feet_of(walk)
+        gap = [np.hypot(*(world[f, la] - world[f, ra])[[0, 2]]) for f in both]
+        f = both[int(np.argmin(gap))]
+        info = ClipInfo(index, HELD_IDLE, "idle", w.frame_time, 2, (0.0, w.frame_time), True,
+                        {"begin": 0.0, "blend_end": 0.0, "blend_begin": w.frame_time,
+                         "end": w.frame_time}, None, _frozen(np.zeros(0)),
+                        _frozen(np.ones((2, 2), bool), bool), 0.0, 0.0, 0.0, False)
+        return info, np.repeat(rot[f:f + 1], 2, 0), np.repeat(pos[f:f + 1], 2, 0)
+
+    @staticmethod
+    def feet_of(lc):
+        return lc.ann.feet["left"][0], lc.ann.feet["right"][0]
+
+    # ---------------------------------------------------------------- lookups
+    def find(self, name_or_role, field="clip"):
+        """Clip index of a clip name or a role; LocomotionError naming `field` otherwise."""
+        if name_or_role in self.index:
+            return self.index[name_or_role]
+        if name_or_role in self.roles:
+            return self.index[self.roles[name_or_role]]
+        raise LocomotionError(field, f"no clip or role {name_or_role!r} in the library (roles: "
+                              f"{', '.join(self.roles) or 'none'})")
+
+    def by_role(self, role):
+        name = self.roles.get(role)
+        return None if name is None else self.index[name]
+
+    @property
+    def fastest_speed(self):
+        return max(c.speed for c in self.infos)

@@ -1,0 +1,119 @@
+"""Motion connection: horizontal alignment of one motion's start onto another's end.
+
+The course's connection is M = M_prev_end . M_next_begin^-1: the transform that maps where the
+next clip begins onto where the previous one ends. Only its horizontal part is kept, a rotation
+about +Y and a ground translation, so the path continues, the heading is kept and the
+character never tilts or sinks: the height and tilt of the body come from the clip alone.
+Looping a clip is connecting it to itself (M = M_end . M_begin^-1 at every seam).
+
+A horizontal transform is a tuple (x, z, yaw). Every clip is stored against its *motion root*,
+a smooth ground trajectory under the hips (`motion_root`): joint 0 becomes relative to it
+(`relative_postures`), so placing a posture in the world is one horizontal transform.
+"""
+import math
+
+import numpy as np
+
+from .. import quat
+from ..kernels.pipeline import connect_into
+
+
+def rotate(yaw, x, z):
+    """A ground vector rotated by yaw about +Y (yaw 0 keeps +Z, yaw pi/2 turns +Z into +X)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * x + s * z, -s * x + c * z
+
+
+def compose(a, b):
+    """a . b: b applied in a's frame."""
+    rx, rz = rotate(a[2], b[0], b[1])
+    return (a[0] + rx, a[1] + rz, a[2] + b[2])
+
+
+def inverse(a):
+    rx, rz = rotate(-a[2], a[0], a[1])
+    return (-rx, -rz, -a[2])
+
+
+def connect(prev_end, next_begin):
+    """M = M_prev_end . M_next_begin^-1: maps the next motion's start onto the previous end."""
+    return compose(prev_end, inverse(next_begin))
+
+
+def horizontal_part(position, rotation, forward=(0.0, 0.0, 1.0)):
+    """(x, z, yaw) of a 3-D placement: ground position and heading of `forward` about +Y."""
+    yaw = float(quat.yaw(np.asarray(rotation, float), np.asarray(forward, float)))
+    return (float(position[0]), float(position[2]), yaw)
+
+
+def apply(m, points):
+    """Points (..., 3) mapped through a horizontal transform (y is kept)."""
+    p = np.asarray(points, float)
+    c, s = math.cos(m[2]), math.sin(m[2])
+    out = p.copy()
+    out[..., 0] = m[0] + c * p[..., 0] + s * p[..., 2]
+    out[..., 2] = m[1] - s * p[..., 0] + c * p[..., 2]
+    return out
+
+
+def _box_smooth(x, width, periodic):
+    """Moving average over `width` frames. A periodic clip (last frame repeats the first, the
+    root advanced) wraps around its cycle with the drift taken out, so a loop's motion root is
+    itself seamless; other clips shrink the window at their ends."""
+    F = x.shape[0]
+    if F < 3:
+        return x.copy()
+    shape = (-1,) + (1,) * (x.ndim - 1)
+    if periodic:
+        n = F - 1
+        width = min(int(width), n)
+        width -= 1 - width % 2
+        if width <= 1:
+            return x.copy()
+        r = width // 2
+        idx = np.arange(n).reshape(shape)
+        trend = (x[-1] - x[0]) / n
+        base = x[:n] - idx * trend
+        pad = np.concatenate([base[n - r:], base, base[:r]])
+        csum = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), pad]), axis=0)
+        out = (csum[width:] - csum[:-width]) / width + idx * trend
+        return np.concatenate([out, out[:1] + trend * n])
+    r = max(0, int(width) // 2)
+    csum = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+    f = np.arange(F)
+    h = np.minimum(np.minimum(f, F - 1 - f), r)
+    return (csum[f + h + 1] - csum[f - h]) / (2 * h + 1).reshape(shape)
+
+
+def motion_root(traj_pos, traj_yaw, frame_time, period, periodic):
+    """(F, 3) motion root (x, z, yaw) of a clip: the hips' ground path and facing averaged over
+    one gait period, so the per-step sway stays in the posture and the root moves smoothly
+    (smooth roots make steering exact and the path independent of the step rate)."""
+    width = max(1, int(round(period / frame_time)))
+    xz = _box_smooth(np.asarray(traj_pos, float)[:, [0, 2]], width, periodic)
+    yaw = _box_smooth(np.asarray(traj_yaw, float), width, periodic)
+    return np.ascontiguousarray(np.column_stack([xz, yaw]))
+
+
+def relative_postures(rotations, translations, root):
+    """Local postures (F, J, 4/3) with joint 0 expressed in the motion root's frame: the
+    inverse of placing them in the world with `connect_into`."""
+    rot = np.array(rotations, float, copy=True)
+    pos = np.array(translations, float, copy=True)
+    inv = quat.from_yaw(-root[:, 2])
+    rot[:, 0] = quat.normalize(quat.mul(inv, rot[:, 0]))
+    ground = np.column_stack([root[:, 0], np.zeros(len(root)), root[:, 1]])
+    pos[:, 0] = quat.rotate(inv, pos[:, 0] - ground)
+    return np.ascontiguousarray(rot), np.ascontiguousarray(pos)
+
+
+def place(rel_rot, rel_pos, m):
+    """World-placed local posture(s) (N, J, 4/3) from motion-root relative ones and (N, 3)
+    horizontal transforms (x, z, yaw)."""
+    m = np.atleast_2d(np.asarray(m, float))
+    rel_rot = np.ascontiguousarray(rel_rot, float)
+    rel_pos = np.ascontiguousarray(rel_pos, float)
+    out_rot, out_pos = np.empty_like(rel_rot), np.empty_like(rel_pos)
+    root_pos = np.ascontiguousarray(np.column_stack([m[:, 0], np.zeros(len(m)), m[:, 1]]))
+    connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, np.ascontiguousarray(m[:, 2]))
+    return out_rot, out_pos

@@ -1,0 +1,245 @@
+"""The locomotion state machine as data: states, transitions and their settings.
+
+A machine is one JSON document (see `default_machine.json`, which users copy and edit):
+
+  initial      the state a character starts in
+  defaults     settings every transition inherits (any transition field below)
+  loop         settings for looping a clip that does not loop seamlessly by itself
+  steering     max_turn_rate_deg, turn_gain (1/s), deadzone (|move| below it is no input),
+               turn_enter_deg / turn_exit_deg (heading error that starts / ends a turn clip)
+  states       name -> {"role": ROLE} or {"clip": NAME}, and "steer": "move" (face the move
+               direction) or "facing" (keep Input.facing, e.g. strafing)
+  transitions  a list, in priority order, of
+               from      a state, a list of states, or "*"
+               to        a state
+               when      condition names that must all hold; "!name" negates (CONDITIONS)
+               min_time  seconds the current state must have lasted
+               mode      overlap | endpose | inertialize
+               duration  seconds of the blend, or "window" for the clips' blend windows
+               curve     linear | smooth (the weight ramp)
+               sync      none (next clip at its begin, now) | phase (now, next clip at the
+                         same gait phase) | foot (at the next foot plant, same phase) |
+                         window (when the previous clip reaches its blend_begin, the next
+                         starts at its begin: the course's overlap timing)
+               halflife  seconds, the decay of inertialization offsets
+
+Each tick the transitions whose `from` matches the current state are tried in order and the
+first whose conditions hold wins; if it leads to the current state the character stays.
+Transitions into a state the library has no clip for are skipped, so a missing role degrades
+to the next rule (no strafe clips: the character turns and walks instead).
+Validation happens once, on load, and every error names its field.
+"""
+import json
+import math
+import pathlib
+from dataclasses import dataclass, replace
+
+from ..errors import LocomotionError
+
+ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
+         "strafe_right")
+CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
+              "move_forward", "move_left", "move_right", "move_back", "clip_done")
+MODES = ("overlap", "endpose", "inertialize")
+CURVES = ("linear", "smooth")
+SYNCS = ("none", "phase", "foot", "window")
+STEERS = ("move", "facing")
+DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
+
+_SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "none",
+             "halflife": 0.08}
+_STEERING = {"max_turn_rate_deg": 200.0, "turn_gain": 5.0, "deadzone": 0.1,
+             "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
+_TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One edge: pure data, shared by every character that runs the machine."""
+    sources: tuple          # state names, or ("*",)
+    target: str
+    when: tuple             # ((name, wanted_bool), ...)
+    min_time: float = 0.0
+    mode: str = "overlap"
+    duration: object = 0.3  # seconds, or "window"
+    curve: str = "smooth"
+    sync: str = "none"
+    halflife: float = 0.08
+    index: int = -1         # position in the file, for messages
+
+    def applies(self, state):
+        return self.sources == ("*",) or state in self.sources
+
+    def holds(self, conditions, time_in_state):
+        return time_in_state >= self.min_time and all(
+            conditions[name] == wanted for name, wanted in self.when)
+
+
+@dataclass(frozen=True)
+class State:
+    name: str
+    role: str = None
+    clip: str = None
+    steer: str = "move"
+
+
+@dataclass(frozen=True)
+class Steering:
+    max_turn_rate: float    # rad/s
+    turn_gain: float        # 1/s
+    deadzone: float
+    turn_enter: float       # rad
+    turn_exit: float        # rad
+
+
+@dataclass(frozen=True)
+class Machine:
+    initial: str
+    states: dict            # name -> State, in file order
+    transitions: tuple
+    loop: Transition        # settings for crossfaded loops (sources/target unused)
+    steering: Steering
+    queue: Transition       # settings for `Controller.queue`: the defaults, course timing
+
+    @classmethod
+    def load(cls, path=None):
+        """Read and validate a machine file (default: the built-in default_machine.json)."""
+        path = pathlib.Path(path) if path else DEFAULT_PATH
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as e:
+            raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
+        return cls.from_dict(data, where=path.name)
+
+    @classmethod
+    def default(cls):
+        return cls.load(DEFAULT_PATH)
+
+    @classmethod
+    def from_dict(cls, data, where="machine"):
+        _expect(isinstance(data, dict), where, "must be a JSON object")
+        _unknown(data, ("initial", "defaults", "loop", "steering", "states", "transitions"), where)
+        defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
+        states = _states(data.get("states"), f"{where}:states")
+        initial = data.get("initial")
+        _expect(initial in states, f"{where}:initial", f"{initial!r} is not a state")
+        raw = data.get("transitions")
+        _expect(isinstance(raw, list), f"{where}:transitions", "must be a list")
+        transitions = tuple(_transition(t, i, defaults, states, f"{where}:transitions[{i}]")
+                            for i, t in enumerate(raw))
+        loop_settings = _settings(data.get("loop", {}), dict(defaults), f"{where}:loop")
+        loop = Transition(("*",), "*", (), **loop_settings)
+        queue = Transition(("*",), "queue", (), **dict(defaults, sync="window", duration="window"))
+        return cls(initial, states, transitions, loop,
+                   _steering(data.get("steering", {}), f"{where}:steering"), queue)
+
+    def with_mode(self, mode):
+        """The same machine with every transition and the loop in one mode (the simulate
+        CLI's --transition). Endpose keeps loops crossfaded: holding a pose at every seam of
+        a loop would stop the limbs once per cycle."""
+        _expect(mode in MODES, "transition", f"unknown mode {mode!r} (use {', '.join(MODES)})")
+        loop = self.loop if mode == "endpose" else replace(self.loop, mode=mode)
+        return replace(self, transitions=tuple(replace(t, mode=mode) for t in self.transitions),
+                       loop=loop, queue=replace(self.queue, mode=mode))
+
+    def choose(self, state, conditions, time_in_state, available):
+        """The transition to take now from `state`, or None to stay. `available(name)` says
+        whether the library can play a state."""
+        for t in self.transitions:
+            if not t.applies(state) or not available(t.target):
+                continue
+            if t.holds(conditions, time_in_state):
+                return None if t.target == state else t
+        return None
+
+
+# ---------------------------------------------------------------- validation helpers
+def _expect(ok, where, what):
+    if not ok:
+        raise LocomotionError(where, what)
+
+
+def _unknown(obj, allowed, where):
+    for k in obj:
+        _expect(k in allowed, f"{where}.{k}", f"unknown field (allowed: {', '.join(allowed)})")
+
+
+def _number(v, where, low=0.0, strict=False):
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    _expect(ok and (v > low if strict else v >= low), where,
+            f"must be a number {'>' if strict else '>='} {low:g}, got {v!r}")
+    return float(v)
+
+
+def _choice(v, options, where):
+    _expect(v in options, where, f"must be one of {', '.join(options)}, got {v!r}")
+    return v
+
+
+def _settings(obj, base, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object")
+    _unknown(obj, tuple(_SETTINGS), where)
+    out = dict(base)
+    for k, v in obj.items():
+        f = f"{where}.{k}"
+        if k == "duration":
+            out[k] = "window" if v == "window" else _number(v, f)
+        elif k == "halflife":
+            out[k] = _number(v, f, strict=True)
+        else:
+            out[k] = _choice(v, {"mode": MODES, "curve": CURVES, "sync": SYNCS}[k], f)
+    return out
+
+
+def _states(obj, where):
+    _expect(isinstance(obj, dict) and obj, where, "must be a non-empty JSON object")
+    states = {}
+    for name, s in obj.items():
+        f = f"{where}.{name}"
+        _expect(isinstance(s, dict), f, "must be a JSON object")
+        _unknown(s, ("role", "clip", "steer"), f)
+        _expect(("role" in s) != ("clip" in s), f, "needs exactly one of 'role' or 'clip'")
+        role = _choice(s["role"], ROLES, f"{f}.role") if "role" in s else None
+        clip = s.get("clip")
+        _expect(clip is None or (isinstance(clip, str) and clip), f"{f}.clip", "must be a clip name")
+        steer = _choice(s.get("steer", "move"), STEERS, f"{f}.steer")
+        states[name] = State(name, role, clip, steer)
+    return states
+
+
+def _transition(obj, index, defaults, states, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object")
+    _unknown(obj, _TRANSITION_KEYS, where)
+    src = obj.get("from")
+    sources = (src,) if isinstance(src, str) else tuple(src) if isinstance(src, list) else None
+    _expect(bool(sources), f"{where}.from", "must be a state, a list of states or '*'")
+    for i, s in enumerate(sources):
+        _expect(s == "*" and len(sources) == 1 or s in states,
+                f"{where}.from" + (f"[{i}]" if isinstance(src, list) else ""),
+                f"{s!r} is not a state")
+    target = obj.get("to")
+    _expect(target in states, f"{where}.to", f"{target!r} is not a state")
+    when = obj.get("when", [])
+    _expect(isinstance(when, list), f"{where}.when", "must be a list of condition names")
+    conds = []
+    for i, c in enumerate(when):
+        name = c[1:] if isinstance(c, str) and c.startswith("!") else c
+        _expect(name in CONDITIONS, f"{where}.when[{i}]",
+                f"unknown condition {c!r} (known: {', '.join(CONDITIONS)}, '!' negates)")
+        conds.append((name, not c.startswith("!")))
+    min_time = _number(obj.get("min_time", 0.0), f"{where}.min_time")
+    settings = _settings({k: v for k, v in obj.items() if k in _SETTINGS}, defaults, where)
+    return Transition(sources, target, tuple(conds), min_time, index=index, **settings)
+
+
+def _steering(obj, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object")
+    _unknown(obj, tuple(_STEERING), where)
+    v = dict(_STEERING)
+    for k in obj:
+        v[k] = _number(obj[k], f"{where}.{k}", strict=k in ("max_turn_rate_deg", "turn_gain"))
+    _expect(v["turn_exit_deg"] <= v["turn_enter_deg"], f"{where}.turn_exit_deg",
+            "must not exceed turn_enter_deg")
+    _expect(v["deadzone"] < 1.0, f"{where}.deadzone", "must be below 1")
+    return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_gain"], v["deadzone"],
+                    math.radians(v["turn_enter_deg"]), math.radians(v["turn_exit_deg"]))

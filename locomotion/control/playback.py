@@ -1,0 +1,246 @@
+"""Per-character runtime state: the pipeline buffers (arrays with a leading character axis)
+and the playback bookkeeping of one character (state, running fade, pending request, queue).
+
+The machine and the bank are shared data; everything that changes per character lives here.
+A pending request is started when its sync point passes in the clip the character shows most
+(its dominant slot); a start that fell inside the last step begins that far into the new clip
+and its fade, so the path does not depend on the step rate.
+"""
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernels.pipeline import blend_slots_into, sample_slots_into
+from . import transition as T
+from .transition import Fade, Inertializer
+
+
+class Buffers:
+    """Every per-character array of the pipeline, leading axis n (one character: n = 1)."""
+
+    def __init__(self, n, J):
+        self.n = n
+        self.slot_clip = np.full((n, 2), -1, np.int64)
+        self.slot_time = np.zeros((n, 2))
+        self.slot_rate = np.ones((n, 2))
+        self.slot_loop = np.zeros((n, 2), np.uint8)
+        self.new_time = np.zeros((n, 2))
+        self.weight = np.zeros(n)
+        self.weight_mid = np.zeros(n)
+        self.root_pos = np.zeros((n, 3))
+        self.root_yaw = np.zeros(n)
+        self.root_off = np.zeros((n, 2))
+        self.root_off_vel = np.zeros((n, 2))
+        self.halflife = np.full(n, 0.08)
+        self.heading_step = np.full(n, np.nan)
+        self.delta = np.zeros((n, 3))
+        self.last_delta = np.zeros((n, 3))
+        self.slot_rot, self.slot_pos = _identity((n, 2, J)), np.zeros((n, 2, J, 3))
+        self.blend_rot, self.blend_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.off_rot, self.off_rot_vel = np.zeros((n, J, 3)), np.zeros((n, J, 3))
+        self.off_pos, self.off_pos_vel = np.zeros((n, J, 3)), np.zeros((n, J, 3))
+        self.rel_rot, self.rel_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.prev_rel_rot, self.prev_rel_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.local_rot, self.local_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.world_rot, self.world_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.prev_world_rot, self.prev_world_pos = _identity((n, J)), np.zeros((n, J, 3))
+
+
+def _identity(lead):
+    q = np.zeros(lead + (4,))
+    q[..., 0] = 1.0
+    return q
+
+
+@dataclass
+class Pending:
+    """A requested switch waiting for its sync point."""
+    state: str
+    clip: int
+    settings: object   # a machine.Transition (mode, duration, curve, sync, halflife)
+    loop: bool
+    armed: bool = False  # only clip time that passes after the request can trigger it
+
+
+class Playback:
+    """One character's playback of the shared machine over the shared bank (index i into
+    the shared Buffers)."""
+
+    def __init__(self, machine, bank, bufs, i, dt):
+        self.machine, self.bank, self.b, self.i, self.dt = machine, bank, bufs, i, dt
+        self.state = machine.initial
+        self.time_in_state = 0.0
+        self.fade = None
+        self.pending = None
+        self.queue = deque()
+        self.resume_state = machine.initial
+        self.last_times = np.zeros((2, 2))   # (t0, t1) per slot over the last step
+        self.inert = Inertializer(bufs, bank)
+        self._tmp_rot = np.zeros_like(bufs.slot_rot)
+        self._tmp_pos = np.zeros_like(bufs.slot_pos)
+
+    # ---------------------------------------------------------------- slots
+    def clip_of(self, state):
+        s = self.machine.states[state]
+        return self.bank.by_role(s.role) if s.role else self.bank.index.get(s.clip)
+
+    def info(self, slot):
+        c = int(self.b.slot_clip[self.i, slot])
+        return None if c < 0 else self.bank.infos[c]
+
+    def dominant(self):
+        return 1 if self.b.slot_clip[self.i, 1] >= 0 and self.b.weight[self.i] >= 0.5 else 0
+
+    def set_slot(self, s, clip, t, loop, rate=1.0):
+        b, i = self.b, self.i
+        b.slot_clip[i, s], b.slot_time[i, s] = clip, t
+        b.slot_loop[i, s], b.slot_rate[i, s] = int(loop), rate
+        self.last_times[s] = t
+
+    def clear_slot1(self):
+        self.b.slot_clip[self.i, 1] = -1
+        self.b.weight[self.i] = 0.0
+        self.fade = None
+
+    def start(self, clip, t):
+        self.set_slot(0, clip, t, True)
+        self.clear_slot1()
+
+    def pose_at(self, out_rot, out_pos, times):
+        """The blended (pre-offset) posture of the current slots at other slot times."""
+        b, bank = self.b, self.bank
+        sample_slots_into(self._tmp_rot, self._tmp_pos, bank.rel_rot, bank.rel_pos,
+                          bank.clip_start, bank.clip_frames, bank.clip_dt, b.slot_clip, times)
+        blend_slots_into(out_rot, out_pos, self._tmp_rot, self._tmp_pos, b.slot_clip, b.weight)
+
+    # ---------------------------------------------------------------- requests
+    def request(self, state, clip, settings, loop):
+        """Ask for a switch (replacing a different pending one); consumed by `trigger`."""
+        p = self.pending
+        if p is not None and p.state == state and p.clip == clip:
+            return
+        self.pending = Pending(state, clip, settings, loop)
+
+    def cancel(self):
+        self.pending = None
+
+    def _sync_excess(self, p):
+        """How long ago the pending request's sync point passed (None: not yet)."""
+        sync = p.settings.sync
+        if sync in ("none", "phase"):
+            return 0.0
+        if not p.armed:
+            return None
+        s = self.dominant()
+        info, (t0, t1) = self.info(s), self.last_times[s]
+        wrap = info.cycle if info.seamless and self.b.slot_loop[self.i, s] else None
+        if sync == "foot":
+            if len(info.downs) == 0:
+                return 0.0
+            return T.first_crossed(t0, t1, info.downs, wrap)
+        mark = info.blend["end"] if p.settings.mode == "endpose" else info.blend["blend_begin"]
+        return T.crossed(t0, t1, mark, wrap)
+
+    def trigger(self, on_switch):
+        """Start the pending request if its sync point has passed, else a loop if one is due.
+        `on_switch(old_state, new_state)` is called when the state changes."""
+        p = self.pending
+        if p is not None:
+            excess = self._sync_excess(p)
+            p.armed = True
+            if excess is not None:
+                self.pending = None
+                old = self.state
+                self.begin(p.clip, p.settings, excess, p.loop)
+                self.state, self.time_in_state = p.state, 0.0
+                if old != p.state:
+                    on_switch(old, p.state)
+                return
+        self._loop_if_due()
+
+    def _loop_if_due(self):
+        """A looping clip that does not wrap by itself is connected to itself (crossfade or
+        inertialized jump) when it nears its cycle end."""
+        b, i = self.b, self.i
+        if self.fade is not None or not b.slot_loop[i, 0]:
+            return
+        info = self.info(0)
+        if info.seamless:
+            return
+        settings = self.machine.loop
+        window = 0.0 if settings.mode == "inertialize" else T.window_duration(info, info)
+        window = window if settings.duration == "window" else float(settings.duration)
+        leave, enter = T.loop_mark(info, 0.0 if settings.mode == "inertialize" else window)
+        t = b.slot_time[i, 0]
+        if t >= leave:
+            self.begin(info.index, settings, t - leave, True, entry=enter, loop_fade=True)
+
+    # ---------------------------------------------------------------- switching
+    def begin(self, clip, settings, excess, loop, entry=None, loop_fade=False):
+        """Switch to `clip` with a transition's settings, `excess` seconds late."""
+        b, i, bank = self.b, self.i, self.bank
+        nxt = bank.infos[clip]
+        s = self.dominant()
+        prev, t_prev = self.info(s), b.slot_time[i, s] - excess
+        if entry is None:
+            entry = T.entry_time(prev, t_prev, nxt, settings.sync)
+        if settings.mode == "inertialize":
+            self.set_slot(0, clip, entry + excess, loop)
+            self.clear_slot1()
+            self.inert.record(i, settings.halflife, self.dt, self.pose_at)
+            return
+        if self.fade is not None and self._interrupt(clip, settings, loop_fade):
+            return
+        duration = (T.window_duration(prev, nxt) if settings.duration == "window"
+                    else float(settings.duration))
+        self.set_slot(1, clip, entry + excess, loop)
+        if settings.mode == "endpose":
+            b.slot_rate[i, 0] = 0.0
+        self.fade = Fade(duration, settings.curve, excess, 0.0, settings.halflife, loop_fade)
+        b.weight[i] = self.fade.weight()
+
+    def _interrupt(self, clip, settings, loop_fade):
+        """A new switch while a fade runs. Back to the clip being left: reverse the fade from
+        1 - w. Otherwise keep the dominant slot alone and inertialize the dropped part, then
+        start a fresh fade from it. True when the reversal handled it."""
+        b, i = self.b, self.i
+        w = b.weight[i]
+        if (not loop_fade and not self.fade.loop and clip == b.slot_clip[i, 0]
+                and settings.mode == "overlap" and b.slot_rate[i, 0] != 0.0):
+            for arr in (b.slot_clip, b.slot_time, b.slot_rate, b.slot_loop):
+                arr[i] = arr[i, ::-1].copy()
+            self.last_times = self.last_times[::-1].copy()
+            self.fade = Fade(float(settings.duration) if settings.duration != "window"
+                             else self.fade.duration, settings.curve, 0.0, 1.0 - w,
+                             settings.halflife)
+            b.weight[i] = self.fade.weight()
+            return True
+        keep = self.dominant()
+        if keep == 1:
+            self.set_slot(0, int(b.slot_clip[i, 1]), b.slot_time[i, 1], bool(b.slot_loop[i, 1]),
+                          b.slot_rate[i, 1])
+            self.last_times[0] = self.last_times[1]
+        self.clear_slot1()
+        self.inert.record(i, settings.halflife, self.dt, self.pose_at)
+        return False
+
+    # ---------------------------------------------------------------- per step
+    def advance_fade(self):
+        """Move the running fade on by one step; returns the mid-step weight for root motion."""
+        if self.fade is None:
+            return 0.0
+        mid = self.fade.weight(self.fade.elapsed + 0.5 * self.dt)
+        self.fade.elapsed += self.dt
+        self.b.weight[self.i] = self.fade.weight()
+        return mid
+
+    def finish_fade(self):
+        """A completed fade leaves slot 1 alone in slot 0."""
+        if self.fade is None or not self.fade.done:
+            return
+        b, i = self.b, self.i
+        self.set_slot(0, int(b.slot_clip[i, 1]), b.slot_time[i, 1], bool(b.slot_loop[i, 1]),
+                      b.slot_rate[i, 1])
+        self.last_times[0] = self.last_times[1]
+        self.clear_slot1()

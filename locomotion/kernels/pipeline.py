@@ -1,0 +1,254 @@
+"""The controller's per-step pose pipeline as batch kernels over a leading character axis N.
+
+Stages (each one kernel, called in this order by `Controller.step`):
+  root_motion_into       advance every playing slot's clip time and return the blended
+                         root-motion step (dx, dz, dyaw) in the character's own frame
+  integrate_root_into    move the character's motion root (the world ground point and heading)
+  sample_slots_into      sample both slots' clips, motion-root relative postures
+  blend_slots_into       crossfade the two slots (slerp per joint, root in the aligned frame)
+  inertialize_apply_into decay the inertialization offsets and add them to the posture
+  connect_into           place the motion-root relative posture in the world (yaw + ground xz)
+then `fk.fk_into` and the foot-lock stage.
+
+Data layouts
+- A *bank* packs every clip of a library into shared arrays: clip c owns rows
+  clip_start[c] .. clip_start[c] + clip_frames[c] - 1 of rel_rot (P, J, 4) / rel_pos (P, J, 3)
+  (local postures whose joint 0 is expressed relative to the clip's motion root) and of
+  traj (P, 3) = (x, z, yaw), the motion root in clip space (a smoothed ground projection of the
+  hips). clip_dt (C,) frame times; clip_wrap (C, 2) the seamless cycle [begin, end) in seconds
+  (end <= begin: the clip does not wrap by itself).
+- Two *slots* per character: slot_clip (N, 2) int64 (-1 empty), slot_time (N, 2) seconds,
+  slot_rate (N, 2) (0 holds the posture: end-pose blending), slot_loop (N, 2) uint8.
+  The slot-1 weight is `weight` (N,); slot 0 gets 1 - weight.
+- A *horizontal transform* is (x, z, yaw): a rotation about +Y followed by a ground
+  translation. Heading convention: facing = (sin yaw, 0, cos yaw).
+"""
+import math
+
+from numba import njit
+
+from .quat import q_exp, q_log, q_mul, q_rotate
+from .sample import frame_and_alpha, q_slerp
+
+
+# ---------------------------------------------------------------- horizontal transforms
+@njit(cache=True, inline="always")
+def h_rotate(yaw, x, z):
+    """Rotate a ground vector by yaw about +Y (yaw 0 maps +Z to +Z, yaw pi/2 maps +Z to +X)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return c * x + s * z, -s * x + c * z
+
+
+@njit(cache=True, inline="always")
+def h_compose(ax, az, ayaw, bx, bz, byaw):
+    """a . b: apply b in a's frame."""
+    rx, rz = h_rotate(ayaw, bx, bz)
+    return ax + rx, az + rz, ayaw + byaw
+
+
+@njit(cache=True, inline="always")
+def h_inverse(x, z, yaw):
+    rx, rz = h_rotate(-yaw, x, z)
+    return -rx, -rz, -yaw
+
+
+@njit(cache=True, inline="always")
+def traj_at(traj, first, count, frame_time, t):
+    """The motion root (x, z, yaw) of one clip at time t (clamped to the clip)."""
+    k, a = frame_and_alpha(t, frame_time, count, False)
+    r0, r1 = first + k, first + min(k + 1, count - 1)
+    return ((1.0 - a) * traj[r0, 0] + a * traj[r1, 0], (1.0 - a) * traj[r0, 1] + a * traj[r1, 1],
+            (1.0 - a) * traj[r0, 2] + a * traj[r1, 2])
+
+
+@njit(cache=True, inline="always")
+def traj_segment(traj, first, count, frame_time, ta, tb):
+    """Root motion from ta to tb as a horizontal transform in the frame at ta:
+    traj(ta)^-1 . traj(tb)."""
+    ax, az, ay = traj_at(traj, first, count, frame_time, ta)
+    bx, bz, by = traj_at(traj, first, count, frame_time, tb)
+    ix, iz, iy = h_inverse(ax, az, ay)
+    return h_compose(ix, iz, iy, bx, bz, by)
+
+
+# ---------------------------------------------------------------- stage: root motion
+@njit(cache=True, inline="always")
+def _slot_step(traj, first, count, frame_time, wrap_begin, wrap_end, loop, rate, t0, dt):
+    """One slot's root-motion step and new time. A wrap past a seamless cycle's end is the
+    motion connection of the clip to itself: M = M_end . M_begin^-1 composes the two pieces."""
+    if rate == 0.0:  # held posture: keep the last velocity so the path does not stall
+        dx, dz, dy = traj_segment(traj, first, count, frame_time, max(t0 - dt, 0.0), t0)
+        return dx, dz, dy, t0
+    t1 = t0 + rate * dt
+    length = wrap_end - wrap_begin
+    if loop and length > 0.0 and t1 >= wrap_end:
+        t1 = wrap_begin + (t1 - wrap_end) % length
+        ax, az, ay = traj_segment(traj, first, count, frame_time, t0, wrap_end)
+        bx, bz, by = traj_segment(traj, first, count, frame_time, wrap_begin, t1)
+        dx, dz, dy = h_compose(ax, az, ay, bx, bz, by)
+        return dx, dz, dy, t1
+    duration = (count - 1) * frame_time
+    t1 = min(t1, duration)
+    dx, dz, dy = traj_segment(traj, first, count, frame_time, min(t0, duration), t1)
+    return dx, dz, dy, t1
+
+
+@njit(cache=True)
+def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
+                     traj, clip_start, clip_frames, clip_dt, clip_wrap, dt):
+    """out_delta (N, 3) blended (dx, dz, dyaw) per character in its motion-root frame;
+    out_time (N, 2) the slots' new times (may be slot_time itself)."""
+    for n in range(slot_clip.shape[0]):
+        acc_x, acc_z, acc_y = 0.0, 0.0, 0.0
+        for s in range(2):
+            c = slot_clip[n, s]
+            if c < 0:
+                out_time[n, s] = slot_time[n, s]
+                continue
+            dx, dz, dy, t1 = _slot_step(traj, clip_start[c], clip_frames[c], clip_dt[c],
+                                        clip_wrap[c, 0], clip_wrap[c, 1], slot_loop[n, s] != 0,
+                                        slot_rate[n, s], slot_time[n, s], dt)
+            out_time[n, s] = t1
+            w = 1.0 if slot_clip[n, 1] < 0 else (weight[n] if s == 1 else 1.0 - weight[n])
+            acc_x, acc_z, acc_y = acc_x + w * dx, acc_z + w * dz, acc_y + w * dy
+        out_delta[n, 0], out_delta[n, 1], out_delta[n, 2] = acc_x, acc_z, acc_y
+
+
+@njit(cache=True, inline="always")
+def spring_decay(x, v, halflife, dt):
+    """Critically damped spring towards 0, exact for any dt (Holden's decay_spring_damper_exact)."""
+    y = 2.0 * 0.69314718056 / max(halflife, 1e-5)  # damping / 2, damping = 4 ln2 / halflife
+    j1 = v + x * y
+    e = math.exp(-y * dt)
+    return e * (x + j1 * dt), e * (v - j1 * y * dt)
+
+
+# ---------------------------------------------------------------- stage: integrate the root
+@njit(cache=True)
+def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                        halflife, dt):
+    """Move each motion root by its step. heading_step (N,) is the steered heading change for
+    the step (NaN: follow the clips' own yaw). The difference to the clips' yaw is a yaw
+    correction split half before and half after the translation (second order in dt, so the
+    path barely depends on the step rate). root_off (N, 2) is an inertialized ground-velocity
+    offset in the character frame (m/s) that decays to zero."""
+    for n in range(root_pos.shape[0]):
+        ox, vx = spring_decay(root_off[n, 0], root_off_vel[n, 0], halflife[n], dt)
+        oz, vz = spring_decay(root_off[n, 1], root_off_vel[n, 1], halflife[n], dt)
+        root_off[n, 0], root_off_vel[n, 0], root_off[n, 1], root_off_vel[n, 1] = ox, vx, oz, vz
+        dyaw = delta[n, 2] if math.isnan(heading_step[n]) else heading_step[n]
+        frame = root_yaw[n] + 0.5 * (dyaw - delta[n, 2])
+        wx, wz = h_rotate(frame, delta[n, 0] + ox * dt, delta[n, 1] + oz * dt)
+        root_pos[n, 0] += wx
+        root_pos[n, 1] = 0.0
+        root_pos[n, 2] += wz
+        root_yaw[n] += dyaw
+
+
+# ---------------------------------------------------------------- stage: sample and blend
+@njit(cache=True)
+def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
+                      slot_clip, slot_time):
+    """out (N, 2, J, 4/3): each slot's clip posture at its time (empty slots are left as is)."""
+    J = rel_rot.shape[1]
+    for n in range(slot_clip.shape[0]):
+        for s in range(2):
+            c = slot_clip[n, s]
+            if c < 0:
+                continue
+            k, a = frame_and_alpha(slot_time[n, s], clip_dt[c], clip_frames[c], False)
+            r0 = clip_start[c] + k
+            r1 = clip_start[c] + min(k + 1, clip_frames[c] - 1)
+            for j in range(J):
+                out_rot[n, s, j, 0], out_rot[n, s, j, 1], out_rot[n, s, j, 2], out_rot[n, s, j, 3] = q_slerp(
+                    rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3],
+                    rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3], a)
+                for i in range(3):
+                    out_pos[n, s, j, i] = (1.0 - a) * rel_pos[r0, j, i] + a * rel_pos[r1, j, i]
+
+
+@njit(cache=True)
+def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
+    """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
+    (the motion-root relative root too) lerp. A character with one slot copies it."""
+    for n in range(slot_clip.shape[0]):
+        w = weight[n] if slot_clip[n, 1] >= 0 else 0.0
+        for j in range(out_rot.shape[1]):
+            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_slerp(
+                slot_rot[n, 0, j, 0], slot_rot[n, 0, j, 1], slot_rot[n, 0, j, 2], slot_rot[n, 0, j, 3],
+                slot_rot[n, 1, j, 0], slot_rot[n, 1, j, 1], slot_rot[n, 1, j, 2], slot_rot[n, 1, j, 3], w)
+            for i in range(3):
+                out_pos[n, j, i] = (1.0 - w) * slot_pos[n, 0, j, i] + w * slot_pos[n, 1, j, i]
+
+
+# ---------------------------------------------------------------- stage: inertialization
+@njit(cache=True, inline="always")
+def _log_between(aw, ax, ay, az, bw, bx, by, bz):
+    """log(a . b^-1): the half rotation vector taking b to a (shorter arc)."""
+    w, x, y, z = q_mul(aw, ax, ay, az, bw, -bx, -by, -bz)
+    return q_log(w, x, y, z)
+
+
+@njit(cache=True)
+def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                            src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_prev_rot,
+                            dst_prev_pos, mask, dt):
+    """At a switch (mask[n] != 0): offset = what was shown (src) minus what the new motion
+    gives (dst), for the posture and its velocity, so the shown motion continues without a pop
+    or a kink. src already includes any earlier offset, so an interrupted switch starts from
+    the current posture. Rotation offsets are half rotation vectors, left-multiplied."""
+    for n in range(mask.shape[0]):
+        if mask[n] == 0:
+            continue
+        for j in range(src_rot.shape[1]):
+            sw, sx, sy, sz = src_rot[n, j, 0], src_rot[n, j, 1], src_rot[n, j, 2], src_rot[n, j, 3]
+            dw, dx, dy, dz = dst_rot[n, j, 0], dst_rot[n, j, 1], dst_rot[n, j, 2], dst_rot[n, j, 3]
+            ox, oy, oz = _log_between(sw, sx, sy, sz, dw, dx, dy, dz)
+            svx, svy, svz = _log_between(sw, sx, sy, sz, src_prev_rot[n, j, 0], src_prev_rot[n, j, 1],
+                                         src_prev_rot[n, j, 2], src_prev_rot[n, j, 3])
+            dvx, dvy, dvz = _log_between(dw, dx, dy, dz, dst_prev_rot[n, j, 0], dst_prev_rot[n, j, 1],
+                                         dst_prev_rot[n, j, 2], dst_prev_rot[n, j, 3])
+            off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2] = ox, oy, oz
+            off_rot_vel[n, j, 0] = (svx - dvx) / dt
+            off_rot_vel[n, j, 1] = (svy - dvy) / dt
+            off_rot_vel[n, j, 2] = (svz - dvz) / dt
+            for i in range(3):
+                off_pos[n, j, i] = src_pos[n, j, i] - dst_pos[n, j, i]
+                off_pos_vel[n, j, i] = ((src_pos[n, j, i] - src_prev_pos[n, j, i])
+                                        - (dst_pos[n, j, i] - dst_prev_pos[n, j, i])) / dt
+
+
+@njit(cache=True)
+def inertialize_apply_into(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
+                           pose_rot, pose_pos, halflife, dt):
+    """Decay the offsets by dt (critically damped, exact) and add them to the posture."""
+    for n in range(out_rot.shape[0]):
+        h = halflife[n]
+        for j in range(out_rot.shape[1]):
+            for i in range(3):
+                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay(off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
+                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay(off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
+                out_pos[n, j, i] = pose_pos[n, j, i] + off_pos[n, j, i]
+            ew, ex, ey, ez = q_exp(off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2])
+            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
+                ew, ex, ey, ez, pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+
+
+# ---------------------------------------------------------------- stage: connect to the world
+@njit(cache=True)
+def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
+    """World-placed local posture: joint 0 (relative to the motion root) is mapped through the
+    character's horizontal transform; only yaw and ground translation are applied, so the body
+    keeps the clip's height and tilt. Other joints are copied."""
+    for n in range(out_rot.shape[0]):
+        h = 0.5 * root_yaw[n]
+        cw, cy = math.cos(h), math.sin(h)
+        out_rot[n, 0, 0], out_rot[n, 0, 1], out_rot[n, 0, 2], out_rot[n, 0, 3] = q_mul(
+            cw, 0.0, cy, 0.0, rel_rot[n, 0, 0], rel_rot[n, 0, 1], rel_rot[n, 0, 2], rel_rot[n, 0, 3])
+        x, y, z = q_rotate(cw, 0.0, cy, 0.0, rel_pos[n, 0, 0], rel_pos[n, 0, 1], rel_pos[n, 0, 2])
+        out_pos[n, 0, 0], out_pos[n, 0, 1], out_pos[n, 0, 2] = root_pos[n, 0] + x, y, root_pos[n, 2] + z
+        for j in range(1, out_rot.shape[1]):
+            for i in range(4):
+                out_rot[n, j, i] = rel_rot[n, j, i]
+            for i in range(3):
+                out_pos[n, j, i] = rel_pos[n, j, i]
