@@ -1,0 +1,128 @@
+"""Procedural built-in clips: `python -m locomotion.synth --out assets/` writes assets/*.bvh.
+
+`CATALOGUE` holds the parameters each clip is generated from; `specs()` reports them as
+ground truth (speed, cadence, stride, contact frame ranges, key times) for tests to check the
+analysis against. Generation is deterministic: no randomness, fixed parameters.
+"""
+import math
+import os
+from dataclasses import replace
+
+from .body import assemble
+from .gait import GaitProgram, GaitSpec
+from .idle import IDLE, IdleProgram
+from .skeleton import build_skeleton
+
+_TURN = math.radians(45.0)
+
+WALK = GaitSpec("walk", speed=1.4, cycle_frames=64, swing_frames=27, plant_shift=-0.10,
+                toeoff_pitch=-60.0, bob=0.015)
+STRAFE = GaitSpec("strafe_left", speed=1.0, direction=math.pi / 2, cycle_frames=40,
+                  swing_frames=16, lead=0.13, strike_pitch=0.0, toeoff_pitch=0.0, lift=0.05,
+                  sway=0.0, bob=0.015, pelvis_yaw=0.0, pelvis_list=3.0, arm_swing=6.0,
+                  arm_abduct=12.0)
+
+CATALOGUE = {
+    "idle": IDLE,
+    "walk": WALK,
+    "run": GaitSpec("run", speed=3.5, cycle_frames=42, swing_frames=27, run=True,
+                    strike_pitch=8.0, toeoff_pitch=-50.0, heel_rocker=0.2, heel_off=0.45,
+                    lift=0.12, reach=0.985, bob=0.035, sway=0.012, pelvis_yaw=8.0,
+                    pelvis_list=3.0, pelvis_tilt=8.0, lean=10.0, arm_swing=35.0,
+                    arm_forward=12.0, arm_abduct=12.0, elbow=85.0, elbow_swing=15.0,
+                    step_width=0.07),
+    "walk_turn_left": replace(WALK, name="walk_turn_left", turn_rate=_TURN),
+    "walk_turn_right": replace(WALK, name="walk_turn_right", turn_rate=-_TURN),
+    "walk_back": GaitSpec("walk_back", speed=1.0, direction=math.pi, cycle_frames=60,
+                          swing_frames=23, strike_pitch=-8.0, toeoff_pitch=20.0,
+                          heel_rocker=0.15, heel_off=0.7, lift=0.05, lean=0.0, pelvis_tilt=2.0,
+                          arm_swing=12.0, bob=0.015),
+    "strafe_left": STRAFE,
+    "strafe_right": replace(STRAFE, name="strafe_right", direction=-math.pi / 2),
+}
+NAMES = tuple(sorted(CATALOGUE))
+
+
+def program(name):
+    spec = CATALOGUE[name]
+    return IdleProgram(spec) if name == "idle" else GaitProgram(spec)
+
+
+def generate(name):
+    """The clip `name` (a Clip in metres, Y up, 60 fps, one loop: frame F-1 = frame 0 moved)."""
+    return assemble(program(name), name)[0]
+
+
+def _ranges(frames, n_frames):
+    """[start, end) runs of consecutive frames (sorted list of ints)."""
+    runs = []
+    for f in frames:
+        if runs and runs[-1][1] == f:
+            runs[-1][1] = f + 1
+        else:
+            runs.append([f, f + 1])
+    return [r for r in runs if r[0] < n_frames]
+
+
+def _contact_frames(n, swing, lift):
+    """Frames 0..n (the seam frame too) whose foot is on the ground: stance runs from strike
+    (lift + swing) up to, not including, the next lift."""
+    return [f for f in range(n + 1) if (f - lift) % n >= swing]
+
+
+def _events(n, swing, dt):
+    """Seconds into the cycle of each foot's lift-off and strike."""
+    return {"right_lift": 0.0, "right_down": swing * dt,
+            "left_lift": (n // 2) * dt, "left_down": ((n // 2 + swing) % n) * dt}
+
+
+def _key_times(n, swing, dt):
+    """The five key times (R lift, R down, L lift, L down, next R lift) in seconds, when they
+    come in that order within one cycle (walks); [] for a run, whose strikes follow the
+    other foot's lift-off (R lift, L down, L lift, R down, R lift)."""
+    ev = _events(n, swing, dt)
+    times = [ev["right_lift"], ev["right_down"], ev["left_lift"], ev["left_down"], n * dt]
+    return times if all(a < b for a, b in zip(times, times[1:])) else []
+
+
+def specs():
+    """Ground truth per clip: what each was generated with, in the analysis' terms."""
+    out = {}
+    for name in NAMES:
+        sp = CATALOGUE[name]
+        n, s, dt = sp.cycle_frames, sp.swing_frames, sp.frame_time
+        moving = name != "idle"
+        if moving:
+            right = _contact_frames(n, s, 0)
+            left = _contact_frames(n, s, n // 2)
+        else:
+            right = left = list(range(n + 1))
+        both_up = [f for f in range(n) if f not in right and f not in left]
+        out[name] = {
+            "frames": n + 1, "frame_time": dt, "cycle_frames": n,
+            "speed": sp.speed, "direction": sp.direction, "turn_rate": sp.turn_rate,
+            "cadence": sp.cadence if moving else 0.0,
+            "stride_length": sp.speed * sp.period if moving else 0.0,
+            "step_length": sp.speed * sp.period / 2 if moving else 0.0,
+            "locomotion": moving,
+            "contacts": {"left": _ranges(left, n + 1), "right": _ranges(right, n + 1)},
+            "events": _events(n, s, dt) if moving else {},
+            "key_times": _key_times(n, s, dt) if moving else [],
+            "flight": bool(both_up),
+        }
+    return out
+
+
+def write_all(folder):
+    """Generate every clip into folder/NAME.bvh; returns the paths written."""
+    from ..io import bvh
+    os.makedirs(folder, exist_ok=True)
+    paths = []
+    for name in NAMES:
+        path = os.path.join(folder, f"{name}.bvh")
+        bvh.save(generate(name), path)
+        paths.append(path)
+    return paths
+
+
+__all__ = ["CATALOGUE", "NAMES", "build_skeleton", "generate", "specs", "write_all"]
