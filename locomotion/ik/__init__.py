@@ -1,0 +1,1 @@
+"""Inverse kinematics: CCD chains, two-bone legs, ground helpers (wrappers over kernels/ik)."""
