@@ -302,16 +302,34 @@ def place_root_into(rot, pos, root_pos, root_yaw, body_root):
 
 # ---------------------------------------------------------------- dynamic time warping
 @njit(cache=True)
-def dtw_accumulate_into(acc, cost, open_begin):
-    """Accumulated cost (A, B) of the cheapest monotone path through cost (A, B), steps
-    (1, 0), (0, 1), (1, 1). With open_begin the path may start at any column of row 0
-    (subsequence alignment of the whole of A inside B)."""
+def dtw_accumulate_into(acc, step, origin, cost, open_begin):
+    """Accumulated cost (A, B) of the cheapest monotone path through cost (A, B) with the
+    slope-constrained symmetric steps of Sakoe & Chiba (P = 1): (1, 1) weighted 2, and (1, 2) /
+    (2, 1) through their middle cell, so the warp's slope stays in [1/2, 2] and the total is
+    comparable per unit of (rows + columns) walked. step[a, b] records the step taken (0 diag,
+    1 = (1, 2), 2 = (2, 1), -1 start), origin[a, b] the column the path started at. With
+    open_begin a path may start at any column of row 0 (subsequence alignment)."""
     A, B = cost.shape[0], cost.shape[1]
+    inf = math.inf
+    for a in range(A):
+        for b in range(B):
+            acc[a, b], step[a, b], origin[a, b] = inf, -1, b
     acc[0, 0] = cost[0, 0]
-    for b in range(1, B):
-        acc[0, b] = cost[0, b] if open_begin else acc[0, b - 1] + cost[0, b]
+    if open_begin:
+        for b in range(B):
+            acc[0, b] = cost[0, b]
     for a in range(1, A):
-        acc[a, 0] = acc[a - 1, 0] + cost[a, 0]
         for b in range(1, B):
-            best = min(acc[a - 1, b - 1], acc[a - 1, b], acc[a, b - 1])
-            acc[a, b] = best + cost[a, b]
+            best, k = acc[a - 1, b - 1] + 2.0 * cost[a, b], 0
+            if b >= 2:
+                c = acc[a - 1, b - 2] + 2.0 * cost[a, b - 1] + cost[a, b]
+                if c < best:
+                    best, k = c, 1
+            if a >= 2:
+                c = acc[a - 2, b - 1] + 2.0 * cost[a - 1, b] + cost[a, b]
+                if c < best:
+                    best, k = c, 2
+            acc[a, b], step[a, b] = best, k
+            if best < inf:
+                pa, pb = (a - 1, b - 1) if k == 0 else (a - 1, b - 2) if k == 1 else (a - 2, b - 1)
+                origin[a, b] = origin[pa, pb]
