@@ -31,10 +31,11 @@ class Annotation:
     speed        m/s along the hips' ground path over the clip
     turn_rate    rad/s, positive = counter-clockwise from above = turning left
     direction    travel direction relative to facing: 0 forward, +pi/2 left, +-pi backward
-    cadence      steps per minute (two per stride); stride_length metres per stride
+    cadence      steps per second (two per stride); stride_length metres per stride
     locomotion   a travelling or turning cycle of steps (False: stationary, e.g. idle)
     flight       share of frames with both feet off the ground (> 0: a run)
     body_height  metres, the clip's first-frame height
+    loop         the last frame repeats the first (events are then found across the seam)
     """
     feet: dict
     contacts: np.ndarray
@@ -51,6 +52,7 @@ class Annotation:
     flight: float = 0.0
     body_height: float = 0.0
     frame_time: float = 1.0 / 30.0
+    loop: bool = False
     overridden: tuple = field(default=())
 
 
@@ -95,11 +97,14 @@ def analyse(clip, overrides=None):
         pos, feet, sites[:, _toe_sites(sk, feet)])
     traj = FT.ground_trajectory(pos, body_root(sk))
     yaw = FT.facing_yaw(pos, lateral_pairs(sk, feet), dt)
+    loop = K.is_loop(pos, traj, yaw, dt, height)
     keys = np.asarray(o["key_times"], float).reshape(-1, 5) if "key_times" in o \
-        else K.strides(contacts, dt)
-    cycle = tuple(o["cycle"]) if "cycle" in o else K.best_cycle(keys, pos, traj, yaw, dt)
+        else K.strides(contacts, dt, loop)
+    cycle = tuple(o["cycle"]) if "cycle" in o else K.best_cycle(keys, pos, traj, yaw, dt, loop)
     blend = dict(o["blend"]) if "blend" in o else K.blend_windows(keys, cycle, clip.duration)
-    speed, turn, direction = FT.travel(traj, yaw, dt)
+    span = (int(round(keys[0, 0] / dt)), int(round(keys[-1, 4] / dt))) \
+        if len(keys) and not loop else None   # a loop's ends are at the same phase already
+    speed, turn, direction = FT.travel(traj, yaw, dt, span)
     speed, turn = float(o.get("speed", speed)), float(o.get("turn_rate", turn))
     cadence, stride = FT.gait_rhythm(keys, traj, dt)
     ann = Annotation(
@@ -113,7 +118,7 @@ def analyse(clip, overrides=None):
         cadence=float(o.get("cadence", cadence)),
         stride_length=float(o.get("stride_length", stride)),
         locomotion=bool(o.get("locomotion", FT.is_locomotion(len(keys), speed, turn, height))),
-        flight=FT.flight_fraction(contacts), body_height=float(height), frame_time=dt,
+        flight=FT.flight_fraction(contacts), body_height=float(height), frame_time=dt, loop=loop,
         overridden=tuple(sorted(o)))
     for a in (contacts, keys, traj, yaw):
         a.flags.writeable = False

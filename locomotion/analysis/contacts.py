@@ -10,11 +10,12 @@ import numpy as np
 # Thresholds as fractions of the character's height (metres per metre of body height).
 HEIGHT_TOLERANCE = 0.03     # above the joint's planted height: ~5 cm on a 1.7 m person
 SPEED_TOLERANCE = 0.35      # body heights per second: ~0.6 m/s on a 1.7 m person
-LANDING_SLIDE = 2.0         # at the floor a joint may move (1 + this) x SPEED_TOLERANCE
+LANDING_SLIDE = 2.0         # at the floor a heel may move (1 + this) x SPEED_TOLERANCE
 GAP_FILL_S = 0.07           # a lift shorter than this inside a contact is noise
 MIN_CONTACT_S = 0.05        # a contact shorter than this is noise
+MIN_FLIGHT_S = 0.04         # both feet up for less than this is not a flight phase
 PLANTED_PERCENTILE = 5.0    # a joint's planted height: its low percentile over the clip
-SPEED_SPAN_S = 1.0 / 30.0   # half-width of the speed difference
+SPEED_SPAN_S = 1.0 / 60.0   # half-width of the speed difference (>= 1 frame)
 
 
 def horizontal_speed(points, frame_time):
@@ -56,6 +57,23 @@ def clean(mask, frame_time):
     return mask
 
 
+def bridge_short_flights(contacts, frame_time):
+    """In place: both feet up for less than MIN_FLIGHT_S between one foot's lift and the other's
+    strike is the frame grid, not a flight (a run's flight lasts ~0.1 s), and so is a lift on
+    the very frame the other foot lands: the lifting foot is kept down through the other's
+    landing frame, so a walk keeps (at least one frame of) double support."""
+    longest = int(MIN_FLIGHT_S / frame_time)
+    F = contacts.shape[0]
+    for s, e in runs(~contacts.any(axis=1)):
+        if 0 < s and e < F and e - s <= longest:
+            lifted = 0 if contacts[s - 1, 0] else 1
+            contacts[s:e + 1, lifted] = True
+    prev, now = contacts[:-1], contacts[1:]
+    for a in (0, 1):
+        handover = prev[:, a] & ~now[:, a] & ~prev[:, 1 - a] & now[:, 1 - a]
+        contacts[1:, a] |= handover
+
+
 def detect(positions, feet, frame_time, body_height):
     """(F, 2) bool contacts (left, right) from (F, J, 3) metres, Y-up positions.
 
@@ -65,13 +83,17 @@ def detect(positions, feet, frame_time, body_height):
     pts = positions[:, joints]                     # (F, 4, 3): L heel, L toe, R heel, R toe
     h = pts[..., 1] - planted_heights(pts[..., 1])
     v = horizontal_speed(pts, frame_time)
-    # A joint touching down still slides a little (the ankle rolls over the heel, and the speed
-    # difference spans neighbouring frames), so the closer to the floor, the more speed passes.
+    # A heel touching down still slides a little (the ankle rolls over the heel, and the speed
+    # difference spans neighbouring frames), so right at the floor more speed passes (the
+    # fourth power keeps the slack to the last centimetre or so). Toes get none: a toe that
+    # moves is pushing off.
     near = np.clip(1.0 - h / (HEIGHT_TOLERANCE * body_height), 0.0, 1.0)
-    down = (near > 0) & (v < SPEED_TOLERANCE * body_height * (1.0 + LANDING_SLIDE * near))
+    slack = 1.0 + LANDING_SLIDE * near ** 4 * np.array([1.0, 0.0, 1.0, 0.0])
+    down = (near > 0) & (v < SPEED_TOLERANCE * body_height * slack)
     contacts = np.empty((positions.shape[0], 2), bool)
     for side in (0, 1):
         contacts[:, side] = clean(down[:, 2 * side] | down[:, 2 * side + 1], frame_time)
+    bridge_short_flights(contacts, frame_time)
     height = np.minimum(h[:, 0::2], h[:, 1::2])
     speed = np.minimum(v[:, 0::2], v[:, 1::2])
     return contacts, height, speed

@@ -13,18 +13,15 @@ STATIONARY_TURN = 0.25      # rad/s under which a clip is not turning on the spo
 
 
 def gaussian_smooth(x, sigma_frames):
-    """Smooth along axis 0 with a normalised Gaussian, edges held (no decay to zero)."""
+    """Smooth a 1-D signal with a normalised Gaussian. The ends are padded by point reflection
+    (2 x[0] - x[k]), so a steady trend (a constant turn) passes unchanged up to the last frame."""
     if sigma_frames <= 0.5 or x.shape[0] < 3:
         return x.copy()
-    r = int(3 * sigma_frames)
+    r = min(int(3 * sigma_frames), x.shape[0] - 1)
     k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma_frames) ** 2)
     k /= k.sum()
-    pad = np.concatenate([np.repeat(x[:1], r, 0), x, np.repeat(x[-1:], r, 0)], axis=0)
-    flat = pad.reshape(pad.shape[0], -1)
-    out = np.empty((x.shape[0], flat.shape[1]))
-    for c in range(flat.shape[1]):
-        out[:, c] = np.convolve(flat[:, c], k, mode="valid")
-    return out.reshape(x.shape)
+    pad = np.concatenate([2 * x[0] - x[r:0:-1], x, 2 * x[-1] - x[-2:-r - 2:-1]])
+    return np.convolve(pad, k, mode="valid")
 
 
 def facing_yaw(positions, pairs, frame_time):
@@ -34,9 +31,9 @@ def facing_yaw(positions, pairs, frame_time):
         d = positions[:, left] - positions[:, right]
         d[:, 1] = 0.0
         span += d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    span = gaussian_smooth(span, FACING_SMOOTH_S / frame_time)
     # forward = left x up = (-left.z, 0, left.x) for up = +Y
-    return np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
+    raw = np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
+    return gaussian_smooth(raw, FACING_SMOOTH_S / frame_time)
 
 
 def ground_trajectory(positions, hips):
@@ -46,9 +43,11 @@ def ground_trajectory(positions, hips):
     return traj
 
 
-def travel(traj, yaw, frame_time):
+def travel(traj, yaw, frame_time, turn_span=None):
     """Speed (m/s over the clip's path), turn rate (rad/s) and direction of travel relative
-    to facing (0 forward, +pi/2 to the left, +-pi backward), weighted by distance."""
+    to facing (0 forward, +pi/2 to the left, +-pi backward), weighted by distance.
+    The turn is measured over `turn_span` (first, last frame), e.g. whole strides, where the
+    pelvis's swing is at the same phase at both ends; over the clip without one."""
     F = traj.shape[0]
     duration = (F - 1) * frame_time
     if F < 2:
@@ -59,19 +58,26 @@ def travel(traj, yaw, frame_time):
     fwd = step[:, 0] * np.sin(mid) + step[:, 2] * np.cos(mid)
     left = step[:, 0] * np.cos(mid) - step[:, 2] * np.sin(mid)
     direction = float(np.arctan2(left.sum(), fwd.sum())) if path > 0 else 0.0
-    return path / duration, float(yaw[-1] - yaw[0]) / duration, direction
+    a, b = turn_span if turn_span and turn_span[1] > turn_span[0] else (0, F - 1)
+    return path / duration, float(yaw[b] - yaw[a]) / ((b - a) * frame_time), direction
+
+
+def path_length(traj, a, b):
+    """Ground distance along traj from frame a to b; past the last frame a loop wraps."""
+    P = traj.shape[0] - 1
+    if b > P:
+        return path_length(traj, a, P) + path_length(traj, 0, b - P)
+    return float(np.linalg.norm(np.diff(traj[a:b + 1, [0, 2]], axis=0), axis=1).sum())
 
 
 def gait_rhythm(key_times, traj, frame_time):
-    """Cadence (steps per minute: two per stride) and stride length (m) from full strides."""
+    """Cadence (steps per second: two per stride) and stride length (m) from full strides."""
     if len(key_times) == 0:
         return 0.0, 0.0
     period = float(np.median(key_times[:, 4] - key_times[:, 0]))
-    lengths = []
-    for t0, t4 in key_times[:, [0, 4]]:
-        a, b = int(round(t0 / frame_time)), int(round(t4 / frame_time))
-        lengths.append(np.linalg.norm(np.diff(traj[a:b + 1, [0, 2]], axis=0), axis=1).sum())
-    return 120.0 / period, float(np.median(lengths))
+    frames = np.round(key_times[:, [0, 4]] / frame_time).astype(int)
+    lengths = [path_length(traj, a, b) for a, b in frames]
+    return 2.0 / period, float(np.median(lengths))
 
 
 def is_locomotion(num_strides, speed, turn_rate, body_height):

@@ -13,19 +13,38 @@ from .contacts import runs
 SEAM_VELOCITY_HORIZON_S = 0.1   # a velocity mismatch counts as the drift it makes in this time
 WALK_ORDER = (0, 1, 2, 3, 4)    # R lift, R down, L lift, L down, R lift
 RUN_ORDER = (0, 3, 2, 1, 4)     # R lift, L down, L lift, R down, R lift
+LOOP_TOLERANCE = 0.01           # seam error under this share of body height: a loop
 
 
-def events(contacts):
+def events(contacts, loop=False):
     """Per side, (downs, lifts) frame indices: a down starts a contact, a lift ends one.
-    Contacts cut by the clip's first or last frame are not events (their true time is unseen)."""
+    Contacts cut by the clip's first or last frame are not events (their true time is unseen),
+    unless the clip loops (frame F-1 is frame 0 again, period P = F-1): then edges are found
+    cyclically in [0, P) and repeated one period later, so a stride may run past the seam."""
     F = contacts.shape[0]
     out = []
     for i in (0, 1):
-        r = runs(contacts[:, i])
-        downs = r[:, 0][r[:, 0] > 0]
-        lifts = r[:, 1][r[:, 1] < F]
+        if loop:
+            c = contacts[:F - 1, i]
+            prev = np.roll(c, 1)
+            downs, lifts = np.flatnonzero(c & ~prev), np.flatnonzero(~c & prev)
+            downs = np.concatenate([downs, downs + F - 1])
+            lifts = np.concatenate([lifts, lifts + F - 1])
+        else:
+            r = runs(contacts[:, i])
+            downs = r[:, 0][r[:, 0] > 0]
+            lifts = r[:, 1][r[:, 1] < F]
         out.append((downs, lifts))
     return out
+
+
+def is_loop(positions, traj, yaw, frame_time, body_height):
+    """Whether the last frame repeats the first (up to where it stands and faces)."""
+    F = positions.shape[0]
+    if F < 3:
+        return False
+    e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time)[0]
+    return bool(e < LOOP_TOLERANCE * body_height)
 
 
 def _first_in(frames, a, b):
@@ -33,11 +52,15 @@ def _first_in(frames, a, b):
     return int(inside[0]) if len(inside) else -1
 
 
-def strides(contacts, frame_time):
-    """(S, 5) key times in seconds of every full stride (all five events present)."""
-    (l_down, l_lift), (r_down, r_lift) = events(contacts)
+def strides(contacts, frame_time, loop=False):
+    """(S, 5) key times in seconds of every full stride (all five events present). In a loop,
+    one stride per R lift in [0, P): times past the clip's duration D mean t - D."""
+    (l_down, l_lift), (r_down, r_lift) = events(contacts, loop)
+    P = contacts.shape[0] - 1
     rows = []
     for a, b in zip(r_lift[:-1], r_lift[1:]):
+        if loop and a >= P:
+            break
         row = (a, _first_in(r_down, a, b), _first_in(l_lift, a, b), _first_in(l_down, a, b), b)
         if min(row) >= 0:
             rows.append(row)
@@ -75,13 +98,16 @@ def seam_errors(positions, traj, yaw, begin, end, frame_time):
             + SEAM_VELOCITY_HORIZON_S * np.linalg.norm(dv, axis=-1).mean(axis=1))
 
 
-def best_cycle(key_times, positions, traj, yaw, frame_time):
+def best_cycle(key_times, positions, traj, yaw, frame_time, loop=False):
     """(begin_s, end_s, seam_error_m) of the stride that loops best; the whole clip when
-    there is no full stride."""
+    there is no full stride. A loop's strides all cross its own seam (frame F-1 = frame 0), so
+    their error is the clip's: its first stride is taken."""
     F = positions.shape[0]
-    if len(key_times) == 0:
+    if len(key_times) == 0 or loop:
         e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time)[0]
-        return 0.0, (F - 1) * frame_time, float(e)
+        if len(key_times) == 0:
+            return 0.0, (F - 1) * frame_time, float(e)
+        return float(key_times[0, 0]), float(key_times[0, 4]), float(e)
     a = np.round(key_times[:, 0] / frame_time).astype(int)
     b = np.round(key_times[:, 4] / frame_time).astype(int)
     err = seam_errors(positions, traj, yaw, a, b, frame_time)

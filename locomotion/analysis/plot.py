@@ -57,7 +57,7 @@ def plot(clip, ann, out_path, title=None):
     axes[0].legend(loc="upper right")
     b, e, err = ann.cycle
     fig.suptitle(title or f"{clip.name}: speed {ann.speed:.2f} m/s, turn {ann.turn_rate:+.2f} "
-                 f"rad/s, cadence {ann.cadence:.0f} steps/min, cycle {b:.2f}-{e:.2f} s "
+                 f"rad/s, cadence {ann.cadence:.2f} steps/s, cycle {b:.2f}-{e:.2f} s "
                  f"(seam {err * 100:.1f} cm)")
     fig.tight_layout()
     with atomic_path(out_path, suffix=".png") as tmp:

@@ -13,9 +13,9 @@ ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_
          "strafe_right")
 MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "strafe_left": "strafe_right", "strafe_right": "strafe_left"}
-TURN_RATE = 0.1        # rad/s (~6 deg/s): straight walks in mocap stay under 0.03
+TURN_RATE = 0.12       # rad/s (~7 deg/s): straight mocap walks and runs stay under 0.06
 RUN_FLIGHT = 0.05      # share of frames with both feet up
-RUN_CADENCE = 135.0    # steps per minute: faster than people walk
+RUN_CADENCE = 2.25     # steps per second (135 a minute): quicker than people walk
 SIDEWAYS = np.pi / 4   # travel more than 45 deg off facing is not forward
 
 

@@ -42,7 +42,7 @@ def _text(result, side_used):
              f"feet: left {' / '.join(r['feet']['left'])}, right {' / '.join(r['feet']['right'])}; "
              f"ground {r['ground']:.3f} m",
              f"role {r['role']}: speed {r['speed']:.2f} m/s, turn {r['turn_rate']:+.2f} rad/s, "
-             f"direction {r['direction']:+.2f} rad, cadence {r['cadence']:.0f} steps/min, "
+             f"direction {r['direction']:+.2f} rad, cadence {r['cadence']:.2f} steps/s, "
              f"stride {r['stride_length']:.2f} m, flight {r['flight']:.0%}"]
     for side in ("left", "right"):
         lines.append(f"{side} contacts (frames): "

@@ -42,7 +42,7 @@ def run(args):
         name = c["name"] + (f"  (mirror of {c['mirrored_from']})" if c["mirrored_from"] else "")
         star = "*" if lib.roles.get(c["role"]) == c["name"] else " "
         print(f"{name:44s} {(c['role'] or '-') + star:12s} {c['speed']:6.2f} "
-              f"{c['turn_rate']:+6.2f} {c['direction']:+6.2f} {c['cadence']:5.0f} "
+              f"{c['turn_rate']:+6.2f} {c['direction']:+6.2f} {c['cadence']:5.2f} "
               f"{c['stride_length']:6.2f} {c['flight']:6.0%}")
     print("roles (* above): " + ", ".join(f"{r} = {n}" for r, n in lib.roles.items()))
     return 0
