@@ -1,6 +1,7 @@
-"""Shared, frozen data (Skeleton, Clip) and per-character postures (Pose)."""
+"""Shared, frozen data (Skeleton, Clip, Keyframes) and per-character postures (Pose)."""
 from .skeleton import Skeleton
 from .clip import Clip
 from .pose import Pose, blend
+from .keyframes import Keyframes
 
-__all__ = ["Skeleton", "Clip", "Pose", "blend"]
+__all__ = ["Skeleton", "Clip", "Pose", "blend", "Keyframes"]
