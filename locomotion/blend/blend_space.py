@@ -16,7 +16,7 @@ weights lie in [0, 1] and sum to 1. At a sample no clamping happens: its weights
 
 A `BlendSpace` maps a *target* (e.g. a desired speed) to weights. Blending does not produce the
 feature average (a blend of timings: speed = blended stride / blended duration), so the space
-corrects its query by a few fixed-point steps until the predicted result hits the target.
+solves for the query whose predicted result hits the target (a few damped Newton steps).
 """
 import math
 
@@ -125,7 +125,7 @@ class BlendSpace:
     features are what each cycle alone produces, so weight 1 reproduces a clip exactly."""
 
     def __init__(self, names, durations, displacements, turns, synced, axes=("speed",),
-                 iterations=12):
+                 iterations=20):
         self.axes = tuple(axes)
         self.columns = feature_columns(self.axes)
         self.cycles = (np.asarray(durations, float), np.asarray(displacements, float).reshape(-1, 2),
@@ -155,15 +155,44 @@ class BlendSpace:
         t = np.asarray(target, dtype=np.float64)
         single = t.ndim < 2
         t = t.reshape(-1, len(self.low))
-        x = np.clip(t, self.low, self.high)
-        for _ in range(self.iterations):
-            # fixed point x <- x + (target - produced): the blend's response to its query is
-            # monotone with slope near 1 between samples, so a few steps converge. A row stops
-            # once it converged, so each target's weights do not depend on the others in a batch.
-            err = t - self.produced(self.rbf(x))
-            moving = np.abs(err / self.rbf.scale).max(1) >= 1e-6
-            if not moving.any():
-                break
-            x[moving] = np.clip(x[moving] + err[moving], self.low, self.high)
+        x = self._solve(t)
         w = self.rbf(x)
         return w[0] if single else w
+
+    def _error(self, x, t):
+        return (t - self.produced(self.rbf(x))) / self.rbf.scale
+
+    def _solve(self, t):
+        """Queries x with produced(rbf(x)) = t: damped Newton on a finite-difference Jacobian,
+        each row on its own (so a target's weights do not depend on the rest of the batch).
+        The response is smooth and monotone-ish but far from the identity (a blend of timings,
+        and RBF weights that bend near clustered samples), so a plain fixed point would stall."""
+        N, k = t.shape
+        x = np.clip(t, self.low, self.high)
+        err = self._error(x, t)
+        h = 1e-6 * self.rbf.scale
+        for _ in range(self.iterations):
+            moving = np.abs(err).max(1) >= 1e-7
+            if not moving.any():
+                break
+            jac = np.empty((N, k, k))
+            for j in range(k):  # step inwards so the probe stays inside the box
+                hj = np.where(x[:, j] + h[j] <= self.high[j], h[j], -h[j])
+                xp = x.copy()
+                xp[:, j] += hj
+                jac[:, :, j] = (err - self._error(xp, t)) / (hj / self.rbf.scale[j])[:, None]
+            # Levenberg-Marquardt: a clamped weight makes some directions flat (singular J)
+            jtj = np.einsum("nki,nkj->nij", jac, jac) + 1e-6 * np.eye(k)
+            dx = np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, err)[..., None])[..., 0]
+            dx *= np.minimum(1.0, 0.5 / np.maximum(np.abs(dx).max(1), 1e-300))[:, None]
+            dx *= self.rbf.scale  # dx was in normalised units
+            step = np.zeros(N, dtype=bool)
+            for alpha in (1.0, 0.5, 0.25, 0.125, 0.0625):  # backtrack until the error drops
+                trial = np.clip(x + alpha * dx, self.low, self.high)
+                e = self._error(trial, t)
+                better = moving & ~step & ((e * e).sum(1) < (err * err).sum(1))
+                x[better], err[better] = trial[better], e[better]
+                step |= better
+            if not step.any():
+                break
+        return x
