@@ -32,7 +32,9 @@ def _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
 
 @njit(cache=True, fastmath=FMA)
 def fk_into(out_rot, out_pos, rot_ls, pos_ls, parents):
-    """Batch FK over (N, J, 4) rotations and (N, J, 3) translations -> world (N, J, 4/3)."""
+    """Batch FK over (N, J, 4) rotations and (N, J, 3) translations -> world (N, J, 4/3).
+    float64 is the layout everywhere; float32 arrays get their own compiled specialisation
+    (`python -m locomotion.bench fk` prints both throughputs)."""
     for n in range(rot_ls.shape[0]):
         for j in range(rot_ls.shape[1]):
             _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
