@@ -105,6 +105,8 @@ def analyse(clip, overrides=None):
     span = (int(round(keys[0, 0] / dt)), int(round(keys[-1, 4] / dt))) \
         if len(keys) and not loop else None   # a loop's ends are at the same phase already
     speed, turn, direction = FT.travel(traj, yaw, dt, span)
+    if speed < FT.STATIONARY_SPEED * height:
+        direction = 0.0   # swaying on the spot has no direction of travel
     speed, turn = float(o.get("speed", speed)), float(o.get("turn_rate", turn))
     cadence, stride = FT.gait_rhythm(keys, traj, dt)
     ann = Annotation(

@@ -13,7 +13,7 @@ from .contacts import runs
 SEAM_VELOCITY_HORIZON_S = 0.1   # a velocity mismatch counts as the drift it makes in this time
 WALK_ORDER = (0, 1, 2, 3, 4)    # R lift, R down, L lift, L down, R lift
 RUN_ORDER = (0, 3, 2, 1, 4)     # R lift, L down, L lift, R down, R lift
-LOOP_TOLERANCE = 0.01           # seam error under this share of body height: a loop
+LOOP_TOLERANCE = 0.002          # pose mismatch under this share of body height: a loop
 
 
 def events(contacts, loop=False):
@@ -39,11 +39,13 @@ def events(contacts, loop=False):
 
 
 def is_loop(positions, traj, yaw, frame_time, body_height):
-    """Whether the last frame repeats the first (up to where it stands and faces)."""
+    """Whether the last frame repeats the first (up to where it stands and faces). Pose only:
+    velocities at the two ends can only be differenced from opposite sides, which differ by
+    the motion's acceleration even in a perfect loop."""
     F = positions.shape[0]
     if F < 3:
         return False
-    e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time)[0]
+    e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time, velocity=False)[0]
     return bool(e < LOOP_TOLERANCE * body_height)
 
 
@@ -87,24 +89,26 @@ def _local_velocity(positions, yaw, frames, frame_time):
     return np.stack([v[..., 0] * c - v[..., 2] * s, v[..., 1], v[..., 0] * s + v[..., 2] * c], -1)
 
 
-def seam_errors(positions, traj, yaw, begin, end, frame_time):
+def seam_errors(positions, traj, yaw, begin, end, frame_time, velocity=True):
     """(K,) metres: mean joint distance between the poses at frames begin and end (facing
     frame, relative to the trajectory) plus the velocity mismatch times a fixed horizon."""
     begin, end = np.asarray(begin, int), np.asarray(end, int)
     dp = _local(positions, traj, yaw, end) - _local(positions, traj, yaw, begin)
-    dv = (_local_velocity(positions, yaw, end, frame_time)
-          - _local_velocity(positions, yaw, begin, frame_time))
-    return (np.linalg.norm(dp, axis=-1).mean(axis=1)
-            + SEAM_VELOCITY_HORIZON_S * np.linalg.norm(dv, axis=-1).mean(axis=1))
+    err = np.linalg.norm(dp, axis=-1).mean(axis=1)
+    if velocity:
+        dv = (_local_velocity(positions, yaw, end, frame_time)
+              - _local_velocity(positions, yaw, begin, frame_time))
+        err += SEAM_VELOCITY_HORIZON_S * np.linalg.norm(dv, axis=-1).mean(axis=1)
+    return err
 
 
 def best_cycle(key_times, positions, traj, yaw, frame_time, loop=False):
     """(begin_s, end_s, seam_error_m) of the stride that loops best; the whole clip when
     there is no full stride. A loop's strides all cross its own seam (frame F-1 = frame 0), so
-    their error is the clip's: its first stride is taken."""
+    their error is the clip's (pose only, see is_loop): its first stride is taken."""
     F = positions.shape[0]
     if len(key_times) == 0 or loop:
-        e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time)[0]
+        e = seam_errors(positions, traj, yaw, [0], [F - 1], frame_time, velocity=not loop)[0]
         if len(key_times) == 0:
             return 0.0, (F - 1) * frame_time, float(e)
         return float(key_times[0, 0]), float(key_times[0, 4]), float(e)

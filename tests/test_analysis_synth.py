@@ -1,0 +1,90 @@
+"""The analysis recovers what the built-in clips were generated with (locomotion.synth.specs):
+speed and cadence within 5%, contacts and key times within 2 frames; builtin() gives every
+clip its role."""
+import numpy as np
+import pytest
+
+from conftest import ASSETS
+from locomotion import synth
+from locomotion.analysis import annotate
+from locomotion.analysis.contacts import from_ranges
+from locomotion.io import bvh
+from locomotion.library import ClipLibrary
+
+SPECS = synth.specs()
+ROLE_OF = {"idle": "idle", "walk": "walk", "run": "run", "walk_turn_left": "turn_left",
+           "walk_turn_right": "turn_right", "walk_back": "walk_back",
+           "strafe_left": "strafe_left", "strafe_right": "strafe_right"}
+pytestmark = pytest.mark.skipif(not all((ASSETS / f"{n}.bvh").exists() for n in SPECS),
+                                reason="assets/*.bvh not generated")
+
+
+@pytest.fixture(scope="module", params=sorted(SPECS))
+def clip(request):
+    name = request.param
+    c = bvh.load(ASSETS / f"{name}.bvh")
+    return name, c, annotate(c), SPECS[name]
+
+
+def _boundaries(ranges, period):
+    return np.array(sorted({x % period for r in ranges for x in r}))
+
+
+def _cyclic_distance(frames, marks, period):
+    d = np.abs(frames[:, None] - marks[None, :]) % period
+    return np.minimum(d, period - d).min(axis=1)
+
+
+def test_speed_direction_turn(clip):
+    name, c, ann, spec = clip
+    if spec["locomotion"]:
+        assert ann.speed == pytest.approx(spec["speed"], rel=0.05), name
+        d = np.angle(np.exp(1j * (ann.direction - spec["direction"])))
+        assert abs(d) < 0.1, (name, ann.direction)
+    else:
+        assert ann.speed < 0.05 and not ann.locomotion
+    assert ann.turn_rate == pytest.approx(spec["turn_rate"], abs=0.05 * max(abs(spec["turn_rate"]), 0.2))
+
+
+def test_cadence_and_stride(clip):
+    name, c, ann, spec = clip
+    if not spec["locomotion"]:
+        assert ann.cadence == 0.0 and len(ann.key_times) == 0
+        return
+    assert ann.cadence == pytest.approx(spec["cadence"], rel=0.05), name
+    assert ann.stride_length == pytest.approx(spec["stride_length"], rel=0.05), name
+
+
+def test_contacts_within_two_frames(clip):
+    """Every frame labelled differently from the generator lies within 2 frames of one of the
+    generator's contact boundaries (cyclically: the clips loop)."""
+    name, c, ann, spec = clip
+    want = from_ranges(spec["contacts"], c.num_frames)
+    P = c.num_frames - 1
+    for i, side in enumerate(("left", "right")):
+        wrong = np.flatnonzero(want[:, i] != ann.contacts[:, i])
+        if len(wrong) == 0:
+            continue
+        marks = _boundaries(spec["contacts"][side], P)
+        assert len(marks), (name, side, wrong)
+        assert _cyclic_distance(wrong, marks, P).max() <= 2, (name, side, wrong)
+
+
+def test_key_times_within_two_frames(clip):
+    name, c, ann, spec = clip
+    if not spec["key_times"]:
+        return
+    P = c.num_frames - 1
+    assert len(ann.key_times) == 1, name                     # one stride per loop
+    got = ann.key_times[0] / c.frame_time
+    want = np.asarray(spec["key_times"]) / c.frame_time
+    d = np.abs(got - want) % P
+    assert np.minimum(d, P - d).max() <= 2, (name, got, want)
+
+
+def test_builtin_assigns_every_role():
+    lib = ClipLibrary.builtin()
+    for name, role in ROLE_OF.items():
+        assert lib.clips[name].role == role, (name, lib.clips[name].role)
+        assert lib.roles[role] == name
+    assert all(c.mirrored_from is None for c in lib)
