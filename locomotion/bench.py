@@ -137,6 +137,20 @@ def fk(quick):
     return obj, lines
 
 
+# ---------------------------------------------------------------- render
+@benchmark("render", "renderer: ms per frame at 1280x720 for 1 and 100 characters (offscreen)")
+def render(quick):
+    from .render.bench import run
+    return run(quick)
+
+
+# ---------------------------------------------------------------- ik
+@benchmark("ik", "IK: two legs per character per frame, batch N=1000, CCD sweeps (mocap walk)")
+def ik(quick):
+    from .ik.bench import run
+    return run(quick)
+
+
 # ---------------------------------------------------------------- entry point
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m locomotion.bench", description=__doc__.splitlines()[0])

@@ -150,7 +150,8 @@ class CCDChain:
 
     @property
     def joints(self):
-        """Joints the solver may rotate (plus the absorb joint, which it re-poses)."""
+        """Joints whose local rotation the solver may change, base end first (the absorb joint,
+        re-posed as a whole when the path climbs, is not listed)."""
         return [int(j) for j, p in zip(self.path, self.pivot) if p]
 
     def solve(self, rot_ls, pos_ls, target, tol=1e-3, max_iter=20, out_rot_ws=None, out_pos_ws=None):
