@@ -165,8 +165,13 @@ def test_timing_and_stride_are_in_human_ranges():
     assert SPECS["strafe_right"]["direction"] == pytest.approx(-math.pi / 2)
     for name in GAITS:
         s = SPECS[name]
-        assert s["key_times"] == [] or s["key_times"] == sorted(s["key_times"])
-        assert s["contacts"]["right"][0][0] > 0 and s["events"]["right_lift"] == 0.0
+        k = s["key_times"]
+        # R lift, R down, L lift, L down, next R lift: in time order for walks; a run
+        # (flight) has L down < L lift < R down
+        order = [0, 3, 2, 1, 4] if s["flight"] else [0, 1, 2, 3, 4]
+        assert [k[i] for i in order] == sorted(k) and len(set(k)) == 5
+        # cycles begin at a right-foot lift-off: frame 0 is the last frame the right foot is down
+        assert s["contacts"]["right"][0] == [0, 1] and s["events"]["right_lift"] == 0.0
 
 
 @pytest.mark.parametrize("name", synth.NAMES)

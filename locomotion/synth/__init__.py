@@ -15,19 +15,19 @@ from .skeleton import build_skeleton
 
 _TURN = math.radians(45.0)
 
-WALK = GaitSpec("walk", speed=1.4, cycle_frames=64, swing_frames=27, plant_shift=-0.10,
-                toeoff_pitch=-60.0, bob=0.015)
+WALK = GaitSpec("walk", speed=1.4, cycle_frames=64, swing_frames=27, plant_shift=-0.06,
+                toeoff_pitch=-60.0)
 STRAFE = GaitSpec("strafe_left", speed=1.0, direction=math.pi / 2, cycle_frames=40,
                   swing_frames=16, lead=0.13, strike_pitch=0.0, toeoff_pitch=0.0, lift=0.05,
-                  sway=0.0, bob=0.015, pelvis_yaw=0.0, pelvis_list=3.0, arm_swing=6.0,
+                  sway=0.0, pelvis_yaw=0.0, pelvis_list=3.0, arm_swing=6.0,
                   arm_abduct=12.0)
 
 CATALOGUE = {
     "idle": IDLE,
     "walk": WALK,
-    "run": GaitSpec("run", speed=3.5, cycle_frames=42, swing_frames=27, run=True,
+    "run": GaitSpec("run", speed=3.5, cycle_frames=42, swing_frames=28,
                     strike_pitch=8.0, toeoff_pitch=-50.0, heel_rocker=0.2, heel_off=0.45,
-                    lift=0.12, reach=0.985, bob=0.035, sway=0.012, pelvis_yaw=8.0,
+                    lift=0.25, swing_late=0.5, plant_shift=-0.12, bounce=0.03, sway=0.012, pelvis_yaw=8.0,
                     pelvis_list=3.0, pelvis_tilt=8.0, lean=10.0, arm_swing=35.0,
                     arm_forward=12.0, arm_abduct=12.0, elbow=85.0, elbow_swing=15.0,
                     step_width=0.07),
@@ -36,7 +36,7 @@ CATALOGUE = {
     "walk_back": GaitSpec("walk_back", speed=1.0, direction=math.pi, cycle_frames=60,
                           swing_frames=23, strike_pitch=-8.0, toeoff_pitch=20.0,
                           heel_rocker=0.15, heel_off=0.7, lift=0.05, lean=0.0, pelvis_tilt=2.0,
-                          arm_swing=12.0, bob=0.015),
+                          arm_swing=12.0),
     "strafe_left": STRAFE,
     "strafe_right": replace(STRAFE, name="strafe_right", direction=-math.pi / 2),
 }
@@ -65,9 +65,9 @@ def _ranges(frames, n_frames):
 
 
 def _contact_frames(n, swing, lift):
-    """Frames 0..n (the seam frame too) whose foot is on the ground: stance runs from strike
-    (lift + swing) up to, not including, the next lift."""
-    return [f for f in range(n + 1) if (f - lift) % n >= swing]
+    """Frames 0..n (the seam frame too) whose foot is on the ground: from strike
+    (lift + swing) through the next lift-off instant, when the ball still touches."""
+    return [f for f in range(n + 1) if (f - lift) % n >= swing or (f - lift) % n == 0]
 
 
 def _events(n, swing, dt):
@@ -77,12 +77,12 @@ def _events(n, swing, dt):
 
 
 def _key_times(n, swing, dt):
-    """The five key times (R lift, R down, L lift, L down, next R lift) in seconds, when they
-    come in that order within one cycle (walks); [] for a run, whose strikes follow the
-    other foot's lift-off (R lift, L down, L lift, R down, R lift)."""
+    """The five key times in seconds, columns R lift, R down, L lift, L down, next R lift:
+    each the first such event after the cycle's R lift. A walk's row increases; a run's
+    (flight, so each strike follows the other foot's lift) goes R lift, L down, L lift,
+    R down, R lift in time, so its middle columns decrease."""
     ev = _events(n, swing, dt)
-    times = [ev["right_lift"], ev["right_down"], ev["left_lift"], ev["left_down"], n * dt]
-    return times if all(a < b for a, b in zip(times, times[1:])) else []
+    return [ev["right_lift"], ev["right_down"], ev["left_lift"], ev["left_down"], n * dt]
 
 
 def specs():

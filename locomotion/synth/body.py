@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import quat
 from ..model.clip import Clip
+from .gait import bounce_curve
 from .rot import frame_from_axes, rx, ry, rz
 from .skeleton import J, SHIN, THIGH, build_skeleton
 
@@ -49,28 +50,65 @@ def _hips(pos, rot, skel):
     return {side: pos + rot @ skel.offsets[J[f"{name}UpLeg"]] for side, name in SIDES}
 
 
-def solve_height(program, times, skel):
-    """Standing height of the Hips such that the most extended leg over the cycle reaches
-    `spec.reach` of its length: knees nearly straight at full stride, bent elsewhere."""
-    gaps = []
+def _support_height(hip0, ankle, flex):
+    """Height to add to a hip at hip0 so its leg reaches `ankle` with the knee bent `flex` rad."""
+    d = (THIGH + SHIN) * np.cos(0.5 * flex)   # equal bones: hip-ankle span at that bend
+    rel = ankle - hip0
+    flat = np.hypot(rel[0], rel[2])
+    return rel[1] + np.sqrt(max(d * d - flat * flat, 0.0))
+
+
+def solve_heights(program, times, skel):
+    """Per-frame standing height of the Hips, from the legs: each stance leg asks for the
+    height at which its knee bends as `spec.stance_knee` says at that point of its stance; the
+    lowest ask wins, the curve is smoothed to its first harmonics over the loop and pulled
+    under the limit where any leg would stretch past `spec.reach`. A run (`spec.bounce`)
+    instead bounces, low at mid-stance, as high as that limit allows."""
+    sp = program.spec
+    knee_u, knee_deg = np.array(sp.stance_knee).T
+    asks, hips0, ankles = [], [], []
     for t in times:
         pos, rot = _root(program, t, 0.0)
         hips = _hips(pos, rot, skel)
+        ask = np.inf
         for side, foot in program.feet.items():
             ankle = foot.pose(t)[0]
-            gaps.append((hips[side] - ankle))
-    gaps = np.array(gaps)
-    target = program.spec.reach * (THIGH + SHIN)
-    lo, hi = 0.0, 2.0
-    for _ in range(60):  # bisection: reach grows monotonically with height above the ankles
-        mid = 0.5 * (lo + hi)
-        g = gaps.copy()
-        g[:, 1] += mid
-        if np.linalg.norm(g, axis=1).max() > target:
-            hi = mid
-        else:
-            lo = mid
-    return lo
+            hips0.append(hips[side])
+            ankles.append(ankle)
+            u = foot.stance_phase(t)
+            if u is not None:
+                ask = min(ask, _support_height(hips[side], ankle, np.radians(np.interp(u, knee_u, knee_deg))))
+        asks.append(ask)
+    asks = _bridge(np.array(asks))
+    gaps = np.array(ankles) - np.array(hips0)
+    span = np.hypot(gaps[:, 0], gaps[:, 2])
+    reach = sp.reach * (THIGH + SHIN)
+    limit = gaps[:, 1] + np.sqrt(np.maximum(reach ** 2 - span ** 2, 0.0))
+    limit = limit.reshape(-1, 2).min(axis=1)     # no leg, standing or swinging, over-stretched
+    if sp.bounce > 0:
+        bounce = bounce_curve(sp, times)
+        return bounce + (limit - bounce).min()
+    height = _smooth_loop(np.minimum(asks, limit), sp.height_harmonics)
+    for _ in range(20):  # pull the smooth curve under the limit where it pokes over it
+        height = _smooth_loop(np.minimum(height, limit), sp.height_harmonics)
+    return height - max((height - limit).max(), 0.0)
+
+
+def _bridge(values):
+    """Fill non-finite entries of a loop by interpolating across them (periodically)."""
+    n = len(values)
+    ok = np.isfinite(values)
+    if ok.all():
+        return values
+    idx = np.arange(n)
+    return np.interp(idx, idx[ok], values[ok], period=n)
+
+
+def _smooth_loop(values, harmonics):
+    """Keep the mean and the first `harmonics` Fourier harmonics of a periodic signal."""
+    spectrum = np.fft.rfft(values)
+    spectrum[harmonics + 1:] = 0.0
+    return np.fft.irfft(spectrum, len(values))
 
 
 def _trunk(program, t, root_rot, local):
@@ -131,11 +169,11 @@ def assemble(program, name):
     sp = program.spec
     n = sp.cycle_frames
     times = np.arange(n) * sp.frame_time
-    height = solve_height(program, times, skel)
+    heights = solve_heights(program, times, skel)
     rots = np.zeros((n + 1, skel.num_joints, 3, 3))
     trans = np.repeat(skel.offsets[None], n + 1, axis=0)
     for f, t in enumerate(times):
-        pos, rot = _root(program, t, height)
+        pos, rot = _root(program, t, heights[f])
         local = np.repeat(np.eye(3)[None], skel.num_joints, axis=0)
         local[0] = rot
         _legs(program, t, pos, rot, local, skel)
@@ -149,4 +187,4 @@ def assemble(program, name):
     rots[n, 0] = advance @ rots[0, 0]
     trans[n, 0] = c1 + advance @ trans[0, 0]
     q = quat.normalize(quat.from_matrix(rots))
-    return Clip(skel, q, trans, sp.frame_time, name, "m", "Y"), height
+    return Clip(skel, q, trans, sp.frame_time, name, "m", "Y"), heights

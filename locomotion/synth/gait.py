@@ -39,9 +39,13 @@ class GaitSpec:
     heel_rocker: float = 0.15     # fraction of stance rolling about the heel
     heel_off: float = 0.55        # fraction of stance when the heel (or toe) starts to rise
     lift: float = 0.06            # swing clearance of the foot's pivot
-    reach: float = 0.995          # the most extended leg reaches this fraction of its length
-    bob: float = 0.02             # pelvis vertical half-amplitude (twice per cycle)
-    run: bool = False             # bob lowest at mid-stance (run) instead of at double support
+    swing_late: float = 0.0       # 0..1: the swing foot moves later (lands closer under the body)
+    # stance knee flexion (deg) at fractions of stance: the pelvis height follows from it
+    stance_knee: tuple = ((0.0, 8.0), (0.15, 16.0), (0.45, 8.0), (0.8, 10.0), (1.0, 35.0))
+    reach: float = 0.998          # no leg ever reaches further than this fraction of its length
+    height_harmonics: int = 6     # smoothness of the pelvis height over the loop
+    bounce: float = 0.0           # > 0 (runs): pelvis height is a bounce of this half-amplitude,
+                                  # lowest at mid-stance, as high as the legs allow
     sway: float = 0.025           # pelvis sideways half-amplitude, towards the stance foot
     pelvis_yaw: float = 5.0       # pelvis turns forward with the swinging leg
     pelvis_list: float = 4.0      # swing-side hip drops
@@ -139,6 +143,13 @@ class Foot:
         local = np.array([side_x, ANKLE_HEIGHT, 0.0]) + along * travel
         return c + ry(float(yaw)) @ local, float(yaw) + self.side * np.radians(sp.toe_out)
 
+    def stance_phase(self, t):
+        """Fraction of the current stance elapsed at time t, or None while swinging."""
+        tau = (t - self.lift0) % self.spec.period
+        if tau < self.swing - 1e-9:
+            return None
+        return (tau - self.swing) / self.stance
+
     def stance_pitch(self, u):
         """Foot pitch (rad, + = toe up) u seconds after strike."""
         if u < self.d_on:
@@ -169,7 +180,8 @@ class Foot:
         (a0, yaw0), (a1, yaw1) = self.plant(k - 1), self.plant(k)
         p0, p1 = _pivot(self.off), _pivot(self.on)
         w0, w1 = a0 + ry(yaw0) @ p0, a1 + ry(yaw1) @ p1
-        g = smoothstep(s)
+        late = self.spec.swing_late   # 4s^3 - 3s^4: still at both ends, fastest at s = 2/3
+        g = (1.0 - late) * smoothstep(s) + late * s ** 3 * (4.0 - 3.0 * s)
         pivot_local = p0 + (p1 - p0) * g
         pivot = w0 + (w1 - w0) * g
         pivot[1] = w0[1] + (w1[1] - w0[1]) * g + self.spec.lift * _clearance(s)
@@ -182,17 +194,24 @@ class Foot:
 
 
 def pelvis_curves(spec, t):
-    """Per-time pelvis offsets in the body frame: (bob, sway, yaw, list) (m, m, rad, rad)."""
+    """Per-time pelvis offsets in the body frame: (bob, sway, yaw, list) (m, m, rad, rad).
+    The gait's bob is 0 here: its height comes from the legs (`body.solve_heights`)."""
     p = np.asarray(t) / spec.period
     sg = spec.sigma
-    low = (sg + 1.0) / 2.0 if spec.run else (sg + 0.5) / 2.0
     mid_right = (sg + 1.0) / 2.0
     fwd = np.cos(spec.direction)
-    bob = -spec.bob * np.cos(4 * np.pi * (p - low))
+    bob = 0.0 * p
     sway = -spec.sway * np.cos(2 * np.pi * (p - mid_right))
     yaw = np.radians(spec.pelvis_yaw) * fwd * np.cos(2 * np.pi * (p - sg))
     lst = np.radians(spec.pelvis_list) * np.cos(2 * np.pi * (p - sg / 2.0))
     return bob, sway, yaw, lst
+
+
+def bounce_curve(spec, t):
+    """A run's vertical bounce: lowest at each mid-stance, highest in each flight (m)."""
+    p = np.asarray(t) / spec.period
+    mid_right = (spec.sigma + 1.0) / 2.0
+    return -spec.bounce * np.cos(4 * np.pi * (p - mid_right))
 
 
 def arm_phase(spec, t):
