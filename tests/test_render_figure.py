@@ -5,7 +5,7 @@ import pytest
 
 from locomotion.io import bvh
 from locomotion.model import Pose, Skeleton
-from locomotion.render.character import unit_mesh
+from locomotion.render.character import box_mesh, unit_mesh
 from locomotion.render.debug_draw import LIFT, DebugDraw
 from locomotion.render.figure import Figure, as_batch, as_colours, pack_bones, palette
 
@@ -115,14 +115,26 @@ def test_unit_meshes_are_closed_and_wound_outwards(capsule):
     assert np.all(counts == 2)
 
 
+def test_impostor_box_encloses_the_capsule_and_faces_outwards():
+    verts, tris = box_mesh()
+    a, b, r = np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.2
+    p = _swept(verts, a, b, r, r)
+    assert np.allclose(p.min(0), [-r, -r, -r]) and np.allclose(p.max(0), [r, 1 + r, r])
+    v0, v1, v2 = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
+    centre = (v0 + v1 + v2) / 3.0 - (a + b) / 2
+    assert np.all(np.einsum("ij,ij->i", np.cross(v1 - v0, v2 - v0), centre) > 0)
+    assert len(tris) == 12
+
+
 def test_debug_draw_primitives():
     d = DebugDraw()
     assert d.capsule_instances().shape == (0, 12) and d.sphere_instances().shape == (0, 12)
     d.arrows([[0, 0, 0], [1, 1, 1]], [[0, 0, 2], [0, 0, 0]], (1, 0, 0))   # 2nd: zero length
-    caps = d.capsule_instances()
-    assert len(caps) == 2                            # shaft + head of the first arrow only
-    assert np.allclose(caps[1, 4:7], [0, 0, 2]) and caps[1, 7] == 0.0   # pointed tip
-    assert np.allclose(caps[0, 0:3], [0, 0, 0]) and caps[1, 3] > caps[0, 3]
+    shaft, head = d.capsule_instances(), d.cone_instances()
+    assert len(shaft) == 1 and len(head) == 1        # the zero-length arrow is skipped
+    assert np.allclose(head[0, 4:7], [0, 0, 2]) and head[0, 7] == 0.0   # pointed tip
+    assert np.allclose(shaft[0, 0:3], [0, 0, 0]) and np.allclose(shaft[0, 4:7], head[0, 0:3])
+    assert head[0, 3] > shaft[0, 3]
     d.clear()
     d.root_trail([[0, 0.9, 0], [0, 0.95, 1], [0, 0.9, 2]])
     trail = d.capsule_instances()
@@ -138,9 +150,9 @@ def test_debug_draw_primitives():
 def test_heading_and_velocity_arrows_follow_the_conventions():
     d = DebugDraw()
     d.heading([[1.0, 0.9, 2.0]], [np.pi / 2], length=0.5)   # yaw 90 deg faces +X
-    tip = d.capsule_instances()[-1, 4:7]
+    tip = d.cone_instances()[-1, 4:7]
     assert np.allclose(tip, [1.5, 2 * LIFT, 2.0], atol=1e-6)
     d.clear()
     d.velocity([[0.0, 0.9, 0.0]], [[0.0, 0.5, 2.0]], seconds=0.5)
-    tip = d.capsule_instances()[-1, 4:7]
+    tip = d.cone_instances()[-1, 4:7]
     assert np.allclose(tip, [0.0, 0.3, 1.0], atol=1e-6)   # ground velocity only

@@ -1,5 +1,5 @@
-"""Debug overlays as capsule/sphere instances (drawn lit-but-mostly-unlit by the same
-instanced code as the bones, so they have depth and need no wide-line support):
+"""Debug overlays as capsule/sphere/cone instances (drawn mostly unlit by the same instanced
+code as the bones, so they have depth and need no wide-line support):
 segments, polylines, arrows (a shaft and a tapered head), spheres, floor rings, and the
 overlay vocabulary of the demo: root trail, foot contacts, IK targets, velocity and
 heading arrows. Pure numpy: fill one per frame, hand it to Renderer.render(overlay=...).
@@ -27,10 +27,10 @@ def _instances(a, ra, b, rb, colour, unlit):
 class DebugDraw:
     def __init__(self, unlit=0.6):
         self.unlit = unlit
-        self._capsules, self._spheres = [], []
+        self._capsules, self._spheres, self._cones = [], [], []
 
     def clear(self):
-        self._capsules, self._spheres = [], []
+        self._capsules, self._spheres, self._cones = [], [], []
 
     # primitives -----------------------------------------------------------------------
     def segments(self, a, b, colour, radius=0.008):
@@ -61,7 +61,7 @@ class DebugDraw:
         head = np.minimum(0.2 * length, 0.25)[:, None] * v / length[:, None]
         neck = o + v - head
         self.segments(o, neck, colour, radius)
-        self._capsules.append(_instances(neck, 2.6 * radius, o + v, 0.0, colour, self.unlit))
+        self._cones.append(_instances(neck, 2.6 * radius, o + v, 0.0, colour, self.unlit))
 
     def rings(self, centres, radius, colour, thickness=0.006, segments=16):
         """Horizontal circles of `radius` around centres (K, 3), drawn at their own height."""
@@ -114,6 +114,10 @@ class DebugDraw:
 
     def sphere_instances(self):
         return _stack(self._spheres)
+
+    def cone_instances(self):
+        """Tapered capsules (radius at a != at b): the arrow heads."""
+        return _stack(self._cones)
 
 
 def _stack(parts):

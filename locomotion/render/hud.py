@@ -9,11 +9,12 @@ from .gl import program, set_uniforms
 HUD_VS = """
 uniform vec4 rect;        // x, y, w, h in pixels, origin top-left
 uniform vec2 screen;
+uniform vec2 used;        // the part of the texture the text fills (0..1)
 in vec2 in_pos;           // 0..1
 out vec2 v_uv;
 void main() {
     vec2 px = rect.xy + in_pos * rect.zw;
-    v_uv = in_pos;
+    v_uv = in_pos * used;
     gl_Position = vec4(px.x / screen.x * 2.0 - 1.0, 1.0 - px.y / screen.y * 2.0, 0.0, 1.0);
 }
 """
@@ -33,8 +34,15 @@ ANCHORS = ("topleft", "topright", "bottomleft", "bottomright", "center")
 
 
 class _Block:
+    """One text block's texture: allocated with spare room (sizes rounded up to 64 pixels)
+    so text that changes every frame (fps, timings) re-uploads pixels, not textures."""
+
     def __init__(self):
         self.key, self.texture, self.size = None, None, (0, 0)
+
+
+def _room(n):
+    return max(64, -(-n // 64) * 64)
 
 
 class Hud:
@@ -64,13 +72,13 @@ class Hud:
         for i, s in enumerate(surfaces):
             canvas.blit(s, (self.padding, self.padding + i * gap))
         data = pygame.image.tobytes(canvas, "RGBA")  # row 0 = top, as the quad's v = 0
-        if block.texture is None or block.size != (w, h):
-            if block.texture is not None:
-                block.texture.release()
-            block.texture = self.ctx.texture((w, h), 4, data)
-            block.texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)  # pixel-aligned text
-        else:
-            block.texture.write(data)
+        tex = block.texture
+        if tex is None or tex.size[0] < w or tex.size[1] < h:
+            if tex is not None:
+                tex.release()
+            tex = block.texture = self.ctx.texture((_room(w), _room(h)), 4)
+            tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)  # pixel-aligned text
+        tex.write(data, viewport=(0, 0, w, h))
         block.key, block.size = key, (w, h)
         return block
 
@@ -98,6 +106,7 @@ class Hud:
             block.texture.use(location=0)
             set_uniforms(self.prog, text=0, screen=np.array(screen_size, float),
                          rect=np.array([x, y, *block.size], float),
+                         used=np.array(block.size, float) / block.texture.size,
                          panel=np.array([0.05, 0.06, 0.08, 0.55]))
             self.vao.render(mode=ctx.TRIANGLE_STRIP)
         ctx.disable(ctx.BLEND)

@@ -47,10 +47,10 @@ class Renderer:
         self.sky = SKY.copy()
         self.shadows = shadows
         self.shapes = Shapes(ctx)
-        self.capsules = InstanceSet(self.shapes, "capsule")
-        self.spheres = InstanceSet(self.shapes, "sphere")
-        self.debug_capsules = InstanceSet(self.shapes, "capsule")
-        self.debug_spheres = InstanceSet(self.shapes, "sphere")
+        self.capsules = InstanceSet(self.shapes)
+        self.spheres = InstanceSet(self.shapes)
+        self.debug_capsules = InstanceSet(self.shapes)
+        self.debug_cones = InstanceSet(self.shapes, "cone")
         self.floor = Floor(ctx)
         self.shadow = ShadowMask(ctx, shadow_resolution)
         self._hud = None
@@ -103,10 +103,12 @@ class Renderer:
         self.capsules.draw_lit(**lit)
         self.spheres.draw_lit(**lit)
         if overlay is not None:
-            self.debug_capsules.set(overlay.capsule_instances())
-            self.debug_spheres.set(overlay.sphere_instances())
+            # debug capsules and spheres are one impostor batch: they are drawn alike
+            self.debug_capsules.set(np.concatenate([overlay.capsule_instances(),
+                                                    overlay.sphere_instances()]))
+            self.debug_cones.set(overlay.cone_instances())
             self.debug_capsules.draw_lit(**lit)
-            self.debug_spheres.draw_lit(**lit)
+            self.debug_cones.draw_lit(**lit)
         if hud:
             self.hud.draw(size, hud)
         ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
@@ -115,7 +117,7 @@ class Renderer:
         self.render(fbo, frame.camera, frame.bodies, frame.overlay, frame.hud)
 
     def release(self):
-        for obj in (self.capsules, self.spheres, self.debug_capsules, self.debug_spheres,
+        for obj in (self.capsules, self.spheres, self.debug_capsules, self.debug_cones,
                     self.floor, self.shadow, self.shapes, self._hud):
             if obj is not None:
                 obj.release()

@@ -1,28 +1,43 @@
-"""Soft projected shadow: the casters' capsules are flattened onto the floor along the light
-direction into a coverage mask in floor coordinates (a square region around the
-characters), blurred separably, and sampled by the floor shader. The floor is a plane and
-every caster stands on it, so no depth comparison is needed: no acne, no peter-panning,
-and the cost is one small render plus two blur passes whatever the screen size."""
+"""Soft projected shadow: the casters are flattened onto the floor along the light into a
+coverage mask in floor coordinates (a square region around the characters: each capsule's
+bounding box is projected, and every texel it covers casts a ray towards the light at the
+exact capsule), blurred separably, and multiplied onto the floor. The floor is a plane
+under every caster, so no depth comparison is needed: no acne, no peter-panning, and the
+cost is one small render plus two blur passes whatever the screen size."""
 import numpy as np
 
-from .character import CAPSULE_GLSL
+from .character import RAY_GLSL, SWEEP_GLSL
 from .floor import AMBIENT, DIRECT
 from .gl import program, set_uniforms
 
-MASK_VS = CAPSULE_GLSL + """
+MASK_VS = SWEEP_GLSL + """
 uniform vec3 light_dir;   // towards the light, y > 0
 uniform vec3 region;      // centre x, centre z, half size (metres)
+out vec2 v_ground;
+flat out vec4 v_a;
+flat out vec4 v_b;
 void main() {
     vec3 n;
-    vec3 p = capsule_world(n);
+    vec3 p = sweep(n);
     vec3 g = p - light_dir * (p.y / light_dir.y);   // along the light ray down to y = 0
+    v_ground = g.xz;
+    v_a = in_a; v_b = in_b;
     gl_Position = vec4((g.xz - region.xy) / region.z, 0.0, 1.0);
 }
 """
 
-MASK_FS = """
+# a floor point is in shadow when its ray towards the light hits the capsule
+MASK_FS = RAY_GLSL + """
+uniform vec3 light_dir;
+in vec2 v_ground;
+flat in vec4 v_a;
+flat in vec4 v_b;
 out float coverage;
-void main() { coverage = 1.0; }
+void main() {
+    vec3 ro = vec3(v_ground.x, 0.0, v_ground.y);
+    if (ray_capsule(ro, light_dir, v_a.xyz, v_b.xyz, v_a.w) < 0.0) discard;
+    coverage = 1.0;
+}
 """
 
 BLUR_VS = """
@@ -145,7 +160,7 @@ class ShadowMask:
         self.fbos[0].clear(0.0)
         set_uniforms(self.mask_prog, light_dir=light_dir, region=self.region)
         for s in instance_sets:
-            s.draw(self.mask_prog, detail="coarse")
+            s.draw(self.mask_prog)
         # the kernel has sigma 3 texels at spread 1: scale it to `penumbra` metres, within
         # what 9 bilinear fetches cover without gaps
         texel = 2.0 * self.region[2] / self.resolution

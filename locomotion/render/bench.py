@@ -1,0 +1,131 @@
+"""Render benchmark (`python -m locomotion.bench render [--json] [--quick]`): milliseconds per
+frame at 1280x720 for 1 and 100 walking characters, offscreen on this machine's OpenGL
+(Mesa llvmpipe when there is no GPU), plus the readback and GIF-frame costs of headless
+output. Each frame is finished (glFinish) before the clock stops, as a window's buffer swap
+would; readback is timed separately because a window never reads pixels."""
+import os
+import pathlib
+import time
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parent.parent.parent
+MOCAP_WALK = REPO.parent / "shared" / "mocap" / "bandai-namco-2" / "dataset-2_walk_normal_001.bvh"
+SIZE = (1280, 720)
+
+
+def walk_positions():
+    """(label, skeleton, world positions (F, J, 3) in metres) of a walk: the built-in clip,
+    else the mocap take."""
+    from ..io import bvh
+    path = REPO / "assets" / "walk.bvh"
+    if not path.is_file():
+        path = MOCAP_WALK
+    clip = bvh.load(path).to_metres_y_up()
+    return path.name, clip.skeleton, clip.global_positions()
+
+
+def crowd(positions, frame, n, root, spacing=2.0):
+    """n characters on a square grid, each at its own phase of the walk, with the root's
+    ground motion removed so the grid keeps its shape: (n, J, 3)."""
+    F = len(positions)
+    side = int(np.ceil(np.sqrt(n)))
+    out = np.empty((n,) + positions.shape[1:])
+    for k in range(n):
+        p = positions[(frame + 7 * k) % F]
+        cell = np.array([(k % side - (side - 1) / 2), 0.0, (k // side - (side - 1) / 2)]) * spacing
+        out[k] = p - p[root] * (1.0, 0.0, 1.0) + cell
+    return out
+
+
+def _time_frames(draw, ctx, frames):
+    """Per-frame wall times (ms) of draw(i) + glFinish, after two warm-up frames."""
+    for i in range(2):
+        draw(i)
+        ctx.finish()
+    ms = np.empty(frames)
+    for i in range(frames):
+        t0 = time.perf_counter()
+        draw(i)
+        ctx.finish()
+        ms[i] = (time.perf_counter() - t0) * 1e3
+    return ms
+
+
+def _summary(ms):
+    return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90)),
+            "fps": float(1e3 / np.median(ms))}
+
+
+def run(quick=False):
+    from .camera import FollowCamera
+    from .debug_draw import DebugDraw
+    from .figure import Figure
+    from .gl import RenderTarget, create_context
+    from .renderer import Bodies, Renderer
+
+    label, skeleton, positions = walk_positions()
+    figure = Figure.from_skeleton(skeleton)
+    ctx = create_context(headless=True)
+    renderer = Renderer(ctx)
+    target = RenderTarget(ctx, SIZE)
+    frames = 30 if quick else 150
+    hips = figure.spheres[0]
+    cam = FollowCamera()
+
+    def one(i, extras=False):
+        p = positions[i % len(positions)]
+        cam.snap(p[hips] * (1, 0, 1), 0.4)
+        overlay = hud = None
+        if extras:
+            overlay = DebugDraw()
+            overlay.root_trail(positions[max(0, i % len(positions) - 60):i % len(positions) + 1, hips])
+            overlay.heading(p[hips], 0.0)
+            hud = [([f"frame {i}", "mode: locomotion", "fps 60.0 update 1.00 ms render 9.99 ms"],
+                    "topleft")]
+        renderer.render(target.fbo, cam.camera, [Bodies(figure, p)], overlay, hud)
+
+    far = FollowCamera(distance=26.0, pitch=0.55)
+    far.snap(np.zeros(3), 0.3)
+
+    def many(i):
+        renderer.render(target.fbo, far.camera, [Bodies(figure, crowd(positions, i, 100, hips))])
+
+    results = {"1": _summary(_time_frames(one, ctx, frames)),
+               "1+overlay+hud": _summary(_time_frames(lambda i: one(i, True), ctx, frames)),
+               "100": _summary(_time_frames(many, ctx, max(10, frames // 3)))}
+    read_ms = _time_frames(lambda i: target.read(), ctx, 20 if quick else 60)
+    gif_target = RenderTarget(ctx, (640, 360), samples=4)
+
+    def gif_frame(i):
+        p = positions[i % len(positions)]
+        cam.snap(p[hips] * (1, 0, 1), 0.4)
+        renderer.render(gif_target.fbo, cam.camera, [Bodies(figure, p)])
+        gif_target.read()
+
+    gif_ms = _time_frames(gif_frame, ctx, 20 if quick else 60)
+    info = ctx.info
+    obj = {"size": list(SIZE), "renderer": info.get("GL_RENDERER", "?"),
+           "cpus": os.cpu_count(), "skeleton": label, "joints": skeleton.num_joints,
+           "bones": len(figure.bones), "characters": results,
+           "readback_ms": float(np.median(read_ms)),
+           "gif_frame_640x360_msaa4_ms": float(np.median(gif_ms))}
+    for res in (renderer, target, gif_target):
+        res.release()
+    return obj, _lines(obj)
+
+
+def _lines(obj):
+    w, h = obj["size"]
+    lines = [f"render: {w}x{h} offscreen, {obj['renderer']}, {obj['cpus']} CPUs; "
+             f"{obj['skeleton']} ({obj['joints']} joints, {obj['bones']} capsules per character)"]
+    names = {"1": "1 character", "1+overlay+hud": "1 character + overlays + HUD",
+             "100": "100 characters"}
+    for key, r in obj["characters"].items():
+        target = "   [target >= 60 fps]" if key == "1" else ""
+        lines.append(f"{names[key]:>30}: {r['median_ms']:6.2f} ms/frame median, "
+                     f"p90 {r['p90_ms']:6.2f} ms  ({r['fps']:5.1f} fps){target}")
+    lines.append(f"{'readback ' + f'{w}x{h}':>30}: {obj['readback_ms']:6.2f} ms (headless output only)")
+    lines.append(f"{'GIF frame 640x360 4xMSAA':>30}: {obj['gif_frame_640x360_msaa4_ms']:6.2f} ms "
+                 "(render + readback)")
+    return lines
