@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
+from ..io.bvh import body_root
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
@@ -72,12 +73,30 @@ def _downs(contacts, frame_time):
     return np.sort(np.asarray(starts, float)) * frame_time
 
 
-def _phase_keys(ann):
-    rows = ann.key_times[np.isclose(ann.key_times[:, 0], ann.cycle[0])] if len(ann.key_times) else []
-    if len(rows) == 0:
+def _phase_keys(ann, duration):
+    """(R lift, L lift, next R lift) of the cycle's stride (the first stride otherwise)."""
+    keys = ann.key_times
+    if len(keys) == 0:
         return None
-    r = rows[0]
+    rows = keys[np.isclose(keys[:, 0], ann.cycle[0])]
+    r = rows[0] if len(rows) else keys[0]
+    if not (r[0] < r[2] < r[4]):
+        return None
     return (float(r[0]), float(r[2]), float(r[4]))
+
+
+def _whole_clip_loop(lc):
+    """Whether the clip is one seamless loop: its last frame repeats the first up to the
+    root's advance (joints compared relative to the ground path and facing)."""
+    clip = lc.clip
+    if clip.num_frames < 3:
+        return False
+    pos = clip.global_positions()[[0, -1]]
+    local = []
+    for k, f in enumerate((0, clip.num_frames - 1)):
+        m = (lc.traj_pos[f, 0], lc.traj_pos[f, 2], lc.traj_yaw[f])
+        local.append(connection.apply(connection.inverse(m), pos[k]))
+    return float(np.linalg.norm(local[1] - local[0], axis=1).mean()) < SEAMLESS_M
 
 
 class ClipBank:
@@ -120,16 +139,21 @@ class ClipBank:
     def _entry(index, lc):
         clip, ann = lc.clip, lc.ann
         dt, F = clip.frame_time, clip.num_frames
-        b, e, seam = ann.cycle
+        duration = clip.duration
+        if _whole_clip_loop(lc):
+            b, e, seamless, whole = 0.0, duration, True, True
+        else:
+            b, e = (min(max(float(t), 0.0), duration) for t in ann.cycle[:2])
+            seamless, whole = bool(ann.cycle[2] < SEAMLESS_M and e > b), False
         fb, fe = int(round(b / dt)), int(round(e / dt))
-        whole = fb == 0 and fe == F - 1
-        seamless = bool(seam < SEAMLESS_M and fe > fb)
         period = (e - b) if (ann.locomotion and e > b) else 1.0
-        root = connection.motion_root(lc.traj_pos, lc.traj_yaw, dt, period, whole and seamless)
-        rot, pos = connection.relative_postures(clip.rotations, clip.translations, root)
+        root = connection.motion_root(lc.traj_pos, lc.traj_yaw, dt, period, whole)
+        rot, pos = connection.relative_postures(clip, root, body_root(clip.skeleton))
         speed, turn, direction = _travel(root, fb, fe, dt)
-        info = ClipInfo(index, lc.name, lc.role, dt, F, (float(b), float(e)), seamless,
-                        dict(ann.blend), _phase_keys(ann), _frozen(_downs(ann.contacts, dt)),
+        direction = direction if speed > 0.2 else 0.0   # a shuffle on the spot has none
+        blend = {k: min(max(float(v), 0.0), duration) for k, v in ann.blend.items()}
+        info = ClipInfo(index, lc.name, lc.role, dt, F, (b, e), seamless, blend,
+                        _phase_keys(ann, duration), _frozen(_downs(ann.contacts, dt)),
                         _frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
         return info, rot, pos, root
 

@@ -56,54 +56,75 @@ def apply(m, points):
     return out
 
 
-def _box_smooth(x, width, periodic):
-    """Moving average over `width` frames. A periodic clip (last frame repeats the first, the
-    root advanced) wraps around its cycle with the drift taken out, so a loop's motion root is
-    itself seamless; other clips shrink the window at their ends."""
-    F = x.shape[0]
-    if F < 3:
-        return x.copy()
-    shape = (-1,) + (1,) * (x.ndim - 1)
+def _apply_all(m, roots):
+    """Horizontal transform m applied to (K, 3) roots (x, z, yaw)."""
+    out = np.empty_like(roots)
+    c, s = math.cos(m[2]), math.sin(m[2])
+    out[:, 0] = m[0] + c * roots[:, 0] + s * roots[:, 1]
+    out[:, 1] = m[1] - s * roots[:, 0] + c * roots[:, 1]
+    out[:, 2] = roots[:, 2] + m[2]
+    return out
+
+
+def _box(x, width):
+    csum = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+    return (csum[width:] - csum[:-width]) / width
+
+
+def smooth_root(raw, width, periodic):
+    """Moving average of a (F, 3) ground trajectory (x, z, yaw) over `width` frames.
+
+    A periodic clip (one seamless loop: its last frame is the first moved by the loop's root
+    motion G = M_last . M_first^-1) is padded with its own frames carried through G, so the
+    smoothed root satisfies root[F-1] = G . root[0] exactly, turning loops included. Other
+    clips shrink the window at their ends."""
+    F = raw.shape[0]
+    if F < 3 or width < 3:
+        return raw.copy()
     if periodic:
         n = F - 1
-        width = min(int(width), n)
+        width = min(int(width), n - (1 - n % 2))
         width -= 1 - width % 2
-        if width <= 1:
-            return x.copy()
+        if width < 3:
+            return raw.copy()
         r = width // 2
-        idx = np.arange(n).reshape(shape)
-        trend = (x[-1] - x[0]) / n
-        base = x[:n] - idx * trend
-        pad = np.concatenate([base[n - r:], base, base[:r]])
-        csum = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), pad]), axis=0)
-        out = (csum[width:] - csum[:-width]) / width + idx * trend
-        return np.concatenate([out, out[:1] + trend * n])
-    r = max(0, int(width) // 2)
-    csum = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+        g = connect(tuple(raw[n]), tuple(raw[0]))
+        pad = np.concatenate([_apply_all(inverse(g), raw[n - r:n]), raw[:n], _apply_all(g, raw[:r])])
+        out = _box(pad, width)
+        return np.concatenate([out, _apply_all(g, out[:1])])
+    r = int(width) // 2
+    csum = np.cumsum(np.concatenate([np.zeros((1, 3)), raw]), axis=0)
     f = np.arange(F)
     h = np.minimum(np.minimum(f, F - 1 - f), r)
-    return (csum[f + h + 1] - csum[f - h]) / (2 * h + 1).reshape(shape)
+    return (csum[f + h + 1] - csum[f - h]) / (2 * h + 1)[:, None]
 
 
 def motion_root(traj_pos, traj_yaw, frame_time, period, periodic):
     """(F, 3) motion root (x, z, yaw) of a clip: the hips' ground path and facing averaged over
     one gait period, so the per-step sway stays in the posture and the root moves smoothly
     (smooth roots make steering exact and the path independent of the step rate)."""
+    raw = np.column_stack([np.asarray(traj_pos, float)[:, [0, 2]], np.asarray(traj_yaw, float)])
     width = max(1, int(round(period / frame_time)))
-    xz = _box_smooth(np.asarray(traj_pos, float)[:, [0, 2]], width, periodic)
-    yaw = _box_smooth(np.asarray(traj_yaw, float), width, periodic)
-    return np.ascontiguousarray(np.column_stack([xz, yaw]))
+    return np.ascontiguousarray(smooth_root(raw, width | 1, periodic))
 
 
-def relative_postures(rotations, translations, root):
-    """Local postures (F, J, 4/3) with joint 0 expressed in the motion root's frame: the
-    inverse of placing them in the world with `connect_into`."""
-    rot = np.array(rotations, float, copy=True)
-    pos = np.array(translations, float, copy=True)
+def relative_postures(clip, root, body):
+    """Local postures (F, J, 4/3) stored against the motion root, the inverse of placing them
+    in the world with `connect_into`. Joint 0 becomes the motion root itself (identity), and
+    any dummy joints between it and the body root `body` (a mocap `joint_Root` left at the
+    file's origin) are folded into the body root, so every stored joint moves with the body
+    and blending two clips never lerps a far-away origin."""
+    rot = np.array(clip.rotations, float, copy=True)
+    pos = np.array(clip.translations, float, copy=True)
+    world_rot, world_pos = clip.global_transforms()
     inv = quat.from_yaw(-root[:, 2])
-    rot[:, 0] = quat.normalize(quat.mul(inv, rot[:, 0]))
     ground = np.column_stack([root[:, 0], np.zeros(len(root)), root[:, 1]])
-    pos[:, 0] = quat.rotate(inv, pos[:, 0] - ground)
+    above = clip.skeleton.chain(body)[:-1] if body > 0 else []
+    for j in above:
+        rot[:, j] = (1.0, 0.0, 0.0, 0.0)
+        pos[:, j] = 0.0
+    rot[:, body] = quat.normalize(quat.mul(inv, world_rot[:, body]))
+    pos[:, body] = quat.rotate(inv, world_pos[:, body] - ground)
     return np.ascontiguousarray(rot), np.ascontiguousarray(pos)
 
 

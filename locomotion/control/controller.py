@@ -202,10 +202,12 @@ class Controller:
         conds = S.conditions(inp, float(b.root_yaw[0]), st, bool(done))
         if p.state == QUEUE_STATE:
             b.heading_step[0] = np.nan      # a queued clip turns as it was recorded
+            b.heading_rate[0] = 0.0
             return conds
         steer = self.machine.states[p.state].steer
-        b.heading_step[0] = S.step_heading(inp, steer, float(b.root_yaw[0]),
-                                           self._travel_direction(), st, self.dt)
+        b.heading_step[0], b.heading_rate[0] = S.step_heading(
+            inp, steer, float(b.root_yaw[0]), float(b.heading_rate[0]), self._travel_direction(),
+            st, self.dt)
         return conds
 
     def _travel_direction(self):

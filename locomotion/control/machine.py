@@ -5,7 +5,8 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   initial      the state a character starts in
   defaults     settings every transition inherits (any transition field below)
   loop         settings for looping a clip that does not loop seamlessly by itself
-  steering     max_turn_rate_deg, turn_gain (1/s), deadzone (|move| below it is no input),
+  steering     max_turn_rate_deg, turn_halflife (s: how fast the heading settles),
+               deadzone (|move| below it is no input),
                turn_enter_deg / turn_exit_deg (heading error that starts / ends a turn clip)
   states       name -> {"role": ROLE} or {"clip": NAME}, and "steer": "move" (face the move
                direction) or "facing" (keep Input.facing, e.g. strafing)
@@ -48,7 +49,7 @@ DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 
 _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "none",
              "halflife": 0.08}
-_STEERING = {"max_turn_rate_deg": 200.0, "turn_gain": 5.0, "deadzone": 0.1,
+_STEERING = {"max_turn_rate_deg": 200.0, "turn_halflife": 0.15, "deadzone": 0.1,
              "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
 _TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
 
@@ -86,7 +87,7 @@ class State:
 @dataclass(frozen=True)
 class Steering:
     max_turn_rate: float    # rad/s
-    turn_gain: float        # 1/s
+    turn_halflife: float    # s
     deadzone: float
     turn_enter: float       # rad
     turn_exit: float        # rad
@@ -237,9 +238,9 @@ def _steering(obj, where):
     _unknown(obj, tuple(_STEERING), where)
     v = dict(_STEERING)
     for k in obj:
-        v[k] = _number(obj[k], f"{where}.{k}", strict=k in ("max_turn_rate_deg", "turn_gain"))
+        v[k] = _number(obj[k], f"{where}.{k}", strict=k in ("max_turn_rate_deg", "turn_halflife"))
     _expect(v["turn_exit_deg"] <= v["turn_enter_deg"], f"{where}.turn_exit_deg",
             "must not exceed turn_enter_deg")
     _expect(v["deadzone"] < 1.0, f"{where}.deadzone", "must be below 1")
-    return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_gain"], v["deadzone"],
+    return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_halflife"], v["deadzone"],
                     math.radians(v["turn_enter_deg"]), math.radians(v["turn_exit_deg"]))

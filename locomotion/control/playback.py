@@ -34,6 +34,7 @@ class Buffers:
         self.root_off_vel = np.zeros((n, 2))
         self.halflife = np.full(n, 0.08)
         self.heading_step = np.full(n, np.nan)
+        self.heading_rate = np.zeros(n)
         self.delta = np.zeros((n, 3))
         self.last_delta = np.zeros((n, 3))
         self.slot_rot, self.slot_pos = _identity((n, 2, J)), np.zeros((n, 2, J, 3))
@@ -159,51 +160,77 @@ class Playback:
                 return
         self._loop_if_due()
 
+    def _loop_settings(self, info):
+        settings = self.machine.loop
+        if settings.mode == "inertialize":
+            return settings, 0.0
+        window = (T.window_duration(info, info) if settings.duration == "window"
+                  else float(settings.duration))
+        return settings, window
+
     def _loop_if_due(self):
         """A looping clip that does not wrap by itself is connected to itself (crossfade or
-        inertialized jump) when it nears its cycle end."""
+        inertialized jump) when it nears its cycle end: the new instance enters at the same
+        gait phase one cycle earlier."""
         b, i = self.b, self.i
         if self.fade is not None or not b.slot_loop[i, 0]:
             return
         info = self.info(0)
         if info.seamless:
             return
-        settings = self.machine.loop
-        window = 0.0 if settings.mode == "inertialize" else T.window_duration(info, info)
-        window = window if settings.duration == "window" else float(settings.duration)
-        leave, enter = T.loop_mark(info, 0.0 if settings.mode == "inertialize" else window)
-        t = b.slot_time[i, 0]
+        settings, window = self._loop_settings(info)
+        leave, enter = T.loop_mark(info, window)
+        t0, t = self.last_times[0, 0], b.slot_time[i, 0]
         if t >= leave:
-            self.begin(info.index, settings, t - leave, True, entry=enter, loop_fade=True)
+            late = t - max(leave, t0) if t0 < t else 0.0
+            self.begin(info.index, settings, late, True, entry=enter + (t - leave),
+                       loop_fade=True)
+
+    def entry(self, clip, settings, late):
+        """Time at which the next clip enters now, `late` seconds after its sync point: its
+        begin or the shown clip's gait phase, kept before the clip's loop point."""
+        b, i = self.b, self.i
+        s = self.dominant()
+        nxt = self.bank.infos[clip]
+        t = T.entry_time(self.info(s), b.slot_time[i, s] - late, nxt, settings.sync) + late
+        if not nxt.seamless:
+            leave, _ = T.loop_mark(nxt, self._loop_settings(nxt)[1])
+            period = nxt.cycle[1] - nxt.cycle[0]
+            if t >= leave and t - period >= 0.0 and period > 0.0:
+                t -= period
+        elif nxt.cycle[1] > nxt.cycle[0]:
+            t = nxt.cycle[0] + (t - nxt.cycle[0]) % (nxt.cycle[1] - nxt.cycle[0])
+        return t
 
     # ---------------------------------------------------------------- switching
-    def begin(self, clip, settings, excess, loop, entry=None, loop_fade=False):
-        """Switch to `clip` with a transition's settings, `excess` seconds late."""
+    def begin(self, clip, settings, late, loop, entry=None, loop_fade=False):
+        """Switch to `clip` with a transition's settings, its sync point `late` s ago."""
         b, i, bank = self.b, self.i, self.bank
         nxt = bank.infos[clip]
-        s = self.dominant()
-        prev, t_prev = self.info(s), b.slot_time[i, s] - excess
+        prev = self.info(self.dominant())
         if entry is None:
-            entry = T.entry_time(prev, t_prev, nxt, settings.sync)
+            entry = self.entry(clip, settings, late)
         if settings.mode == "inertialize":
-            self.set_slot(0, clip, entry + excess, loop)
+            self.set_slot(0, clip, entry, loop)
             self.clear_slot1()
             self.inert.record(i, settings.halflife, self.dt, self.pose_at)
             return
-        if self.fade is not None and self._interrupt(clip, settings, loop_fade):
-            return
-        duration = (T.window_duration(prev, nxt) if settings.duration == "window"
-                    else float(settings.duration))
-        self.set_slot(1, clip, entry + excess, loop)
-        if settings.mode == "endpose":
-            b.slot_rate[i, 0] = 0.0
-        self.fade = Fade(duration, settings.curve, excess, 0.0, settings.halflife, loop_fade)
-        b.weight[i] = self.fade.weight()
+        if self.fade is None or not self._interrupt(clip, settings, loop_fade):
+            duration = (T.window_duration(prev, nxt) if settings.duration == "window"
+                        else float(settings.duration))
+            self.set_slot(1, clip, entry, loop)
+            if settings.mode == "endpose":
+                b.slot_rate[i, 0] = 0.0
+            self.fade = Fade(duration, settings.curve, late, 0.0, settings.halflife, loop_fade)
+            b.weight[i] = self.fade.weight()
+        # whatever the switch changed at once (a held pose's stopped limbs, a late start's
+        # first weight, a dropped slot) is absorbed by an offset that decays: no pop, no kink
+        self.inert.record(i, settings.halflife, self.dt, self.pose_at)
 
     def _interrupt(self, clip, settings, loop_fade):
         """A new switch while a fade runs. Back to the clip being left: reverse the fade from
-        1 - w. Otherwise keep the dominant slot alone and inertialize the dropped part, then
-        start a fresh fade from it. True when the reversal handled it."""
+        1 - w. Otherwise keep the dominant slot alone (the caller inertializes the dropped
+        part) and start a fresh fade from it. True when the reversal handled it."""
         b, i = self.b, self.i
         w = b.weight[i]
         if (not loop_fade and not self.fade.loop and clip == b.slot_clip[i, 0]
@@ -222,7 +249,6 @@ class Playback:
                           b.slot_rate[i, 1])
             self.last_times[0] = self.last_times[1]
         self.clear_slot1()
-        self.inert.record(i, settings.halflife, self.dt, self.pose_at)
         return False
 
     # ---------------------------------------------------------------- per step

@@ -1,9 +1,9 @@
 """Steering: where the character should face, how fast it may turn, and the named conditions
 the state machine reads.
 
-The heading follows the desired direction with a bounded turn rate: the error decays at
-`turn_gain` per second but the heading never turns faster than `max_turn_rate`. `heading_step`
-solves that exactly for a step of any length, so 30, 60 and 120 Hz follow the same curve.
+The heading follows the desired direction with a bounded turn rate: a critically damped
+spring (`turn_halflife`) whose rate never exceeds `max_turn_rate`. `heading_step` solves the
+spring exactly for a step of any length, so 30, 60 and 120 Hz follow the same curve.
 The clips' own turning (a turn clip's curve) is kept as far as it goes; the difference to the
 desired change is the root-yaw correction the pipeline applies.
 
@@ -16,17 +16,19 @@ import math
 from .transition import wrap_angle
 
 
-def heading_step(error, gain, max_rate, dt):
-    """Heading change over dt towards an error (rad) under d(err)/dt = -clamp(gain * err,
-    +-max_rate): linear while the rate is capped, exponential once inside max_rate / gain."""
-    e0 = abs(error)
-    knee = max_rate / gain
-    if e0 <= knee:
-        e1 = e0 * math.exp(-gain * dt)
-    else:
-        tau = (e0 - knee) / max_rate
-        e1 = e0 - max_rate * dt if tau >= dt else knee * math.exp(-gain * (dt - tau))
-    return math.copysign(e0 - e1, error)
+def heading_step(error, rate, halflife, max_rate, dt):
+    """(heading change, new turn rate) over dt: a critically damped spring pulls the heading
+    onto the target (error rad ahead), solved exactly so any step rate follows the same curve;
+    its turn rate is capped at max_rate. The spring starts and stops turning smoothly, so a
+    sudden new direction does not jolt the body (a capped proportional law would)."""
+    y = 2.0 * math.log(2.0) / max(halflife, 1e-5)
+    j0 = -error
+    j1 = rate + j0 * y
+    e = math.exp(-y * dt)
+    delta = error + e * (j0 + j1 * dt)
+    rate = e * (rate - j1 * y * dt)
+    limit = max_rate * dt
+    return max(-limit, min(limit, delta)), max(-max_rate, min(max_rate, rate))
 
 
 def move_heading(move):
@@ -70,8 +72,8 @@ def desired_heading(inp, steer, heading, travel_direction, steering):
     return heading
 
 
-def step_heading(inp, steer, heading, travel_direction, steering, dt):
-    """The steered heading change for one step."""
+def step_heading(inp, steer, heading, rate, travel_direction, steering, dt):
+    """(steered heading change, new turn rate) for one step."""
     target = desired_heading(inp, steer, heading, travel_direction, steering)
-    return heading_step(wrap_angle(target - heading), steering.turn_gain,
+    return heading_step(wrap_angle(target - heading), rate, steering.turn_halflife,
                         steering.max_turn_rate, dt)

@@ -124,29 +124,28 @@ class Inertializer:
         J = bank.skeleton.num_joints
         n = bufs.n
         self.dst_rot, self.dst_pos = np.zeros((n, J, 4)), np.zeros((n, J, 3))
-        self.dst_prev_rot, self.dst_prev_pos = np.zeros((n, J, 4)), np.zeros((n, J, 3))
+        self.dst_next_rot, self.dst_next_pos = np.zeros((n, J, 4)), np.zeros((n, J, 3))
         self.mask = np.zeros(n, np.uint8)
         self.delta = np.zeros((n, 3))
         self.times = np.zeros((n, 2))
 
     def record(self, i, halflife, dt, pose_at):
-        """Character i switched to the slots now in its buffers: offset = shown - new."""
-        b = self.b
+        """Character i switched to the slots now in its buffers: offset = shown - new, for
+        the posture, its velocity and the root's ground velocity. The new motion's velocity
+        is taken forward (now -> one step on): a clip entered at its first frame has no past."""
+        b, bank = self.b, self.bank
         pose_at(self.dst_rot, self.dst_pos, b.slot_time)
-        self.times[:] = b.slot_time - dt * b.slot_rate
-        np.maximum(self.times, 0.0, out=self.times)
-        pose_at(self.dst_prev_rot, self.dst_prev_pos, self.times)
+        root_motion_into(self.delta, self.times, b.slot_time, b.slot_clip, b.slot_rate,
+                         b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
+                         bank.clip_dt, bank.clip_wrap, dt)
+        pose_at(self.dst_next_rot, self.dst_next_pos, self.times)
         self.mask[:] = 0
         self.mask[i] = 1
         inertialize_record_into(b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel,
                                 b.rel_rot, b.rel_pos, b.prev_rel_rot, b.prev_rel_pos,
-                                self.dst_rot, self.dst_pos, self.dst_prev_rot,
-                                self.dst_prev_pos, self.mask, dt)
-        # root: the ground velocity shown minus the new motion's, decayed the same way
-        bank = self.bank
-        root_motion_into(self.delta, self.times, self.times, b.slot_clip, b.slot_rate,
-                         b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
-                         bank.clip_dt, bank.clip_wrap, dt)
+                                self.dst_rot, self.dst_pos, self.dst_next_rot,
+                                self.dst_next_pos, self.mask, dt)
+        # shown ground velocity (clips + the offset still decaying) minus the new motion's
         b.root_off[i] = (b.last_delta[i, :2] - self.delta[i, :2]) / dt + b.root_off[i]
         b.root_off_vel[i] = 0.0
         b.halflife[i] = halflife

@@ -191,12 +191,13 @@ def _log_between(aw, ax, ay, az, bw, bx, by, bz):
 
 @njit(cache=True)
 def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
-                            src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_prev_rot,
-                            dst_prev_pos, mask, dt):
-    """At a switch (mask[n] != 0): offset = what was shown (src) minus what the new motion
-    gives (dst), for the posture and its velocity, so the shown motion continues without a pop
-    or a kink. src already includes any earlier offset, so an interrupted switch starts from
-    the current posture. Rotation offsets are half rotation vectors, left-multiplied."""
+                            src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                            dst_next_pos, mask, dt):
+    """At a switch (mask[n] != 0): offset = what was shown (src, one step after src_prev)
+    minus what the new motion gives now (dst, one step before dst_next), for the posture and
+    its velocity, so the shown motion continues without a pop or a kink. src already holds
+    any earlier offset, so an interrupted switch starts from the current posture. Rotation
+    offsets are half rotation vectors, left-multiplied."""
     for n in range(mask.shape[0]):
         if mask[n] == 0:
             continue
@@ -206,8 +207,8 @@ def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot,
             ox, oy, oz = _log_between(sw, sx, sy, sz, dw, dx, dy, dz)
             svx, svy, svz = _log_between(sw, sx, sy, sz, src_prev_rot[n, j, 0], src_prev_rot[n, j, 1],
                                          src_prev_rot[n, j, 2], src_prev_rot[n, j, 3])
-            dvx, dvy, dvz = _log_between(dw, dx, dy, dz, dst_prev_rot[n, j, 0], dst_prev_rot[n, j, 1],
-                                         dst_prev_rot[n, j, 2], dst_prev_rot[n, j, 3])
+            dvx, dvy, dvz = _log_between(dst_next_rot[n, j, 0], dst_next_rot[n, j, 1],
+                                         dst_next_rot[n, j, 2], dst_next_rot[n, j, 3], dw, dx, dy, dz)
             off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2] = ox, oy, oz
             off_rot_vel[n, j, 0] = (svx - dvx) / dt
             off_rot_vel[n, j, 1] = (svy - dvy) / dt
@@ -215,7 +216,7 @@ def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot,
             for i in range(3):
                 off_pos[n, j, i] = src_pos[n, j, i] - dst_pos[n, j, i]
                 off_pos_vel[n, j, i] = ((src_pos[n, j, i] - src_prev_pos[n, j, i])
-                                        - (dst_pos[n, j, i] - dst_prev_pos[n, j, i])) / dt
+                                        - (dst_next_pos[n, j, i] - dst_pos[n, j, i])) / dt
 
 
 @njit(cache=True)

@@ -1,0 +1,139 @@
+"""Scripted runs: a timed list of inputs drives a Controller, one trace row per fixed step.
+
+Script (JSON): {"duration": s, "events": [{"t": s, "move": [x, z], "run": bool}, ...]}; each
+event holds until the next. Optional per event: "facing" (yaw, rad: strafe / walk back) and
+"queue" (a clip name or role to play next, as a click in the demo does).
+
+Trace (`run` returns a dict, `save` writes it as .npz), per step after it ran:
+t (T,) s, root_pos (T, 3) m, root_yaw (T,) rad, joints (T, J, 3) world metres Y up,
+joint_names (J,), state (T,) str, clips (T,) str ("walk" or "walk>run" while blending),
+weights (T, 2) of the two slots, contacts (T, 2) bool (left, right), feet (2,) ankle joint
+indices (left, right), height () m.
+"""
+import json
+import math
+import pathlib
+
+import numpy as np
+
+from ..errors import LocomotionError
+from ..fileio import atomic_path
+from .controller import Input
+
+MAX_DURATION_S = 24 * 3600.0
+EVENT_KEYS = ("t", "move", "run", "facing", "queue")
+
+
+def _number(v, where, low=None, high=None):
+    if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+        raise LocomotionError(where, f"must be a number, got {v!r}")
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise LocomotionError(where, f"must be within [{low:g}, {high:g}], got {v!r}")
+    return float(v)
+
+
+def parse_script(data):
+    """Validated (duration, [(t, Input, queue_or_None)]) from a script object."""
+    if not isinstance(data, dict):
+        raise LocomotionError("script", "must be a JSON object with duration and events")
+    for k in data:
+        if k not in ("duration", "events"):
+            raise LocomotionError(k, "unknown field (allowed: duration, events)")
+    if "duration" not in data:
+        raise LocomotionError("duration", "missing")
+    duration = _number(data["duration"], "duration", 0.0, MAX_DURATION_S)
+    events = data.get("events", [])
+    if not isinstance(events, list):
+        raise LocomotionError("events", "must be a list")
+    out, last = [], 0.0
+    for i, e in enumerate(events):
+        f = f"events[{i}]"
+        if not isinstance(e, dict):
+            raise LocomotionError(f, "must be an object with t, move, run")
+        for k in e:
+            if k not in EVENT_KEYS:
+                raise LocomotionError(f"{f}.{k}", f"unknown field (allowed: {', '.join(EVENT_KEYS)})")
+        if "t" not in e:
+            raise LocomotionError(f"{f}.t", "missing")
+        t = _number(e["t"], f"{f}.t", 0.0, duration)
+        if t < last:
+            raise LocomotionError(f"{f}.t", f"events must be in time order ({t:g} < {last:g})")
+        last = t
+        move = e.get("move", [0.0, 0.0])
+        if not (isinstance(move, list) and len(move) == 2):
+            raise LocomotionError(f"{f}.move", f"must be [x, z], got {move!r}")
+        x, z = (_number(v, f"{f}.move[{k}]") for k, v in enumerate(move))
+        run = e.get("run", False)
+        if not isinstance(run, bool):
+            raise LocomotionError(f"{f}.run", f"must be true or false, got {run!r}")
+        facing = _number(e["facing"], f"{f}.facing") if e.get("facing") is not None else None
+        queue = e.get("queue")
+        if queue is not None and not (isinstance(queue, str) and queue):
+            raise LocomotionError(f"{f}.queue", "must be a clip name or role")
+        out.append((t, Input((x, z), run, facing), queue))
+    return duration, out
+
+
+def load_script(path):
+    path = pathlib.Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
+    return parse_script(data)
+
+
+def check_queues(controller, events):
+    """Unknown clip or role names fail before anything runs, naming the event."""
+    for i, (_, _, q) in enumerate(events):
+        if q is not None:
+            controller.bank.find(q, f"events[{i}].queue")
+
+
+def run(controller, duration, events):
+    """Step the controller through a script; returns the trace dict (see module doc)."""
+    check_queues(controller, events)
+    dt = controller.dt
+    T = int(round(duration / dt))
+    J = controller.skeleton.num_joints
+    tr = {"t": np.zeros(T), "root_pos": np.zeros((T, 3)), "root_yaw": np.zeros(T),
+          "joints": np.zeros((T, J, 3)), "weights": np.zeros((T, 2)),
+          "contacts": np.zeros((T, 2), bool)}
+    states, clips = [], []
+    k_event, inp = 0, Input()
+    for k in range(T):
+        start = k * dt
+        while k_event < len(events) and events[k_event][0] <= start + 1e-9:
+            _, inp, q = events[k_event]
+            if q is not None:
+                controller.queue(q)
+            k_event += 1
+        controller.step(inp)
+        _record(tr, k, controller)
+        states.append(controller.state)
+        clips.append(">".join(name for name, _, _ in controller.active_clips))
+    names = controller.skeleton.names
+    tr["joint_names"] = np.array(names, dtype=f"<U{max(len(n) for n in names)}")
+    tr["state"] = np.array(states, dtype=f"<U{max([len(s) for s in states] + [1])}")
+    tr["clips"] = np.array(clips, dtype=f"<U{max([len(c) for c in clips] + [1])}")
+    tr["feet"] = np.array(controller.bank.feet, np.int64)
+    tr["height"] = np.array(controller.bank.height)
+    return tr
+
+
+def _record(tr, k, c):
+    b = c.bufs
+    tr["t"][k] = c.time
+    tr["root_pos"][k] = b.root_pos[0]
+    tr["root_yaw"][k] = b.root_yaw[0]
+    tr["joints"][k] = b.world_pos[0]
+    active = c.active_clips
+    tr["weights"][k, 0] = active[0][2]
+    tr["weights"][k, 1] = active[1][2] if len(active) > 1 else 0.0
+    tr["contacts"][k] = c.contacts
+
+
+def save(trace, path):
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, **trace)
