@@ -7,7 +7,7 @@ from .rot import ry
 from .skeleton import ANKLE_HEIGHT
 
 IDLE = GaitSpec("idle", cycle_frames=240, step_width=0.11, toe_out=8.0,
-                stance_knee=((0.0, 14.0), (1.0, 14.0)), sway=0.015, pelvis_yaw=0.0, pelvis_list=1.0, pelvis_tilt=3.0, lean=1.0,
+                stance_knee=((0.0, 8.0), (1.0, 8.0)), sway=0.015, pelvis_yaw=0.0, pelvis_list=1.0, pelvis_tilt=3.0, lean=1.0,
                 arm_swing=1.0, arm_forward=3.0, arm_abduct=6.0, elbow=12.0, elbow_swing=0.0)
 BREATH_PITCH = np.radians(0.8)   # chest extension at full inhale
 SHRUG = np.radians(1.2)          # clavicles rise with the inhale
