@@ -62,8 +62,11 @@ def play(bs, weights, duration, hz):
 def cycle_speed(lc, span):
     """The clip's own speed over its cycle: ground path length / duration (from its frames)."""
     dt = lc.clip.frame_time
-    f = np.arange(int(round(span[0] / dt)), int(round(span[1] / dt)) + 1)
-    return np.linalg.norm(np.diff(lc.traj_pos[f][:, [0, 2]], axis=0), axis=1).sum() / (span[1] - span[0])
+    steps = np.linalg.norm(np.diff(lc.traj_pos[:, [0, 2]], axis=0), axis=1)
+    f = np.arange(int(round(span[0] / dt)), int(round(span[1] / dt)))
+    if getattr(lc.ann, "loop", False):  # a loop's cycle may cross its seam: steps repeat
+        f = f % len(steps)
+    return steps[f].sum() / (span[1] - span[0])
 
 
 def path_speed(root, duration):
@@ -98,7 +101,7 @@ def check_speed_and_sync(clips, hz):
             assert len(gaps) >= 3 and max(gaps) <= 2.0, (w, foot, gaps)
             # the trace's own contacts touch down at the same times
             own = [np.abs(expect - f / hz).min() * hz for f in downs(run["contacts"])[foot]]
-            assert len(own) >= 3 and max(own) <= 1.0, (w, foot, own)
+            assert len(own) >= 3 and max(own) <= 1.0 + 1e-9, (w, foot, own)
         frames = np.concatenate(detected)
         foot_of = np.concatenate([np.zeros(len(detected[0])), np.ones(len(detected[1]))])
         order = foot_of[np.argsort(frames, kind="stable")]
@@ -198,17 +201,26 @@ def test_batch_of_characters_equals_one_by_one(mocap):
         assert np.array_equal(batch.root_pos[i], singles[i].root_pos[0])
 
 
+def chord_speed(root, period, hz):
+    """Average speed over whole blended cycles: straight distance from one cycle's start to
+    the next (what a blend space's speed means), summed, over the time."""
+    idx = np.round(np.arange(0, len(root) / hz - 1e-9, period) * hz).astype(int)
+    chords = np.linalg.norm(np.diff(root[idx][:, [0, 2]], axis=0), axis=1)
+    return chords.sum() / ((idx[-1] - idx[0]) / hz)
+
+
 def check_blend_space(clips, hz):
     bs = BlendSet.from_library(clips)
     space = bs.blend_space(("speed",))
     own = [cycle_speed(c, cy.span) for c, cy in zip(clips, bs.cycles)]
     lo, hi = min(own), max(own)
-    for v in np.linspace(max(lo, 0.05), hi, 6):
+    for v in np.linspace(lo, hi, 7):
         w = space.weights(v)
-        dur = 4 * bs.knot_times(w)[-1] if (w * bs.synced).sum() > 0 else 4.0
-        run = play(bs, w, dur, hz)
-        got = path_speed(run["root"], (len(run["root"]) - 1) / hz)
-        assert abs(got - v) <= 0.05 * v, (v, got, w)
+        synced = (w * bs.synced).sum() > 0
+        period = bs.knot_times(w)[-1] if synced else 1.0
+        run = play(bs, w, 4 * period + 1.5 / hz, hz)
+        got = chord_speed(run["root"], period, hz)
+        assert abs(got - v) <= max(0.05 * v, 0.01), (v, got, w)
 
 
 def test_blend_space_hits_target_speed_mocap(mocap):

@@ -12,7 +12,7 @@ five key times. When the orders differ (walk with run) no monotone map can match
 only the foot-downs are knots (M = 2, phase 0 = R down): the footfalls, the part of a stride
 one sees and hears, stay synchronised and the lifts fall between them.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -85,9 +85,33 @@ def key_cycle(name, lclip, events):
     return Cycle(name, lclip, (begin, end), np.append(t, t[0] + period), row)
 
 
-def free_cycle(name, lclip):
+def free_cycle(name, lclip, duration=None):
     """A free-running Cycle over the whole clip (idle: loops in real time, no knots)."""
-    return Cycle(name, lclip, (0.0, float(lclip.clip.duration)), None, stride_row(lclip))
+    duration = lclip.clip.duration if duration is None else duration
+    return Cycle(name, lclip, (0.0, float(duration)), None, stride_row(lclip))
+
+
+def unrolled(lclip):
+    """A looping clip (its last frame repeats the first) played twice in a row, the second time
+    carried on from where the first ends (rotated and moved like its ground trajectory), so
+    strides that cross the loop's seam lie inside the clip."""
+    clip, F = lclip.clip, lclip.clip.num_frames
+    traj, yaw = np.asarray(lclip.traj_pos, np.float64), np.asarray(lclip.traj_yaw, np.float64)
+    turn = yaw[-1] - yaw[0]
+    q = quat.from_yaw(turn)
+
+    def carried(p):  # points of the first pass -> the second pass, on the ground plane
+        return quat.rotate(q, p - traj[0] * (1, 0, 1)) + traj[-1] * (1, 0, 1)
+    rot, pos = clip.rotations[1:].copy(), clip.translations[1:].copy()
+    rot[:, 0] = quat.mul(q, rot[:, 0])
+    pos[:, 0] = carried(pos[:, 0])
+    clip2 = type(clip)(clip.skeleton, np.concatenate([clip.rotations, rot]),
+                       np.concatenate([clip.translations, pos]), clip.frame_time, clip.name,
+                       clip.units, clip.up_axis)
+    contacts = np.asarray(lclip.ann.contacts)
+    return replace(lclip, clip=clip2, traj_pos=np.concatenate([traj, carried(traj[1:])]),
+                   traj_yaw=np.concatenate([yaw, yaw[1:] + turn]),
+                   ann=replace(lclip.ann, contacts=np.concatenate([contacts, contacts[1:]])))
 
 
 def relative_frames(lclip, first, count):

@@ -22,7 +22,7 @@ from ..kernels.blend import (advance_phase_into, clip_times_into, contacts_into,
                              place_root_into, root_motion_into, sample_packed_into)
 from .blend_space import BlendSpace
 from .cycles import (close_seam, free_cycle, key_cycle, relative_frames, stance_phases, stride_row,
-                     sync_events)
+                     sync_events, unrolled)
 
 
 def _frozen(a, dtype=np.float64):
@@ -136,17 +136,19 @@ class BlendSet:
             raise LocomotionError("align", "want 'keys' or 'dtw', or one of those per clip")
         keyed = [(n, c) for (n, c), m in zip(items, modes) if m == "keys" and stride_row(c) is not None]
         events = sync_events([stride_row(c) for _, c in keyed], sync)
-        cycles = []
+        cycles, sources = [], []
         for (name, lc), mode in zip(items, modes):
+            src = unrolled(lc) if getattr(lc.ann, "loop", False) else lc
+            sources.append((name, src))
             if mode == "dtw":
                 cycles.append(None)
             elif stride_row(lc) is None and free_idle and not lc.ann.locomotion:
-                cycles.append(free_cycle(name, lc))
+                cycles.append(free_cycle(name, src, lc.clip.duration))
             else:
-                cycles.append(key_cycle(name, lc, events))
+                cycles.append(key_cycle(name, src, events))
         if "dtw" in modes:
             from .dtw import align_cycles
-            cycles = align_cycles(cycles, items)
+            cycles = align_cycles(cycles, sources)
         return cls(cycles)
 
     # ------------------------------------------------------------ per-character playback
