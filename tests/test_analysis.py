@@ -149,3 +149,16 @@ def test_single_frame_and_stationary_clips(walk_file):
     b = annotate(standing)
     assert not b.locomotion and b.contacts.all()
     assert b.blend["begin"] < b.blend["blend_end"] <= b.blend["blend_begin"] < b.blend["end"]
+
+
+def test_z_up_clip_gives_the_same_analysis(walk_file):
+    clip = bvh.load(walk_file)
+    to_z = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0])    # +90 deg about X
+    rot, pos = clip.rotations.copy(), clip.translations.copy()
+    rot[:, 0] = quat.mul(to_z, rot[:, 0])
+    pos[:, 0] = quat.rotate(to_z, pos[:, 0])
+    z_up = Clip(clip.skeleton, rot, pos, clip.frame_time, units="cm", up_axis="Z")
+    a, b = annotate(clip), annotate(z_up)
+    assert np.array_equal(a.contacts, b.contacts)
+    assert b.speed == pytest.approx(a.speed) and b.turn_rate == pytest.approx(a.turn_rate)
+    assert b.ground == pytest.approx(a.ground)

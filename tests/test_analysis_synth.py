@@ -1,12 +1,14 @@
 """The analysis recovers what the built-in clips were generated with (locomotion.synth.specs):
 speed and cadence within 5%, contacts and key times within 2 frames; builtin() gives every
 clip its role."""
+import json
+
 import numpy as np
 import pytest
 
 from conftest import ASSETS
 from locomotion import synth
-from locomotion.analysis import annotate
+from locomotion.analysis import annotate, sidecar
 from locomotion.analysis.contacts import from_ranges
 from locomotion.io import bvh
 from locomotion.library import ClipLibrary
@@ -88,3 +90,16 @@ def test_builtin_assigns_every_role():
         assert lib.clips[name].role == role, (name, lib.clips[name].role)
         assert lib.roles[role] == name
     assert all(c.mirrored_from is None for c in lib)
+
+
+def test_sidecar_round_trip_on_a_loop(clip, tmp_path):
+    """A loop's stride crosses the seam (times past the duration); a sidecar keeps it."""
+    name, c, ann, spec = clip
+    path = tmp_path / f"{name}.bvh.clip.json"
+    path.write_text(json.dumps(sidecar.to_json(ann, c)))
+    again = annotate(c, sidecar.read(path, c))
+    assert np.array_equal(again.contacts, ann.contacts)
+    assert np.array_equal(again.key_times, ann.key_times)
+    assert again.cycle == ann.cycle and again.blend == ann.blend
+    for f in ("speed", "turn_rate", "direction", "cadence", "stride_length", "ground"):
+        assert getattr(again, f) == getattr(ann, f), f

@@ -75,6 +75,7 @@ BAD_SIDECARS = [
     ({"feet": {"left": ["Nope", "Toes_L"], "right": ["Foot_R", "Toes_R"]}}, "'feet.left'"),
     ({"key_times": [[0.1, 0.2, 0.3]]}, "'key_times[0]'"),
     ({"cycle": {"begin": 0.5, "end": 99.0, "seam_error": 0}}, "'cycle.end'"),
+    ({"blend": {"begin": 2.0, "blend_end": 1.0, "blend_begin": 3.0, "end": 4.0}}, "'blend'"),
     ({"role": "dance"}, "'role'"),
     ({"speeed": 1.0}, "'speeed'"),
     ({"frames": 12}, "'frames'"),

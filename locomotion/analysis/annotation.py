@@ -35,7 +35,8 @@ class Annotation:
     locomotion   a travelling or turning cycle of steps (False: stationary, e.g. idle)
     flight       share of frames with both feet off the ground (> 0: a run)
     body_height  metres, the clip's first-frame height
-    loop         the last frame repeats the first (events are then found across the seam)
+    loop         the last frame repeats the first (events are then found across the seam,
+                 and a stride, the cycle and blend times may pass the duration D: t - D)
     """
     feet: dict
     contacts: np.ndarray

@@ -53,9 +53,11 @@ class _Reader:
         return float(v)
 
     def time(self, v, field):
+        """Clip-local seconds; up to twice the duration, as a loop's stride may cross the seam."""
         t = self.number(v, field)
-        if not (-1e-9 <= t <= self.clip.duration + 1e-6):
-            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s)")
+        if not (-1e-9 <= t <= 2 * self.clip.duration + 1e-6):
+            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s, or "
+                      f"up to twice that for a loop's stride across the seam)")
         return t
 
     def joint(self, v, field):
