@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import Annotation, analyse
+from .analysis import Annotation, analyse, mirror
 from .analysis import sidecar
 from .analysis.roles import MIRROR_ROLE, ROLES, classify, representatives
 from .errors import LocomotionError
@@ -77,7 +77,6 @@ class ClipLibrary:
         self._fill_mirrors()
 
     def _fill_mirrors(self):
-        from .analysis.mirror import mirror
         for role, source_role in MIRROR_ROLE.items():
             if role in self.roles or source_role not in self.roles:
                 continue
