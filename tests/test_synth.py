@@ -208,3 +208,21 @@ def test_idle_stands_still_and_breathes(world):
     hips = pos[:, 0]
     assert 0.005 < np.ptp(hips[:, 0]) < 0.05   # weight shift, not a stroll
     assert np.ptp(pos[:, :, 1], axis=0).max() > 0.002   # something moves (chest, shoulders)
+
+
+@pytest.mark.parametrize("name, strike_toe_up, lift_toe_up", [("walk", True, False), ("run", True, False),
+                                                              ("walk_back", False, True)])
+def test_feet_roll_heel_to_toe(name, strike_toe_up, lift_toe_up, clips, world):
+    """Forwards the heel strikes (toe up) and the ball pushes off (heel up); backwards the
+    roll reverses. Pitch is read from the foot's world forward axis."""
+    rot, _, _ = world[name]
+    sk = clips[name].skeleton
+    spec = SPECS[name]
+    strike = spec["contacts"]["right"][1][0]
+    foot = sk.index("RightFoot")
+    fwd = quat.rotate(rot[:, foot], [0.0, 0.0, 1.0])
+    pitch = np.degrees(np.arcsin(np.clip(fwd[:, 1], -1, 1)))   # + = toe up
+    assert (pitch[strike] > 5) == strike_toe_up and (pitch[strike] < -5) == (not strike_toe_up)
+    assert (pitch[0] > 10) == lift_toe_up and (pitch[0] < -10) == (not lift_toe_up)
+    flat = strike + int(0.3 * (spec["frames"] - 1 - strike))   # foot flat between the rolls
+    assert abs(pitch[flat] - pitch[flat + 1]) < 1e-6 and abs(pitch[flat]) < 1

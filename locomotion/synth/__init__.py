@@ -16,7 +16,7 @@ from .skeleton import build_skeleton
 _TURN = math.radians(45.0)
 
 WALK = GaitSpec("walk", speed=1.4, cycle_frames=64, swing_frames=27, plant_shift=-0.06,
-                toeoff_pitch=-60.0)
+                toeoff_pitch=-60.0, lift=0.08)
 STRAFE = GaitSpec("strafe_left", speed=1.0, direction=math.pi / 2, cycle_frames=40,
                   swing_frames=16, lead=0.13, strike_pitch=0.0, toeoff_pitch=0.0, lift=0.05,
                   sway=0.0, pelvis_yaw=0.0, pelvis_list=3.0, arm_swing=6.0,
