@@ -189,7 +189,8 @@ class Foot:
         rot = ry(yaw0 + (yaw1 - yaw0) * g) @ rx(-pitch)
         ankle = pivot - rot @ pivot_local
         # toes stay flat on the ground at an end of the swing where the sole turned about the ball
-        k_toe = 1.0 - (self.off < 0) * (1.0 - smoothstep(s / 0.6)) - (self.on < 0) * smoothstep((s - 0.6) / 0.4)
+        k_toe = (1.0 - (self.off < 0) * (1.0 - smoothstep(s / 0.6))
+                 - (self.on < 0) * smoothstep((s - 0.6) / 0.4))
         return ankle, rot, pitch * k_toe
 
 
