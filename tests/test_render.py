@@ -217,3 +217,31 @@ def test_multisampled_target_reads_the_resolved_image(off, skeleton, figure):
         assert np.abs(aa - plain).mean() < 3.0   # same picture, smoother edges
     finally:
         target.release()
+
+
+def test_render_benchmark_prints_one_json_object(off):
+    import json
+    import math
+    import subprocess
+    import sys
+    from conftest import ROOT
+    r = subprocess.run([sys.executable, "-m", "locomotion.bench", "render", "--json", "--quick"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    assert obj["size"] == [1280, 720] and set(obj["characters"]) == {"1", "1+overlay+hud", "100"}
+    for res in obj["characters"].values():
+        assert all(math.isfinite(v) and v > 0 for v in res.values())
+        assert res["p90_ms"] >= res["median_ms"]
+    assert obj["readback_ms"] > 0 and obj["gif_frame_640x360_msaa4_ms"] > 0
+
+
+def test_benchmark_crowd_is_a_grid_of_walkers(skeleton):
+    from locomotion.render.bench import crowd
+    poses = np.stack([walk_pose(skeleton, t) for t in np.linspace(0, 1, 9)])
+    c = crowd(poses, 3, 10, root=0, spacing=2.0)
+    assert c.shape == (10,) + poses.shape[1:]
+    roots = c[:, 0] * (1, 0, 1)
+    # 4 x 4 grid cells 2 m apart, centred; heights and limb shapes kept
+    assert np.allclose(np.sort(np.unique(roots[:, 0].round(6))), [-3, -1, 1, 3])
+    assert np.allclose(c[:, :, 1], poses[(3 + 7 * np.arange(10)) % 9][:, :, 1])

@@ -87,11 +87,14 @@ uniform vec2 fog;         // start, end distance
 
 vec3 shade(vec3 n, vec3 p, vec4 colour) {
     vec3 v = normalize(eye - p);
-    float lambert = max(dot(n, light_dir), 0.0);
+    // half-Lambert ("wrapped") diffuse: the side away from the sun is dim, never black,
+    // which matters for a camera that usually looks at the character's back
+    float wrap = 0.5 + 0.5 * dot(n, light_dir);
+    float diffuse = wrap * wrap;
     // hemisphere ambient: sky-lit from above, floor bounce from below
-    vec3 ambient = mix(vec3(0.20, 0.18, 0.17), vec3(0.46, 0.51, 0.58), 0.5 + 0.5 * n.y);
+    vec3 ambient = mix(vec3(0.16, 0.15, 0.14), vec3(0.34, 0.38, 0.44), 0.5 + 0.5 * n.y);
     float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0);
-    vec3 lit = colour.rgb * (ambient + 0.9 * lambert) + 0.22 * rim * vec3(0.85, 0.9, 1.0);
+    vec3 lit = colour.rgb * (ambient + 0.95 * diffuse) + 0.2 * rim * vec3(0.85, 0.9, 1.0);
     vec3 c = mix(lit, colour.rgb, colour.a);
     return mix(c, sky, smoothstep(fog.x, fog.y, distance(eye.xz, p.xz)));
 }

@@ -42,6 +42,35 @@ def _trunk(parents, hidden):
     return trunk
 
 
+def _body_bones(parents, rest, names, hidden, height, unit):
+    """(parent, child) pairs of the drawn body bones and their radii: limbs scale with their
+    length within bounds, the trunk is thick, the trunk-to-head bones a little less."""
+    trunk = _trunk(parents, hidden)
+    neck = set()
+    heads = [j for j in range(len(parents)) if "head" in names[j] and j not in hidden]
+    for j in heads[:1]:
+        p = int(parents[j])
+        while p >= 0 and p not in trunk and p not in hidden:
+            neck.add(p)
+            p = int(parents[p])
+    bones, radius = [], []
+    for c in range(len(parents)):
+        p = int(parents[c])
+        if p < 0 or p in hidden or c in hidden:
+            continue
+        length = float(np.linalg.norm(rest[c] - rest[p]))
+        if length < 1e-3 * height:
+            continue
+        bones.append((p, c))
+        if c in trunk:
+            radius.append(0.03 * unit)
+        elif c in neck:
+            radius.append(0.018 * unit)
+        else:
+            radius.append(float(np.clip(0.13 * length, 0.011 * unit, 0.018 * unit)))
+    return bones, radius
+
+
 @dataclass(frozen=True, eq=False)
 class Figure:
     """Drawing description of a skeleton of J joints.
@@ -65,61 +94,54 @@ class Figure:
     @classmethod
     def from_skeleton(cls, skeleton, radius_scale=1.0):
         """Bones between body joints (dummy roots above the hips and zero-length bones are
-        skipped), radii from the rest pose's height, tips on leaf joints, a larger head."""
+        skipped), radii from the rest pose's size, a tip beyond each leaf joint (as long as
+        its End Site when it has one), a torso and a head. Skeleton in metres."""
         _, rest = Pose.rest(skeleton).world(skeleton)
         hidden = set(skeleton.chain(body_root(skeleton))[:-1])  # dummy roots above the hips
-        return cls.from_parents(skeleton.parents, rest, skeleton.names, hidden, radius_scale)
+        site_lengths = np.zeros(skeleton.num_joints)
+        for j, off in zip(skeleton.site_parents, skeleton.site_offsets):
+            site_lengths[j] = max(site_lengths[j], float(np.linalg.norm(off)))
+        return cls.from_parents(skeleton.parents, rest, skeleton.names, hidden, radius_scale,
+                                site_lengths)
 
     @classmethod
-    def from_parents(cls, parents, rest_positions, names=None, hidden=(), radius_scale=1.0):
-        """A figure from parents (J,) and rest world positions (J, 3) in metres."""
+    def from_parents(cls, parents, rest_positions, names=None, hidden=(), radius_scale=1.0,
+                     site_lengths=None):
+        """A figure from parents (J,) and rest world positions (J, 3) in metres; `hidden`
+        joints are not drawn; site_lengths (J,) the End Site length of each joint (0: none)."""
         parents = np.asarray(parents, np.int32)
         rest = np.asarray(rest_positions, np.float64)
         J = len(parents)
-        names = list(names) if names is not None else [f"j{j}" for j in range(J)]
+        names = [n.lower() for n in names] if names is not None else [f"j{j}" for j in range(J)]
         shown = [j for j in range(J) if j not in hidden]
         # the rest pose's longest extent: the height when standing, the arm span (about
         # the same) in a T-pose, the body length when every bone lies along one axis
         height = max(float(np.max(np.ptp(rest[shown], axis=0))), 0.2)
-        r_min, r_max = 0.011 * height * radius_scale, 0.018 * height * radius_scale
-        trunk = _trunk(parents, hidden)
-        heads = [j for j in range(J) if "head" in names[j].lower() and j not in hidden]
-        neck = set()  # joints between the trunk and the head: a thinner torso-to-head bone
-        for j in heads[:1]:
-            p = int(parents[j])
-            while p >= 0 and p not in trunk and p not in hidden:
-                neck.add(p)
-                p = int(parents[p])
-        bones, radius, shade = [], [], []
-        for c in range(J):
-            p = int(parents[c])
-            if p < 0 or p in hidden or c in hidden:
-                continue
-            length = float(np.linalg.norm(rest[c] - rest[p]))
-            if length < 1e-3 * height:
-                continue
-            bones.append((p, c))
-            trunk_r = 0.03 * height * radius_scale
-            if c in trunk or c in neck:
-                radius.append(trunk_r if c in trunk else 0.6 * trunk_r)
-            else:
-                radius.append(np.clip(0.13 * length, r_min, r_max))
-            shade.append(1.18 if _is_left(names[c]) else 1.0)
+        unit = height * radius_scale
+        bones, radius = _body_bones(parents, rest, names, hidden, height, unit)
+        sites = np.zeros(J) if site_lengths is None else np.asarray(site_lengths, float)
         tips, tip_length = [], []
         for c in range(J):
             p = int(parents[c])
             if c in hidden or p < 0 or np.any(parents == c):
                 continue
-            head = "head" in names[c].lower()
+            head = "head" in names[c]
+            r = (0.04 if head else 0.011) * unit
+            if sites[c] > 1e-3 * height:
+                # an End Site marks the surface (top of the head): the capsule ends r short
+                length = max(sites[c] - r, 0.3 * sites[c])
+            else:
+                length = (0.055 if head else 0.03) * height
             tips.append((c, p))
-            tip_length.append((0.045 if head else 0.03) * height)
+            tip_length.append(length)
             bones.append((c, J + len(tips) - 1))
-            radius.append((0.04 if head else 0.011) * height * radius_scale)
-            shade.append(1.18 if _is_left(names[c]) else 1.0)
-        return cls(J, np.array(tips, np.int32).reshape(-1, 2), np.array(tip_length),
-                   np.array(bones, np.int32).reshape(-1, 2), np.array(radius),
-                   np.array(shade), np.array(shown, np.int32),
-                   np.full(len(shown), r_max * 1.1))
+            radius.append(r)
+        bones = np.array(bones, np.int32).reshape(-1, 2)
+        owner = [c if c < J else tips[c - J][0] for c in bones[:, 1]]  # a tip shades as its joint
+        shade = np.array([1.18 if _is_left(names[j]) else 1.0 for j in owner])
+        return cls(J, np.array(tips, np.int32).reshape(-1, 2), np.array(tip_length), bones,
+                   np.array(radius), shade, np.array(shown, np.int32),
+                   np.full(len(shown), 0.018 * unit * 1.1))
 
     @property
     def num_points(self):

@@ -1,8 +1,12 @@
 """HUD text: lines rendered with pygame.font (which needs no window) into an RGBA texture and
 drawn as a screen-space quad over a translucent panel. Each block keeps its texture and
 re-renders only when its text changes. The only module of render/ that imports pygame."""
+import os
+
 import numpy as np
-import pygame
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # its banner would go to stdout (--json)
+import pygame  # noqa: E402
 
 from .gl import program, set_uniforms
 
