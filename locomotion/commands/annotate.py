@@ -15,7 +15,7 @@ from ..fileio import atomic_write_text
 from ..io import bvh
 from . import print_json
 
-SHARED = pathlib.Path(__file__).resolve().parents[3] / "shared"
+SHARED = (pathlib.Path(__file__).resolve().parents[3] / "shared").resolve()
 
 
 def add_arguments(p):
@@ -31,7 +31,8 @@ def _check_writable(path):
     if SHARED.is_dir() and (real == SHARED or SHARED in real.parents):
         raise LocomotionError(path, f"refusing to write a sidecar into the shared, read-only "
                               f"folder {SHARED}: copy the clip to your own folder first")
-    if not os.access(real.parent, os.W_OK):
+    # root passes os.access everywhere, so a folder without any write bit counts as read-only too
+    if not os.access(real.parent, os.W_OK) or not os.stat(real.parent).st_mode & 0o222:
         raise LocomotionError(path, f"refusing to write a sidecar: {real.parent} is read-only")
 
 
