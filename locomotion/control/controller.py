@@ -219,7 +219,7 @@ class Controller:
 
     def _stage_machine(self, conds):
         p = self.play
-        if p.state == QUEUE_STATE:
+        if p.state == QUEUE_STATE or (p.pending is not None and p.pending.state == QUEUE_STATE):
             if p.pending is None:
                 nxt = p.queue.popleft() if p.queue else None
                 state = QUEUE_STATE if nxt is not None else p.resume_state

@@ -1,0 +1,186 @@
+"""Transition math: weight ramps, sync timing, gait phase, inertialization offsets; and in the
+controller: overlap timing, held end poses, interrupted fades without a pop."""
+import numpy as np
+import pytest
+
+from locomotion import quat
+from locomotion.control import transition as T
+from locomotion.control.bank import ClipBank
+from locomotion.control.controller import Controller, Input
+from locomotion.control.machine import Machine
+from locomotion.kernels import pipeline as P
+from locomotion.library import ClipLibrary
+
+from control_metrics import accelerations, source_acceleration
+
+
+@pytest.fixture(scope="module")
+def library():
+    return ClipLibrary.builtin()
+
+
+@pytest.fixture(scope="module")
+def bank(library):
+    return ClipBank(library)
+
+
+@pytest.mark.parametrize("curve", ["linear", "smooth"])
+def test_ramps_rise_monotonically_from_0_to_1(curve):
+    u = np.linspace(-0.2, 1.2, 281)
+    w = np.array([T.ramp(x, curve) for x in u])
+    assert w[0] == 0.0 and w[-1] == 1.0
+    assert np.all(np.diff(w) >= 0.0)
+    assert T.ramp(0.5, curve) == pytest.approx(0.5)
+    if curve == "smooth":   # zero slope at both ends: the blend starts and ends gently
+        assert T.ramp(0.01, curve) < 0.001 and T.ramp(0.99, curve) > 0.999
+
+
+def test_fade_continues_from_its_start_weight():
+    f = T.Fade(0.4, "linear", 0.0, 0.3)
+    assert f.weight() == pytest.approx(0.3)
+    f.elapsed = 0.2
+    assert f.weight() == pytest.approx(0.65)
+    f.elapsed = 0.4
+    assert f.weight() == 1.0 and f.done
+    assert T.Fade(0.0, "smooth").weight() == 1.0
+
+
+def test_crossed_reports_how_long_ago_a_mark_passed():
+    assert T.crossed(0.9, 1.0, 0.95) == pytest.approx(0.05)
+    assert T.crossed(0.9, 1.0, 0.9) is None          # the start instant is not a crossing
+    assert T.crossed(0.9, 1.0, 1.0) == pytest.approx(0.0)
+    # a step that wrapped from the end of the cycle to its beginning
+    wrap = (0.0, 1.0)
+    assert T.crossed(0.95, 0.02, 0.98, wrap) == pytest.approx(0.04)
+    assert T.crossed(0.95, 0.02, 0.01, wrap) == pytest.approx(0.01)
+    assert T.crossed(0.95, 0.02, 0.5, wrap) is None
+    assert T.first_crossed(0.0, 0.1, [0.02, 0.07, 0.5]) == pytest.approx(0.08)
+
+
+def test_gait_phase_maps_foot_lifts_between_gaits(bank):
+    walk = bank.infos[bank.index["walk"]]
+    run = bank.infos[bank.index["run"]]
+    r0, l0, r1 = walk.phase_keys
+    assert T.gait_phase(walk, r0) == pytest.approx(0.0)
+    assert T.gait_phase(walk, l0) == pytest.approx(0.5)
+    # a left lift in the walk enters the run at its left lift
+    assert T.time_at_phase(run, T.gait_phase(walk, l0)) == pytest.approx(run.phase_keys[1])
+    for t in np.linspace(r0, r1 - 1e-6, 17):
+        assert T.time_at_phase(walk, T.gait_phase(walk, t)) == pytest.approx(t)
+    idle = bank.infos[bank.index["idle"]]
+    assert T.gait_phase(idle, 1.0) is None
+    # sync none / a clip without strides: start at the next clip's begin
+    assert T.entry_time(walk, l0, run, "none") == run.blend["begin"]
+    assert T.entry_time(idle, 1.0, walk, "phase") == walk.blend["begin"]
+
+
+def test_overlap_window_comes_from_the_blend_windows(bank):
+    walk = bank.infos[bank.index["walk"]]
+    run = bank.infos[bank.index["run"]]
+    a = walk.blend["end"] - walk.blend["blend_begin"]
+    b = run.blend["blend_end"] - run.blend["begin"]
+    assert T.window_duration(walk, run) == pytest.approx(min(a, b))
+
+
+def test_spring_decay_is_exact_for_any_step():
+    x, v = 0.3, -1.0
+    one = P.spring_decay(x, v, 0.1, 0.2)
+    a = P.spring_decay(x, v, 0.1, 0.1)
+    two = P.spring_decay(a[0], a[1], 0.1, 0.1)
+    assert np.allclose(one, two, rtol=0, atol=1e-14)
+    late = P.spring_decay(x, v, 0.1, 3.0)
+    assert abs(late[0]) < 1e-6 and abs(late[1]) < 1e-5
+
+
+def _poses(rng, n=1, J=5):
+    rot = quat.normalize(rng.normal(size=(n, J, 4)))
+    return np.ascontiguousarray(rot), rng.normal(size=(n, J, 3))
+
+
+def test_inertialization_starts_at_what_was_shown_and_decays_to_the_new_motion():
+    rng = np.random.default_rng(4)
+    J, dt, h = 5, 1e-4, np.array([0.1])   # a tiny step: the first-order terms dominate
+    src, dst = _poses(rng, 1, J), _poses(rng, 1, J)
+    v_src, v_dst = rng.normal(size=(1, J, 3)), rng.normal(size=(1, J, 3))
+    src_prev = (src[0], src[1] - v_src * dt)
+    dst_next = (dst[0], dst[1] + v_dst * dt)
+    offs = [np.zeros((1, J, 3)) for _ in range(4)]
+    P.inertialize_record_into(*offs, src[0], src[1], src_prev[0], src_prev[1], dst[0], dst[1],
+                              dst_next[0], dst_next[1], np.ones(1, np.uint8), dt)
+    out_rot, out_pos = np.empty((1, J, 4)), np.empty((1, J, 3))
+    saved = [o.copy() for o in offs]
+    P.inertialize_apply_into(out_rot, out_pos, *offs, dst[0], dst[1], h, 0.0)
+    same = np.abs(np.abs((out_rot * src[0]).sum(-1)) - 1.0).max()
+    assert same < 1e-12 and np.allclose(out_pos, src[1])
+    # velocity carries over: one step on, the shown motion continues at the shown velocity
+    for o, k in zip(offs, saved):
+        o[:] = k
+    P.inertialize_apply_into(out_rot, out_pos, *offs, dst_next[0], dst_next[1], h, dt)
+    assert np.abs(out_pos - (src[1] + v_src * dt)).max() < 1e-5   # v dt is ~2e-4
+    # after many halflives only the new motion is left
+    P.inertialize_apply_into(out_rot, out_pos, *offs, dst[0], dst[1], h, 5.0)
+    assert np.allclose(out_pos, dst[1], atol=1e-9)
+    assert np.abs(np.abs((out_rot * dst[0]).sum(-1)) - 1.0).max() < 1e-9
+    # a mask of zero records nothing
+    before = [o.copy() for o in offs]
+    P.inertialize_record_into(*offs, dst[0], dst[1], dst[0], dst[1], src[0], src[1],
+                              src[0], src[1], np.zeros(1, np.uint8), dt)
+    assert all(np.array_equal(a, b) for a, b in zip(before, offs))
+
+
+def _run(ctrl, schedule, seconds):
+    """Step with the input from `schedule(t)`; world positions and active clips per step."""
+    pos, clips = [], []
+    for k in range(int(round(seconds * ctrl.hz))):
+        ctrl.step(schedule(k * ctrl.dt))
+        pos.append(ctrl.pose.positions.copy())
+        clips.append(ctrl.active_clips)
+    return np.array(pos), clips
+
+
+def test_overlap_window_sync_starts_the_next_clip_at_the_previous_blend_begin(library):
+    m = Machine.default()
+    ctrl = Controller(library, machine=m)
+    ctrl.queue("run")
+    _, clips = _run(ctrl, lambda t: Input(), 6.0)
+    # leave idle at its blend_begin, the queued run enters at its begin
+    idle = ctrl.bank.infos[ctrl.bank.index["idle"]]
+    k = next(i for i, c in enumerate(clips) if len(c) == 2)
+    (a, ta, _), (b, tb, wb) = clips[k]
+    assert (a, b) == ("idle", "run")
+    # the start is found at the step after the crossing, then that step runs: within 2 dt
+    late = ta - idle.blend["blend_begin"]
+    assert 0.0 < late <= 2 * ctrl.dt + 1e-9
+    run = ctrl.bank.infos[ctrl.bank.index["run"]]
+    assert tb == pytest.approx(run.blend["begin"] + late, abs=1e-9)
+
+
+def test_endpose_holds_the_previous_posture(library):
+    ctrl = Controller(library, transition="endpose")
+    _, clips = _run(ctrl, lambda t: Input((0, 1)) if t < 2.0 else Input((0, 1), run=True), 2.6)
+    fades = [c for c in clips if len(c) == 2 and c[0][0] == "walk" and c[1][0] == "run"]
+    assert len(fades) > 5
+    assert len({c[0][1] for c in fades}) == 1          # the walk's time stands still
+    assert np.all(np.diff([c[1][2] for c in fades]) > 0)  # while the run's weight rises
+
+
+@pytest.mark.parametrize("mode", ["overlap", "endpose", "inertialize"])
+def test_interrupted_transitions_do_not_pop(library, mode):
+    ctrl = Controller(library, transition=mode)
+    dt = ctrl.dt
+
+    def schedule(t):   # walk, run, back to walk mid-blend, then a stop mid-blend
+        if t < 2.0:
+            return Input((0, 1))
+        if t < 2.1:
+            return Input((0, 1), run=True)
+        if t < 2.2:
+            return Input((0, 1))
+        return Input() if t > 2.25 else Input((0, 1), run=True)
+    pos, clips = _run(ctrl, schedule, 4.0)
+    assert np.isfinite(pos).all()
+    assert any(len(c) == 2 for c in clips[int(2.0 / dt):int(2.3 / dt)]) or mode == "inertialize"
+    # a pop would be a spike far above anything the clips themselves do
+    acc = accelerations(pos, dt)
+    span = slice(int(1.95 / dt), int(3.5 / dt))
+    assert acc[span].max() <= 1.5 * source_acceleration(library, ["walk", "run", "idle"], ctrl.hz)
