@@ -151,6 +151,47 @@ def test_reach_limit_is_crossed_smoothly():
     assert np.abs(np.diff(step)).max() < 0.02 * 0.0005
 
 
+def test_target_at_the_ankle_changes_nothing_even_for_a_straight_leg():
+    """The soft zone starts no nearer than the leg's current extension, so IK aimed at where
+    the ankle already is leaves the pose as it was (no pop when IK takes over an animation);
+    beyond that a straight leg stays straight and the ankle follows the target's direction."""
+    rng = np.random.default_rng(10)
+    sk = legs_skeleton()
+    rot, pos = posed(rng, sk, 100, flex=(0.0, 0.0))  # straight knees
+    rot[50:, 2] = quat.from_axis_angle((1.0, 0.0, 0.0), rng.uniform(0.0, 0.2, 50))
+    R, X = fk(sk, rot, pos)
+    pole = 2 * X[:, 2] - X[:, 1] - X[:, 3]  # the knees' own direction (zero when straight)
+    res, rot2 = solve_left(sk, rot, pos, X[:, 3], pole=pole, foot_goal=R[:, 3], foot_weight=1.0)
+    R2, X2 = fk(sk, rot2, pos)
+    assert res.reached.all()
+    # 0.1 um: a straight knee's bend comes from acos near 1, where rounding is ~1e-8 rad
+    np.testing.assert_allclose(X2, X, atol=1e-7)
+    np.testing.assert_allclose(np.abs(np.sum(R2 * R, axis=-1)), 1.0, atol=1e-12)
+    # 1 cm beyond a straight leg: still straight, ankle towards the target
+    beyond = X[:50, 1] + (X[:50, 3] - X[:50, 1]) * (1 + 0.01 / (THIGH + SHIN))
+    res, rot3 = solve_left(sk, rot[:50], pos[:50], beyond, pole=pole[:50])
+    _, X3 = fk(sk, rot3, pos[:50])
+    assert not res.reached.any()
+    np.testing.assert_allclose(np.linalg.norm(X3[:, 3] - X3[:, 1], axis=-1), THIGH + SHIN, atol=1e-9)
+
+
+def test_pole_twist_fades_in_continuously():
+    """A pole of shrinking length (off the hip-ankle line) hands over smoothly to "keep the
+    leg plane": the hip correction changes by small steps, no jump at any length."""
+    rng = np.random.default_rng(11)
+    sk = legs_skeleton()
+    rot, pos = posed(rng, sk, 1, flex=(0.6, 0.6))
+    rot, pos = np.repeat(rot, 400, axis=0), np.repeat(pos, 400, axis=0)
+    R, X = fk(sk, rot, pos)
+    side = np.cross(X[0, 3] - X[0, 1], [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)  # a pole sideways: a full twist would be ~90 degrees
+    length = np.linspace(0.0, 0.02 * THIGH, 400)
+    res, _ = solve_left(sk, rot, pos, X[:, 3], pole=side * length[:, None])
+    step = 2 * np.arccos(np.clip(np.abs(np.sum(res.hip_delta[1:] * res.hip_delta[:-1], axis=-1)), 0, 1))
+    total = 2 * np.arccos(np.clip(np.abs(res.hip_delta[-1, 0]), 0, 1))
+    assert total > 1.0 and step.max() < 0.02
+
+
 def test_unreachable_targets():
     rng = np.random.default_rng(4)
     sk = legs_skeleton()
@@ -321,3 +362,20 @@ def test_mocap_legs_reach_offset_targets(walk):
         assert (np.sum(knee_offset(Xf, g.hip) * fwd, axis=-1) > 0).all()
         c = np.cross(Xf[:, g.knee] - Xf[:, g.hip], Xf[:, g.ankle] - Xf[:, g.knee])
         assert (np.sum(c * quat.rotate(Rf[:, g.knee], g.knee_axis), axis=-1) > 0).all()
+
+
+def test_mocap_animated_targets_reproduce_the_clip(walk):
+    """Aimed at the clip's own ankles (knee poles from the pose, feet at their animated
+    rotations), IK returns the clip: its legs go fully straight, yet nothing moves."""
+    sk = walk.skeleton
+    R, X = walk.global_transforms()
+    feet = [sk.index("Foot_L"), sk.index("Foot_R")]
+    job = LegIK(sk, legs_of(sk, feet, R, X), num_characters=walk.num_frames)
+    rot, Rw, Xw = walk.rotations.copy(), R.copy(), X.copy()
+    job.target[:] = X[:, feet]
+    job.pole_from_pose(Xw)
+    job.foot_goal[:] = R[:, feet]
+    job.foot_weight[:] = 1.0
+    assert job.run(rot, np.ascontiguousarray(walk.translations), Rw, Xw).all()
+    np.testing.assert_allclose(Xw, X, atol=1e-6)
+    assert np.abs(np.abs(np.sum(rot * walk.rotations, axis=-1)) - 1).max() < 1e-9

@@ -5,11 +5,14 @@ Geometry of one leg, all world space:
   frame, positive rotation = flexion, i.e. the shin swings away from the thigh's line); the
   bend is solved exactly in 3D and kept >= 0, so the knee never flips or over-straightens;
 - the hip then turns the ankle onto the target and twists the leg about hip->target so that
-  the knee points towards `pole` (a world direction, e.g. the character's forward; a zero
-  pole keeps the leg's current plane);
-- past `soften` x full reach the leg is asked for a distance that approaches full reach along
+  the knee points towards `pole` (a world direction, e.g. the character's forward, or
+  `LegIK.pole_from_pose` for the animated knee's; a zero pole keeps the leg's plane). Pole or
+  knee offsets from the hip-ankle line under 1% of the thigh fade the twist out smoothly;
+- past the soft start the leg is asked for a distance that approaches full reach along
   1 - exp (ozz's soften: value and slope continuous), so the knee straightens smoothly and
-  never locks; `reached` is True only where the ankle lands exactly on the target;
+  never snaps. The soft start is `soften` x full reach, or the leg's current extension if that
+  is farther, so a target where the ankle already is (an animated straight leg too) comes
+  out unchanged; `reached` is True where the ankle lands on the target (to 1 nm);
 - optionally the foot (the ankle joint) gets a world rotation goal, e.g. its animated
   rotation or `sole_flat_rotation(...)`, blended in by a weight.
 
@@ -210,6 +213,12 @@ class LegIK:
                        self.pole, self.foot_goal, self.foot_weight, self.leg_joints,
                        self.knee_axes, self.soften)
         return self.reached
+
+    def pole_from_pose(self, pos_ws):
+        """Set `pole` to each knee's direction in the (animated) pose, so IK keeps the legs'
+        animated planes; call after FK, before `run`."""
+        K.knee_pole_into(self.pole, pos_ws, self.leg_joints)
+        return self.pole
 
     def reach(self, pos_ls, full=False):
         """(N, L) distance hip -> ankle at which the soft zone starts (full=True: full reach,

@@ -17,6 +17,7 @@ from .fk import _joint
 from .quat import EPS, q_mul, q_normalize, q_rotate, q_slerp
 
 FREE, HINGE, CONE = 0, 1, 2  # joint limit kinds
+POLE_FADE = 0.01  # two-bone: the pole twist fades in over knee/pole offsets of 0..1% thigh
 
 
 # ---------------------------------------------------------------- tuple helpers (inlined)
@@ -277,17 +278,27 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
 
 # ---------------------------------------------------------------- two-bone (hip, knee, ankle)
 @njit(cache=True, inline="always")
-def _soften(d, d_min, d_max, soften):
-    """Distance the leg is asked to span, and whether that is the target's own distance.
-    Past soften * d_max the span approaches d_max along 1 - exp (value and slope continuous),
-    so the knee straightens smoothly and never locks straight (ozz's soften)."""
-    start = soften * d_max
+def _smooth(x):
+    """0 at x <= 0 (or NaN-free 0/0 input of 0), 1 at x >= 1, C1 smoothstep between."""
+    if not x > 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    return x * x * (3.0 - 2.0 * x)
+
+
+@njit(cache=True, inline="always")
+def _soften(d, d_min, d_max, start):
+    """Distance the leg is asked to span, and whether it is the target's own (to 1 nm).
+    Past `start` the span approaches d_max along 1 - exp (value and slope continuous), so the
+    knee straightens smoothly and never locks straight (ozz's soften)."""
+    span = d
     if d > start:
         rest = d_max - start
-        return (start + rest * (1.0 - math.exp((start - d) / rest)) if rest > EPS else d_max), False
-    if d < d_min:
-        return d_min, False
-    return d, True
+        span = start + rest * (1.0 - math.exp((start - d) / rest)) if rest > EPS else min(d, d_max)
+    elif d < d_min:
+        span = d_min
+    return span, abs(d - span) <= 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -308,8 +319,13 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften):
     base = _dot(thigh, thigh) + _dot(shin, shin) + 2.0 * q_a
     to_t = _sub(t, a)
     d = math.sqrt(_dot(to_t, to_t))
-    span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)),
-                            math.sqrt(max(base + 2.0 * r, 0.0)), soften)
+    d_max = math.sqrt(max(base + 2.0 * r, 0.0))
+    # the soft zone starts at soften * full reach, or at the leg's current extension if that
+    # is farther: a target where the (animated) ankle already is comes out exact, so turning
+    # IK on over an animation cannot pop, and the knee never bends more than it was
+    ext = _axpy(1.0, thigh, shin)
+    start = min(d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
+    span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)), d_max, start)
     phi = 0.0
     if r > EPS:
         cos_bend = min(1.0, max(-1.0, (span * span - base) / (2.0 * r)))
@@ -328,8 +344,13 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften):
         k = _qr(hip_q, thigh)
         kp = _axpy(-_dot(k, u), u, k)
         pp = _axpy(-_dot(pole, u), u, pole)
-        if _dot(kp, kp) > 1e-16 and _dot(pp, pp) > 1e-16:
-            hip_q = _qn(_qm(_axis_angle(u, math.atan2(_dot(u, _cross(kp, pp)), _dot(kp, pp))), hip_q))
+        # a knee offset or pole (off the hip-ankle line) under 1% of the thigh has no
+        # reliable direction (a straight leg): fade the twist out instead of switching it off
+        fade = POLE_FADE * math.sqrt(_dot(thigh, thigh))
+        w = _smooth(math.sqrt(_dot(kp, kp)) / fade) * _smooth(math.sqrt(_dot(pp, pp)) / fade)
+        if w > 0.0:
+            twist = w * math.atan2(_dot(u, _cross(kp, pp)), _dot(kp, pp))
+            hip_q = _qn(_qm(_axis_angle(u, twist), hip_q))
     return hip_q, knee_q, phi, reached
 
 
@@ -413,6 +434,18 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
             for j in range(hip, legs[leg, 3]):
                 _joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
             out_reached[n, leg] = reached
+
+
+@njit(cache=True)
+def knee_pole_into(out_pole, pos_ws, legs):
+    """Each leg's knee direction in the current pose, (N, L, 3): 2 knee - hip - ankle, the
+    knee's offset from the midpoint of hip and ankle (zero for a straight leg, which the
+    solver reads as "keep the plane"). Used as the pole, IK keeps the animated knee plane."""
+    for n in range(out_pole.shape[0]):
+        for leg in range(legs.shape[0]):
+            hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
+            for c in range(3):
+                out_pole[n, leg, c] = 2.0 * pos_ws[n, knee, c] - pos_ws[n, hip, c] - pos_ws[n, ankle, c]
 
 
 # ---------------------------------------------------------------- ground
