@@ -151,6 +151,13 @@ def ik(quick):
     return run(quick)
 
 
+# ---------------------------------------------------------------- interp
+@benchmark("interp", "interpolation: blend step per character (1 and 10,000), N-way kernel, blend space")
+def interp(quick):
+    from .blend.bench import run
+    return run(quick)
+
+
 # ---------------------------------------------------------------- entry point
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m locomotion.bench", description=__doc__.splitlines()[0])

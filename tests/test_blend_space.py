@@ -121,3 +121,12 @@ def test_batch_weights_equal_single():
     assert batch.shape == (7, 3)
     for i in range(7):
         assert np.array_equal(batch[i], bs.weights(v[i, 0]))
+
+
+def test_jitted_solver_agrees_with_numpy_rbf_and_accepts_a_guess():
+    bs = space([IDLE, WALK, RUN, TURN], axes=("speed", "turn_rate"))
+    t = np.array([[1.0, 0.1], [2.5, 0.05], [1.3, 0.5]])
+    w = bs.weights(t)
+    assert np.abs(w - bs.rbf(bs.query)).max() < 1e-12  # kernel RBF == RBFWeights at the query
+    again = bs.weights(t, guess=bs.query)  # warm start from the answer: stays there
+    assert np.abs(again - w).max() < 1e-9

@@ -16,13 +16,15 @@ weights lie in [0, 1] and sum to 1. At a sample no clamping happens: its weights
 
 A `BlendSpace` maps a *target* (e.g. a desired speed) to weights. Blending does not produce the
 feature average (a blend of timings: speed = blended stride / blended duration), so the space
-solves for the query whose predicted result hits the target (a few damped Newton steps).
+solves for the query whose predicted result hits the target (a few damped Newton steps, jitted
+per target in `kernels.blend.blend_space_into`).
 """
 import math
 
 import numpy as np
 
 from ..errors import LocomotionError
+from ..kernels.blend import blend_space_into
 
 AXES = ("speed", "turn_rate", "direction", "velocity")  # velocity = (left, forward) m/s, 2 dims
 
@@ -42,7 +44,7 @@ class RBFWeights:
         self.scale = np.where(span > 1e-12, span, 1.0)
         z = (x - self.centre) / self.scale
         self.samples = x
-        self._z = z
+        self._z = np.ascontiguousarray(z)
         d = _distances(z, z)
         np.fill_diagonal(d, np.inf)
         if K > 1 and d.min() < 1e-9:
@@ -53,9 +55,9 @@ class RBFWeights:
         # symmetric positive definite (always solvable) and well conditioned
         self.width = float(d.min(1).mean()) if K > 1 else 1.0
         p = _affine(z)
-        self.linear = np.linalg.pinv(p) @ np.eye(K)  # (k+1, K) least-squares linear weights
+        self.linear = np.ascontiguousarray(np.linalg.pinv(p))  # (k+1, K) least squares to I
         residual = np.eye(K) - p @ self.linear
-        self.radial = np.linalg.solve(self._kernel(z), residual)  # (K, K)
+        self.radial = np.ascontiguousarray(np.linalg.solve(self._kernel(z), residual))  # (K, K)
 
     def _kernel(self, z):
         return np.exp(-(_distances(z, self._z) / self.width) ** 2)
@@ -140,6 +142,8 @@ class BlendSpace:
         self.rbf = RBFWeights(self.samples, names)
         self.low, self.high = self.samples.min(0), self.samples.max(0)
         self.iterations = iterations
+        self._columns = np.array(self.columns, dtype=np.int64)
+        self.query = None  # the RBF query of the last `weights` call (a guess for the next)
 
     @property
     def names(self):
@@ -149,50 +153,18 @@ class BlendSpace:
         """Features (N, k) on this space's axes that the blend with these weights produces."""
         return blend_features(weights, *self.cycles)[:, self.columns]
 
-    def weights(self, target):
+    def weights(self, target, guess=None):
         """Weights (K,) — or (N, K) for targets (N, k) — whose blend produces the target, for
-        targets inside the samples' range (outside it, the nearest reachable blend)."""
+        targets inside the samples' range (outside it, the nearest reachable blend). `guess`
+        (same shape as target), e.g. last step's `query`, starts the search nearer."""
         t = np.asarray(target, dtype=np.float64)
         single = t.ndim < 2
-        t = t.reshape(-1, len(self.low))
-        x = self._solve(t)
-        w = self.rbf(x)
+        t = np.ascontiguousarray(t.reshape(-1, len(self.low)))
+        x = np.clip(t if guess is None else np.asarray(guess, np.float64).reshape(t.shape),
+                    self.low, self.high)
+        w = np.empty((t.shape[0], len(self.names)))
+        r = self.rbf
+        blend_space_into(w, x, t, self.low, self.high, r.centre, r.scale, r._z, r.linear,
+                         r.radial, r.width, *self.cycles, self._columns, self.iterations)
+        self.query = x[0] if single else x
         return w[0] if single else w
-
-    def _error(self, x, t):
-        return (t - self.produced(self.rbf(x))) / self.rbf.scale
-
-    def _solve(self, t):
-        """Queries x with produced(rbf(x)) = t: damped Newton on a finite-difference Jacobian,
-        each row on its own (so a target's weights do not depend on the rest of the batch).
-        The response is smooth and monotone-ish but far from the identity (a blend of timings,
-        and RBF weights that bend near clustered samples), so a plain fixed point would stall."""
-        N, k = t.shape
-        x = np.clip(t, self.low, self.high)
-        err = self._error(x, t)
-        h = 1e-6 * self.rbf.scale
-        for _ in range(self.iterations):
-            moving = np.abs(err).max(1) >= 1e-7
-            if not moving.any():
-                break
-            jac = np.empty((N, k, k))
-            for j in range(k):  # step inwards so the probe stays inside the box
-                hj = np.where(x[:, j] + h[j] <= self.high[j], h[j], -h[j])
-                xp = x.copy()
-                xp[:, j] += hj
-                jac[:, :, j] = (err - self._error(xp, t)) / (hj / self.rbf.scale[j])[:, None]
-            # Levenberg-Marquardt: a clamped weight makes some directions flat (singular J)
-            jtj = np.einsum("nki,nkj->nij", jac, jac) + 1e-6 * np.eye(k)
-            dx = np.linalg.solve(jtj, np.einsum("nki,nk->ni", jac, err)[..., None])[..., 0]
-            dx *= np.minimum(1.0, 0.5 / np.maximum(np.abs(dx).max(1), 1e-300))[:, None]
-            dx *= self.rbf.scale  # dx was in normalised units
-            step = np.zeros(N, dtype=bool)
-            for alpha in (1.0, 0.5, 0.25, 0.125, 0.0625):  # backtrack until the error drops
-                trial = np.clip(x + alpha * dx, self.low, self.high)
-                e = self._error(trial, t)
-                better = moving & ~step & ((e * e).sum(1) < (err * err).sum(1))
-                x[better], err[better] = trial[better], e[better]
-                step |= better
-            if not step.any():
-                break
-        return x

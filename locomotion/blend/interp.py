@@ -168,7 +168,12 @@ class BlendSet:
         return s
 
     def check_weights(self, weights, n):
-        w = np.ascontiguousarray(np.broadcast_to(np.asarray(weights, np.float64), (n, len(self.names))))
+        """Weights as a contiguous (n, K) float64 array (a (K,) row serves every character)."""
+        w = np.asarray(weights, np.float64)
+        if w.shape not in ((len(self.names),), (n, len(self.names))):
+            raise LocomotionError("weights", f"shape {w.shape}, want ({len(self.names)},) or "
+                                             f"({n}, {len(self.names)}) for {', '.join(self.names)}")
+        w = np.ascontiguousarray(np.broadcast_to(w, (n, len(self.names))))
         if not np.isfinite(w).all() or (w < 0).any():
             raise LocomotionError("weights", "weights must be finite and >= 0")
         return w
@@ -177,14 +182,31 @@ class BlendSet:
         """Advance every character of `state` by dt seconds with weights (N, K) (or (K,) for
         all), which may differ from the previous step's; poses, root and contacts update."""
         w = self.check_weights(weights, state.phase.shape[0])
+        self._advance(state, w, float(dt))
+        self._pose(state, w)
+
+    def advance(self, state, weights, dt):
+        """Only the timing and root part of `step`: phase, clip times, root_pos / root_yaw.
+        A caller that places the root itself overwrites those, then calls `pose`."""
+        self._advance(state, self.check_weights(weights, state.phase.shape[0]), float(dt))
+
+    def pose(self, state, weights):
+        """Only the posture part of `step`: sample, blend, place on state.root_*, contacts."""
+        self._pose(state, self.check_weights(weights, state.phase.shape[0]))
+
+    def warm_up(self):
+        """Compile (or load from the cache) every kernel once, so none compiles mid-frame."""
+        s = self.new_state(1)
+        self.step(s, np.ones(len(self.names)), 1.0 / 60.0)
+
+    def _advance(self, state, w, dt):
         state.prev_times[:] = state.times
-        advance_phase_into(state.phase, w, self.knot_u, self.knot_t, self.synced, float(dt))
+        advance_phase_into(state.phase, w, self.knot_u, self.knot_t, self.synced, dt)
         clip_times_into(state.times, state.wrap, state.phase, self.knot_u, self.knot_t,
-                        self.synced, self.span_begin, self.span_end, float(dt))
+                        self.synced, self.span_begin, self.span_end, dt)
         root_motion_into(state.root_pos, state.root_yaw, self.traj, self.first, self.count,
                          self.t0, self.frame_time, self.span_begin, self.span_end,
                          state.prev_times, state.times, state.wrap, w)
-        self._pose(state, w)
 
     def _pose(self, s, w):
         sample_packed_into(s.clip_rot, s.clip_pos, self.frames_rot, self.frames_pos, self.first,
