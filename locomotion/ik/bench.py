@@ -168,7 +168,7 @@ def run(quick):
     for key, f in ccd.items():
         lines.append(f"  {key:<22} reached {f['reached_fraction']:6.1%}  sweeps median "
                      f"{f['sweeps_median']:4.1f} max {f['sweeps_max']:2d}  max error "
-                     f"{f['max_error_m'] * 1e3:.1e} mm  base drift {f['base_drift_m'] * 1e3:.0e} mm")
+                     f"{f['max_error_m'] * 1e3:.3g} mm  base drift {f['base_drift_m'] * 1e3:.0e} mm")
         lines.append(f"  {'':<22} batch {f['us_per_solve']:5.2f} us/solve, {f['us_per_sweep']:4.2f} us/sweep; "
                      f"1 character incl. Python call {f['one_character_solve_us_median']:5.2f} us "
                      f"({f['path_joints']} path joints)")
