@@ -244,3 +244,39 @@ def test_errors(mocap):
             bs.step(s, np.array(bad), 1 / 60)
     with pytest.raises(LocomotionError, match="sync"):
         BlendSet.from_library([walk, mocap["run"]], sync="all")  # walk and run order differ
+
+
+def test_speed_by_turn_rate_space_mocap():
+    """2D blend space (speed x turn rate) over walk, run and the two walking turns."""
+    clips = load("walk_normal_001", "run_normal_001", "walk-turn-left_normal_001",
+                 "walk-turn-right_normal_001")
+    bs = BlendSet.from_library(clips)
+    space = bs.blend_space(("speed", "turn_rate"))
+    assert space.samples[2, 1] > 0.1 and space.samples[3, 1] < -0.1  # left turns left
+    for target in ((1.3, 0.0), (1.15, 0.15), (1.2, -0.15), (2.0, 0.1), (2.8, 0.0)):
+        w = space.weights(target)
+        period = bs.knot_times(w)[-1]
+        run = play(bs, w, 4 * period + 1.5 / 60, 60)
+        T = (len(run["yaw"]) - 1) / 60
+        speed, turn = chord_speed(run["root"], period, 60), (run["yaw"][-1] - run["yaw"][0]) / T
+        assert abs(speed - target[0]) <= 0.05 * target[0], (target, speed, w)
+        assert abs(turn - target[1]) <= 0.03, (target, turn, w)
+
+
+def test_velocity_space_for_strafes_builtin(builtin):
+    """2D velocity space (left, forward) over walk, strafes and walking back."""
+    from locomotion.library import ClipLibrary
+    lib = ClipLibrary.builtin()
+    clips = [lib.by_role(r) for r in ("walk", "strafe_left", "strafe_right", "walk_back")]
+    if any(c is None for c in clips):
+        pytest.skip("built-in clips lack a strafe or walk_back")
+    bs = BlendSet.from_library(clips)
+    space = bs.blend_space(("velocity",))
+    for target in ((0.4, 0.6), (-0.3, 0.5), (0.5, -0.3), (0.0, 1.0)):  # inside their hull
+        w = space.weights(target)
+        period = bs.knot_times(w)[-1]
+        run = play(bs, w, 4 * period + 1.5 / 60, 60)
+        idx = np.round(np.arange(0, len(run["root"]) / 60 - 1e-9, period) * 60).astype(int)
+        d = (run["root"][idx[-1]] - run["root"][idx[0]]) / ((idx[-1] - idx[0]) / 60)
+        assert abs(run["yaw"]).max() < 0.05  # facing stays +Z, so world x = left, z = forward
+        assert np.hypot(d[0] - target[0], d[2] - target[1]) <= 0.05 * np.hypot(*target), (target, d, w)
