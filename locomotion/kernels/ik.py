@@ -322,7 +322,7 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften):
     d_max = math.sqrt(max(base + 2.0 * r, 0.0))
     # the soft zone starts at soften * full reach, or at the leg's current extension if that
     # is farther: a target where the (animated) ankle already is comes out exact, so turning
-    # IK on over an animation cannot pop, and the knee never bends more than it was
+    # IK on over an animation cannot pop; a target past the soft start only straightens it
     ext = _axpy(1.0, thigh, shin)
     start = min(d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
     span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)), d_max, start)
