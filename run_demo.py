@@ -1,6 +1,12 @@
-"""Playable demo: `python run_demo.py` (see README)."""
+"""Playable demo: `python run_demo.py` opens a window (keys: H in the window), or with no
+display renders the default tour headless and prints the files it wrote.
+`python run_demo.py --headless --script SCRIPT.json --out OUT.gif [--size WxH] [--fps N]`
+renders a scripted run offscreen (GIF + PNG contact sheet). See locomotion/app/launch.py."""
+import os
 import sys
 
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
 if __name__ == "__main__":
-    print("demo not built yet")
-    sys.exit(0)
+    from locomotion.app.launch import main
+    sys.exit(main())

@@ -1,0 +1,264 @@
+"""The playable demo: an App (modes, fixed-step clock, camera, HUD; draws into any framebuffer)
+and a Window (the pygame + moderngl window loop around it).
+
+The simulation runs at a fixed 60 Hz whatever the display does: `App.tick(frame_dt)` runs
+the whole steps that fit in the elapsed time (at most MAX_STEPS_PER_FRAME: a very slow frame
+loses time instead of spiralling) and the frame is drawn `alpha` = leftover / step of the way
+from the last step to the next, so a slow or fast display never changes the motion.
+
+    python run_demo.py                     # a window (see locomotion/app/input.py for keys)
+    App.headless((320, 240)).image()       # the same app offscreen (tests, headless runs)
+"""
+import time
+
+import numpy as np
+import pygame
+
+from ..io.bvh import body_root
+from ..library import ClipLibrary
+from ..render import DebugDraw, Figure, FollowCamera, Renderer, RenderTarget, create_context
+from .input import GLOBAL_HELP, InputState
+from .modes import MODES
+
+STEP_HZ = 60
+MAX_STEPS_PER_FRAME = 8
+DEFAULT_MODE = "locomotion"
+PANEL_ANCHOR = "topright"
+
+
+class Timing:
+    """Smoothed frame rate and update / render milliseconds for the HUD (wall clock: display
+    only, never fed to the simulation)."""
+
+    def __init__(self, smoothing=0.1):
+        self.k = smoothing
+        self.fps = self.update_ms = self.render_ms = 0.0
+
+    def note(self, frame_s, update_s, render_s):
+        ema = lambda old, new: new if old == 0.0 else old + self.k * (new - old)  # noqa: E731
+        if frame_s > 0:
+            self.fps = ema(self.fps, 1.0 / frame_s)
+        self.update_ms = ema(self.update_ms, 1000.0 * update_s)
+        self.render_ms = ema(self.render_ms, 1000.0 * render_s)
+
+
+class App:
+    """Everything of the demo but the window: the clip library, the modes (built on first
+    use), input state, follow camera, fixed-step clock, renderer and HUD.
+
+    size (w, h) is the framebuffer size (mouse coordinates are in it); `timing=False` shows
+    simulated time instead of wall-clock figures (headless output stays deterministic)."""
+
+    def __init__(self, ctx, size, library=None, mode=None, timing=True):
+        self.ctx, self.size = ctx, (int(size[0]), int(size[1]))
+        self.library = library if library is not None else ClipLibrary.builtin()
+        self.skeleton = self.library.skeleton
+        self.body_root = body_root(self.skeleton)
+        self.figure = Figure.from_skeleton(self.skeleton)
+        feet = next(iter(self.library)).ann.feet
+        self.feet = (int(feet["left"][0]), int(feet["right"][0]))
+        self.renderer = Renderer(ctx)
+        self.camera = FollowCamera()
+        self.input = InputState()
+        self.hz, self.step_dt = STEP_HZ, 1.0 / STEP_HZ
+        self.accumulator, self.steps = 0.0, 0
+        self.show_help = self.show_debug = False
+        self.running = True
+        self.timing = Timing() if timing else None
+        self.target = None
+        self.mode_names = [m.name for m in MODES]
+        self._modes = {}
+        self.scene = None
+        self.switch(mode or DEFAULT_MODE)
+
+    @classmethod
+    def headless(cls, size, library=None, mode=None, samples=0, timing=False):
+        """An App on a standalone EGL context with an offscreen target: `image()` renders."""
+        ctx = create_context(headless=True)
+        app = cls(ctx, size, library, mode, timing)
+        app.target = RenderTarget(ctx, app.size, samples)
+        return app
+
+    # ------------------------------------------------------------------ modes
+    @property
+    def mode(self):
+        return self._modes[self.mode_name]
+
+    def switch(self, name):
+        if name not in self.mode_names:
+            raise ValueError(f"unknown mode {name!r} (modes: {', '.join(self.mode_names)})")
+        self.mode_name = name
+        if name not in self._modes:
+            self._modes[name] = MODES[self.mode_names.index(name)](self)
+        self.mode.enter()
+        self.scene = self.mode.scene(1.0)
+        self.camera.snap(self.scene.focus, self.scene.heading)
+
+    def next_mode(self, step=1):
+        i = self.mode_names.index(self.mode_name)
+        self.switch(self.mode_names[(i + step) % len(self.mode_names)])
+
+    @property
+    def time(self):
+        """Simulated seconds (whole fixed steps)."""
+        return self.steps * self.step_dt
+
+    # ------------------------------------------------------------------ events and steps
+    def handle_event(self, event):
+        motion = self.input.track(event)
+        if event.type == pygame.QUIT:
+            self.running = False
+        elif event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE:
+            self.running = False
+        elif event.type == pygame.KEYDOWN and event.key == pygame.K_h:
+            self.show_help = not self.show_help
+        elif event.type == pygame.KEYDOWN and event.key == pygame.K_F1:
+            self.show_debug = not self.show_debug
+        elif event.type == pygame.KEYDOWN and event.key == pygame.K_m:
+            self.next_mode(-1 if event.mod & pygame.KMOD_SHIFT else 1)
+        elif event.type == pygame.MOUSEBUTTONDOWN and event.button == 2:
+            self.next_mode()
+        elif not self.input.camera_control(event, motion, self.camera):
+            self.mode.handle_event(event)
+
+    def tick(self, frame_dt):
+        """Advance the wall-clock frame_dt in fixed steps, then pose the frame in between."""
+        self.accumulator += max(0.0, float(frame_dt))
+        n = 0
+        # the epsilon absorbs rounding when frame_dt is a multiple of the step (1/30 s)
+        while self.accumulator >= self.step_dt - 1e-9 and n < MAX_STEPS_PER_FRAME:
+            self.mode.update(self.step_dt)
+            self.accumulator -= self.step_dt
+            self.steps += 1
+            n += 1
+        if n == MAX_STEPS_PER_FRAME:
+            self.accumulator = min(self.accumulator, self.step_dt)
+        self.accumulator = max(self.accumulator, 0.0)
+        alpha = min(1.0, self.accumulator / self.step_dt)
+        self.scene = self.mode.scene(alpha)
+        self.camera.update(self.scene.focus, self.scene.heading, frame_dt)
+        return n
+
+    # ------------------------------------------------------------------ drawing
+    def overlay(self):
+        s = self.scene
+        if s.markers is None and not (self.show_debug and s.debug is not None):
+            return None
+        draw = DebugDraw()
+        if s.markers is not None:
+            s.markers(draw)
+        if self.show_debug and s.debug is not None:
+            s.debug(draw)
+        return draw
+
+    def status_lines(self):
+        m = self.mode
+        clips = ", ".join(f"{name} {w:.2f}" for name, w in m.clips) or "-"
+        i = self.mode_names.index(self.mode_name) + 1
+        lines = [f"mode {i}/{len(self.mode_names)}: {self.mode_name}   (M next, H help, F1 debug)",
+                 f"state: {m.state}", f"clips: {clips}"]
+        if self.timing is not None:
+            t = self.timing
+            lines.append(f"{t.fps:.0f} fps   update {t.update_ms:.2f} ms   render {t.render_ms:.2f} ms")
+        else:
+            lines.append(f"offscreen {self.size[0]}x{self.size[1]}   t = {self.time:.2f} s")
+        return lines
+
+    def hud_blocks(self):
+        blocks = [(self.status_lines(), "topleft"), (self.mode.hud_lines(), "bottomleft"),
+                  (self.mode.panel_lines(), PANEL_ANCHOR)]
+        if self.show_help:
+            blocks.append((["controls"] + list(GLOBAL_HELP) + ["", f"{self.mode_name}:"]
+                           + list(self.mode.keys), "center"))
+        return blocks
+
+    def draw(self, fbo=None):
+        fbo = fbo if fbo is not None else self.target.fbo
+        self.renderer.render(fbo, self.camera.camera, self.scene.bodies, self.overlay(),
+                             self.hud_blocks())
+
+    def image(self):
+        """Renders into the offscreen target: (h, w, 3) uint8 RGB, top row first."""
+        self.draw(self.target.fbo)
+        return self.target.read()
+
+    def panel_row(self, pixel):
+        """Which line of the mode's panel (top-right HUD block) the pixel is on, or None."""
+        lines = [str(s) for s in self.mode.panel_lines()]
+        if not lines:
+            return None
+        hud = self.renderer.hud
+        line_h = hud.font.get_linesize()
+        w = max(hud.font.size(s)[0] for s in lines) + 2 * hud.padding
+        x0, y0 = self.size[0] - w - hud.margin, hud.margin + hud.padding
+        row = int((pixel[1] - y0) // line_h)
+        if not (x0 <= pixel[0] < x0 + w) or not 0 <= row < len(lines):
+            return None
+        return row
+
+    def release(self):
+        if self.target is not None:
+            self.target.release()
+        self.renderer.release()
+
+
+def _gl_attributes():
+    pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MAJOR_VERSION, 3)
+    pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MINOR_VERSION, 3)
+    pygame.display.gl_set_attribute(pygame.GL_CONTEXT_PROFILE_MASK,
+                                    pygame.GL_CONTEXT_PROFILE_CORE)
+    pygame.display.gl_set_attribute(pygame.GL_DEPTH_SIZE, 24)
+
+
+class Window:
+    """A pygame OPENGL | DOUBLEBUF window running an App; `frame()` is one loop iteration
+    (events, fixed steps, draw, flip), `run()` loops until Esc or the window closes."""
+
+    def __init__(self, size=(1280, 720), library=None, mode=None, max_fps=240):
+        import moderngl
+        pygame.display.init()
+        pygame.font.init()
+        _gl_attributes()
+        self.surface = pygame.display.set_mode(tuple(size), pygame.OPENGL | pygame.DOUBLEBUF)
+        pygame.display.set_caption("locomotion demo")
+        self.ctx = moderngl.create_context()
+        self.app = App(self.ctx, size, library, mode)
+        self.clock = pygame.time.Clock()
+        self.max_fps = max_fps
+        self._last = time.perf_counter()
+
+    def frame(self, capture=False):
+        """One iteration; with capture, returns the frame read back from the window's back
+        buffer (h, w, 3) uint8 before the flip, else None."""
+        for event in pygame.event.get():
+            self.app.handle_event(event)
+        now = time.perf_counter()
+        frame_dt, self._last = now - self._last, now
+        t0 = time.perf_counter()
+        self.app.tick(frame_dt)
+        t1 = time.perf_counter()
+        self.app.draw(self.ctx.screen)
+        image = self.screenshot() if capture else None
+        self.ctx.finish()
+        t2 = time.perf_counter()
+        pygame.display.flip()
+        self.app.timing.note(frame_dt, t1 - t0, t2 - t1)
+        if self.max_fps:
+            self.clock.tick(self.max_fps)
+        return image
+
+    def screenshot(self):
+        w, h = self.ctx.screen.size
+        data = self.ctx.screen.read(components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def run(self):
+        try:
+            while self.app.running:
+                self.frame()
+        finally:
+            self.close()
+
+    def close(self):
+        self.app.release()
+        pygame.display.quit()

@@ -1,0 +1,106 @@
+"""Headless output: a scripted run of the locomotion mode rendered offscreen (EGL) into an
+animated GIF and a PNG contact sheet of evenly spaced frames.
+
+The script is the simulate format ({"duration": s, "events": [{"t", "move", "run", ...}]});
+its inputs reach the controller at the same fixed steps as `python -m locomotion simulate`,
+so the rendered run is the simulated one. Frames are taken every 1/fps s of simulated time
+through the App's fixed-step clock and render interpolation, exactly as a window would.
+"""
+import os
+
+from ..control.simulate import check_queues, load_script, parse_script
+from ..control.controller import Input
+from ..errors import LocomotionError
+from ..render.offscreen import write_contact_sheet, write_gif
+from .demo import App
+
+DEFAULT_SIZE = (640, 360)
+DEFAULT_FPS = 30
+CONTACT_FRAMES = 12
+TOUR_GIF = os.path.join("out", "demo_tour.gif")
+
+# walk away from the camera, turn left, run, run a curve, stop: the README's main job
+TOUR = {"duration": 10.0, "events": [
+    {"t": 0.0, "move": [0.0, 0.0]},
+    {"t": 0.5, "move": [0.0, 1.0]},
+    {"t": 2.5, "move": [1.0, 0.0]},
+    {"t": 4.5, "move": [1.0, 0.0], "run": True},
+    {"t": 6.0, "move": [0.0, -1.0], "run": True},
+    {"t": 7.5, "move": [0.0, 0.0]},
+]}
+
+
+class ScriptInput:
+    """The script as the locomotion mode's input source: each event holds from its time on;
+    queued clips are handed to the controller when their event starts (as simulate does)."""
+
+    def __init__(self, events):
+        self.events, self.next, self.input = list(events), 0, Input()
+
+    def __call__(self, controller, t):
+        while self.next < len(self.events) and self.events[self.next][0] <= t + 1e-9:
+            _, self.input, queue = self.events[self.next]
+            if queue is not None:
+                controller.queue(queue)
+            self.next += 1
+        return self.input
+
+
+def contact_sheet_path(out):
+    return os.path.splitext(out)[0] + ".png"
+
+
+def parse_size(text):
+    try:
+        w, h = (int(v) for v in str(text).lower().split("x"))
+    except ValueError:
+        raise LocomotionError("--size", f"want WxH such as 640x360, got {text!r}") from None
+    if not (16 <= w <= 7680 and 16 <= h <= 4320):
+        raise LocomotionError("--size", f"{w}x{h} is outside 16x16 .. 7680x4320")
+    return w, h
+
+
+def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None, samples=4,
+                  app=None):
+    """Renders a script (a path, or a parsed (duration, events) pair) into OUT.gif and a
+    contact sheet OUT.png next to it. Returns (gif path, png path, frames rendered)."""
+    if not str(out).lower().endswith(".gif"):
+        raise LocomotionError("--out", f"{out}: only animated GIF output is supported (.gif)")
+    if not (isinstance(fps, (int, float)) and 1 <= fps <= 120):
+        raise LocomotionError("--fps", f"must be between 1 and 120, got {fps!r}")
+    duration, events = load_script(script) if isinstance(script, (str, os.PathLike)) else script
+    folder = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(folder):
+        raise LocomotionError(out, "the output folder does not exist")
+    own = app is None
+    app = app or App.headless(size, library, "locomotion", samples)
+    try:
+        frames = script_frames(app, duration, events, fps)
+    finally:
+        if own:
+            app.release()
+    write_gif(frames, out, fps)
+    png = contact_sheet_path(out)
+    labels = [f"t = {(k + 1) / fps:.2f} s" for k in range(len(frames))]
+    write_contact_sheet(frames, png, CONTACT_FRAMES, labels=labels)
+    return out, png, len(frames)
+
+
+def script_frames(app, duration, events, fps):
+    """Frames (h, w, 3) of the scripted run, one every 1/fps s from t = 1/fps to duration."""
+    if app.mode_name != "locomotion":
+        app.switch("locomotion")
+    mode = app.mode
+    check_queues(mode.controller, events)
+    mode.source = ScriptInput(events)
+    frames = []
+    for _ in range(int(round(duration * fps))):
+        app.tick(1.0 / fps)
+        frames.append(app.image())
+    return frames
+
+
+def tour(out=TOUR_GIF, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
+    """The default ~10 s tour (walk, turn, run, stop) rendered headless."""
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    return render_script(parse_script(TOUR), out, size, fps, library)

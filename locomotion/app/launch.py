@@ -1,0 +1,87 @@
+"""`python run_demo.py [--headless] [--script SCRIPT.json] [--out OUT.gif] [--size WxH]
+[--fps N] [--clips DIR] [--mode MODE]`: a window when a display exists, else (or with
+--headless) a scripted run rendered offscreen to a GIF and a PNG contact sheet; without a
+script the headless run is the default ~10 s tour. Errors are one line, exit code 2."""
+import argparse
+import os
+import sys
+
+from ..errors import LocomotionError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise LocomotionError("arguments", message)
+
+
+def build_parser():
+    from .modes import MODES
+    p = _Parser(prog="python run_demo.py", description=__doc__.splitlines()[0])
+    p.add_argument("--headless", action="store_true", help="render offscreen, no window")
+    p.add_argument("--script", help="simulate-format script JSON (headless; default: the tour)")
+    p.add_argument("--out", help="output GIF (default out/demo_tour.gif); the contact sheet "
+                                 "goes next to it as .png")
+    p.add_argument("--size", default=None, help="WxH (window default 1280x720, headless 640x360)")
+    p.add_argument("--fps", type=float, default=None, help="GIF frame rate (default 30)")
+    p.add_argument("--clips", default=None, help="folder of BVH clips (default: built-in assets)")
+    p.add_argument("--mode", choices=[m.name for m in MODES], default=None,
+                   help="window: the mode to start in (default locomotion)")
+    return p
+
+
+def display_available():
+    """A window can open: an X or Wayland display on Linux (not SDL's dummy driver)."""
+    if os.environ.get("SDL_VIDEODRIVER", "") in ("dummy", "offscreen"):
+        return False
+    if sys.platform.startswith(("linux", "freebsd")):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def _library(args):
+    from ..library import ClipLibrary
+    return ClipLibrary.load(args.clips) if args.clips else ClipLibrary.builtin()
+
+
+def run_headless(args):
+    from . import headless as H
+    size = H.parse_size(args.size) if args.size else H.DEFAULT_SIZE
+    fps = args.fps if args.fps is not None else H.DEFAULT_FPS
+    library = _library(args)
+    if args.script:
+        gif, png, n = H.render_script(args.script, args.out or H.TOUR_GIF, size, fps, library)
+    else:
+        gif, png, n = H.tour(args.out or H.TOUR_GIF, size, fps, library)
+    print(f"wrote {gif} ({n} frames, {size[0]}x{size[1]}, {fps:g} fps)")
+    print(f"wrote {png} (contact sheet of {min(n, H.CONTACT_FRAMES)} frames)")
+    return 0
+
+
+def run_window(args):
+    import pygame
+    from .demo import Window
+    from .headless import parse_size
+    size = parse_size(args.size) if args.size else (1280, 720)
+    library = _library(args)
+    try:
+        window = Window(size, library, args.mode)
+    except pygame.error as e:
+        print(f"note: no window ({e}); running headless", file=sys.stderr)
+        return run_headless(args)
+    window.run()
+    return 0
+
+
+def main(argv=None):
+    try:
+        args = build_parser().parse_args(argv)
+        if args.headless or args.script or not display_available():
+            return run_headless(args)
+        return run_window(args)
+    except LocomotionError as e:
+        print(f"error: {e.where}: {e.what}", file=sys.stderr)
+    except OSError as e:
+        print(f"error: {e.filename or 'io'}: {e.strerror or e}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("error: interrupted: stopped by the user", file=sys.stderr)
+    return 2

@@ -1,0 +1,193 @@
+"""What every demo mode shares: the Mode interface the App drives, the Scene a mode hands the
+renderer, render interpolation of joint positions between fixed steps, the debug overlays
+(root trail, foot contacts, velocity and heading arrows), and small helpers (postures placed
+at the origin, a weight slider driven by keys or a left-drag).
+
+A mode is driven by the App in this order: `enter()` when it becomes active,
+`handle_event(e)` for each pygame event the App does not consume itself, `update(dt)` once per
+fixed 60 Hz step, `scene(alpha)` once per rendered frame (alpha in [0, 1] is how far the frame
+lies between the last two steps), `hud_lines()` for its HUD block. `state` and `clips` feed
+the common HUD lines (state, active clips and weights).
+"""
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import pygame
+
+from ... import quat
+from ...kernels.fk import fk_into
+from ...model.pose import Pose
+from ...render import Bodies
+
+TRAIL_POINTS = 240        # root trail length: 4 s at 60 Hz
+FRONT_VIEW_YAW = np.pi - 0.5   # camera yaw that looks at a +Z-facing character's front-left
+
+
+@dataclass
+class Scene:
+    """What one frame shows: bodies (render.Bodies), the ground point the camera follows, the
+    heading it eases behind (None: keep the user's orbit), `markers(draw)` drawn always
+    (interaction handles), `debug(draw)` drawn with the F1 overlays."""
+    bodies: list
+    focus: np.ndarray
+    heading: object = None
+    markers: object = None
+    debug: object = None
+
+
+class Mode:
+    name = "mode"
+    keys = ()            # help lines for this mode's own controls
+
+    def __init__(self, app):
+        self.app = app
+        self.skeleton = app.skeleton
+        self.figure = app.figure
+        self._prev = self._curr = None
+        self.trail = deque(maxlen=TRAIL_POINTS)
+        self.velocity = np.zeros(3)
+
+    # -- the interface the App drives ------------------------------------------------------
+    def enter(self):
+        pass
+
+    def handle_event(self, event):
+        """True when the event was used."""
+        return False
+
+    def update(self, dt):
+        pass
+
+    def scene(self, alpha):
+        raise NotImplementedError
+
+    def hud_lines(self):
+        """Lines of this mode's HUD block (bottom-left)."""
+        return []
+
+    def panel_lines(self):
+        """Lines of a top-right panel (e.g. a clip list to click on); App.panel_row hit-tests it."""
+        return []
+
+    @property
+    def state(self):
+        return "-"
+
+    @property
+    def clips(self):
+        """[(clip name, weight)] shown in the HUD."""
+        return []
+
+    def body(self, positions, colour=None):
+        """One character of this skeleton at world joint positions (J, 3)."""
+        return Bodies(self.figure, positions, colour)
+
+    # -- render interpolation --------------------------------------------------------------
+    def publish(self, positions, root=None, dt=None, jump=False):
+        """Record one step's world joint positions (J, 3); `root` (3,) is the ground point
+        for the trail and velocity (default: the hips projected to the floor). After a jump
+        (a new clip, a scrub) the frame is not interpolated from the old posture."""
+        positions = np.array(positions, np.float64)
+        self._prev = positions if (self._curr is None or jump) else self._curr
+        self._curr = positions
+        ground = self.ground_point(positions) if root is None else np.asarray(root, np.float64)
+        if self.trail and dt and not jump:
+            self.velocity = (ground - self.trail[-1]) / dt
+        self.trail.append(ground.copy())
+
+    def reset_motion(self):
+        """Forget the previous step, the trail and the velocity (after a jump or restart)."""
+        self._prev = self._curr
+        self.trail.clear()
+        self.velocity = np.zeros(3)
+
+    def positions(self, alpha):
+        """Joint positions between the last two steps (the App renders between steps)."""
+        if self._prev is None:
+            return self._curr
+        return self._prev + (self._curr - self._prev) * float(alpha)
+
+    def ground_point(self, positions):
+        return positions[self.app.body_root] * (1.0, 0.0, 1.0)
+
+    # -- debug overlays --------------------------------------------------------------------
+    def contact_points(self, positions):
+        """World positions of the feet in contact now (K, 3); modes that know contacts override."""
+        return np.zeros((0, 3))
+
+    def draw_debug(self, draw, positions, heading=None):
+        draw.root_trail(list(self.trail))
+        draw.contacts(self.contact_points(positions))
+        ground = self.ground_point(positions)
+        draw.velocity(ground, self.velocity)
+        if heading is not None:
+            draw.heading(ground, heading)
+
+
+def placed_pose(library_clip, t, heading=0.0, at=(0.0, 0.0, 0.0)):
+    """The clip's posture at time t moved on the floor so its ground trajectory point stands at
+    `at` facing `heading` (a rigid horizontal move of joint 0, which carries the whole body)."""
+    clip = library_clip.clip
+    pose = Pose.from_clip(clip, t)
+    f = np.clip(t / clip.frame_time, 0, clip.num_frames - 1)
+    frames = np.arange(clip.num_frames)
+    ground = np.array([np.interp(f, frames, library_clip.traj_pos[:, k]) for k in range(3)])
+    ground[1] = 0.0
+    yaw = float(np.interp(f, frames, library_clip.traj_yaw))
+    turn = quat.from_yaw(heading - yaw)
+    pose.rotations[0] = quat.mul(turn, pose.rotations[0])
+    pose.translations[0] = quat.rotate(turn, pose.translations[0] - ground) + np.asarray(at, float)
+    return pose
+
+
+class WorldFK:
+    """World joint positions of local poses with preallocated buffers (one character)."""
+
+    def __init__(self, skeleton):
+        J = skeleton.num_joints
+        self.parents = np.ascontiguousarray(skeleton.parents)
+        self.rot, self.pos = np.empty((1, J, 4)), np.empty((1, J, 3))
+
+    def __call__(self, rot_ls, pos_ls):
+        fk_into(self.rot, self.pos, np.ascontiguousarray(rot_ls).reshape(1, -1, 4),
+                np.ascontiguousarray(pos_ls).reshape(1, -1, 3), self.parents)
+        return self.pos[0].copy()
+
+
+class Slider:
+    """A weight in [0, 1] set by a left-drag across the window (the weight is the mouse's x
+    fraction of the width) or nudged by holding ←/→ (half the range per second)."""
+
+    def __init__(self, value=0.5, rate=0.5):
+        self.value, self.rate = float(value), float(rate)
+        self.dragging = False
+
+    def handle_event(self, event, width):
+        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+            self.dragging = True
+            self._set_from(event.pos, width)
+            return True
+        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
+            self.dragging = False
+            return True
+        if event.type == pygame.MOUSEMOTION and self.dragging:
+            self._set_from(event.pos, width)
+            return True
+        return False
+
+    def _set_from(self, pos, width):
+        self.value = float(np.clip(pos[0] / max(width - 1, 1), 0.0, 1.0))
+
+    def update(self, held, dt):
+        step = ((pygame.K_RIGHT in held) - (pygame.K_LEFT in held)) * self.rate * dt
+        self.value = float(np.clip(self.value + step, 0.0, 1.0))
+
+    def bar(self, left, right, width=20):
+        k = int(round(self.value * width))
+        return f"{left} [{'#' * k}{'-' * (width - k)}] {right}  w = {self.value:.2f}"
+
+
+def ghost_colour(k):
+    """Greyish colours for reference figures drawn next to the main one."""
+    return np.array([[0.62, 0.64, 0.70], [0.55, 0.60, 0.52]][k % 2])

@@ -1,0 +1,76 @@
+"""The default mode: the locomotion controller driven by the keyboard (WASD / arrows relative
+to the camera, Shift runs, Ctrl keeps the facing to strafe or walk back), or by a script in
+headless runs (`source`)."""
+import numpy as np
+import pygame
+
+from ...control.controller import Controller, Input
+from ..input import move_direction
+from .base import Mode, Scene
+
+
+class Locomotion(Mode):
+    name = "locomotion"
+    keys = ("WASD / arrows  move relative to the camera    Shift  run",
+            "Ctrl (held)  keep the facing: strafe / walk back",
+            "R  back to the origin")
+
+    def __init__(self, app, transition=None):
+        super().__init__(app)
+        self.controller = Controller(app.library, hz=app.hz, transition=transition)
+        # source(controller, t) -> Input replaces the keyboard (headless scripted runs)
+        self.source = None
+        self._facing = None
+        self.input = Input()
+        self.publish(self.controller.pose.positions, self.controller.root_position)
+
+    def handle_event(self, event):
+        if event.type == pygame.KEYDOWN and event.key == pygame.K_r:
+            self.controller.reset()
+            self.reset_motion()
+            self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+            return True
+        return False
+
+    def keyboard_input(self):
+        state = self.app.input
+        move = move_direction(state.held, self.app.camera.ground_forward)
+        if state.keep_facing:
+            if self._facing is None:
+                self._facing = self.controller.heading  # locked when Ctrl goes down
+        else:
+            self._facing = None
+        return Input(move, state.run, self._facing)
+
+    def update(self, dt):
+        c = self.controller
+        self.input = self.source(c, c.time) if self.source is not None else self.keyboard_input()
+        c.step(self.input)
+        self.publish(c.pose.positions, c.root_position, dt)
+
+    def scene(self, alpha):
+        c = self.controller
+        pos = c.render_pose(alpha).positions
+        focus = self.ground_point(pos)
+        debug = lambda draw: self.draw_debug(draw, pos, c.heading)  # noqa: E731
+        return Scene([self.body(pos)], focus, c.heading, None, debug)
+
+    def contact_points(self, positions):
+        on = np.asarray(self.controller.contacts, bool)
+        return positions[np.asarray(self.app.feet)[on]]
+
+    @property
+    def state(self):
+        return self.controller.state
+
+    @property
+    def clips(self):
+        return [(name, w) for name, _, w in self.controller.active_clips]
+
+    def hud_lines(self):
+        c = self.controller
+        speed = float(np.hypot(self.velocity[0], self.velocity[2]))
+        x, _, z = c.root_position
+        return [f"speed {speed:.2f} m/s   heading {np.degrees(c.heading):.0f} deg",
+                f"position ({x:.2f}, {z:.2f}) m   move ({self.input.move[0]:.2f}, "
+                f"{self.input.move[1]:.2f}){'  run' if self.input.run else ''}"]
