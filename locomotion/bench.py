@@ -158,6 +158,13 @@ def interp(quick):
     return run(quick)
 
 
+# ---------------------------------------------------------------- controller
+@benchmark("controller", "controller.update p99 for one character at 60 Hz, per stage, batch kernels")
+def controller(quick):
+    from .control.bench import run
+    return run(quick)
+
+
 # ---------------------------------------------------------------- entry point
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m locomotion.bench", description=__doc__.splitlines()[0])
