@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .quat import q_exp, q_log, q_mul, q_normalize, q_rotate
-from .sample import frame_and_alpha, q_slerp
+from .quat import q_exp, q_log, q_mul, q_normalize, q_rotate, q_slerp
+from .sample import frame_and_alpha
 
 MEAN_ITERATIONS = 12   # Gauss-Newton steps for the log-map mean; 2-3 suffice for real postures
 MEAN_TOLERANCE = 1e-20  # squared step (half-angle rad): |step| < 1e-10 counts as converged
@@ -413,6 +413,22 @@ def _solve_small(a, b, out):
 
 
 @njit(cache=True)
+def _levenberg_marquardt(dx, jac, e, a, g):
+    """dx = (J^T J + 1e-6 I)^-1 J^T e: a Newton step that stays finite where clamped weights
+    leave a direction flat (singular J). a (k, k) and g (k,) are scratch."""
+    k = e.shape[0]
+    for i in range(k):
+        g[i] = 0.0
+        for r in range(k):
+            g[i] += jac[r, i] * e[r]
+        for j in range(k):
+            a[i, j] = 1e-6 if i == j else 0.0
+            for r in range(k):
+                a[i, j] += jac[r, i] * jac[r, j]
+    _solve_small(a, g, dx)
+
+
+@njit(cache=True)
 def blend_space_into(out_w, x, targets, low, high, centre, scale, samples_z, linear, radial,
                      width, durations, disp, turns, synced, columns, iterations):
     """Weights out_w (N, K) whose blend produces targets (N, k): per row, damped Newton
@@ -441,15 +457,7 @@ def blend_space_into(out_w, x, targets, low, high, centre, scale, samples_z, lin
                 _produced_error(e2, w, t, scale, durations, disp, turns, synced, columns)
                 for i in range(k):
                     jac[i, j] = (e[i] - e2[i]) / (h / scale[j])
-            for i in range(k):  # Levenberg-Marquardt: clamped weights leave flat directions
-                g[i] = 0.0
-                for r in range(k):
-                    g[i] += jac[r, i] * e[r]
-                for j in range(k):
-                    a[i, j] = 1e-6 if i == j else 0.0
-                    for r in range(k):
-                        a[i, j] += jac[r, i] * jac[r, j]
-            _solve_small(a, g, dx)
+            _levenberg_marquardt(dx, jac, e, a, g)
             big = 0.0
             for d in range(k):
                 big = max(big, abs(dx[d]))
