@@ -5,7 +5,7 @@ import pytest
 
 from locomotion import quat
 from locomotion.model import Pose, Skeleton
-from locomotion.render.camera import Camera, FollowCamera
+from locomotion.render.camera import Camera
 from locomotion.render.debug_draw import DebugDraw
 from locomotion.render.figure import Figure
 from locomotion.render.renderer import Bodies, Frame
@@ -185,6 +185,37 @@ def test_debug_overlay_draws_where_it_is_put(off):
     ys, xs = np.nonzero(changed)
     assert changed.sum() > 10
     assert abs(xs.mean() - px) < 4 and abs(ys.mean() - py) < 4
+
+
+@pytest.mark.parametrize("where", [(0.0, 1.0, 3.0), (1.4, 0.5, 2.5)])
+def test_ray_cast_sphere_has_the_exact_projected_outline(off, where):
+    # a sphere of radius r at distance d subtends a cone of half-angle asin(r / d); on the
+    # screen its outline is the conic that cone cuts: check every pixel centre's ray
+    cam = Camera(np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 1.0]), fov_y=50.0)
+    centre, r = np.array(where), 0.4
+    d = DebugDraw(unlit=1.0)
+    d.spheres([centre], (1.0, 0.1, 0.1), r)
+    img = render(off, cam, overlay=d, shadows=False)
+    drawn = (img[..., 0] > 200) & (img[..., 1] < 80)
+    ys, xs = np.mgrid[0:H, 0:W]
+    _, rays = cam.screen_to_ray(np.c_[xs.ravel() + 0.5, ys.ravel() + 0.5], SIZE)
+    to_c = centre - cam.eye
+    cos = rays @ to_c / np.linalg.norm(to_c)
+    inside = (cos > np.cos(np.arcsin(r / np.linalg.norm(to_c)))).reshape(H, W)
+    assert inside.sum() > 500
+    assert (drawn != inside).sum() < 0.02 * inside.sum()   # edge pixels only
+
+
+def test_capsule_reaching_behind_the_camera_is_still_drawn(off):
+    cam = Camera(np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 1.0]))
+    a, b = np.array([0.3, 0.8, -2.0]), np.array([-0.3, 0.8, 4.0])   # a is behind the eye
+    d = DebugDraw(unlit=1.0)
+    d.segments([a], [b], (1.0, 0.1, 0.1), radius=0.05)
+    img = render(off, cam, overlay=d, shadows=False)
+    drawn = (img[..., 0] > 200) & (img[..., 1] < 80)
+    for s in (0.5, 0.7, 0.9):                       # points of the segment in front of the eye
+        [(x, y)], front = cam.world_to_screen([a + s * (b - a)], SIZE)
+        assert front[0] and drawn[int(y) - 1:int(y) + 2, int(x) - 1:int(x) + 2].any()
 
 
 def test_many_characters_in_one_batch_all_appear(off, skeleton, figure):

@@ -108,3 +108,14 @@ def test_follow_camera_is_deterministic():
             fc.update(np.array([0.01 * i, 0.0, 0.02 * i]), 0.01 * i, dt=1 / 60)
         return fc.camera.eye
     assert np.array_equal(run(), run())
+
+
+def test_screen_to_ray_inverts_world_to_screen():
+    cam = Camera(np.array([2.0, 1.5, -3.0]), np.array([0.0, 0.9, 0.5]))
+    points = np.array([[0.3, 0.0, 1.0], [-1.0, 1.2, 2.0], [0.0, 0.9, 0.5]])
+    px, _ = cam.world_to_screen(points, SIZE)
+    origin, direction = cam.screen_to_ray(px, SIZE)
+    assert np.allclose(origin, cam.eye) and np.allclose(np.linalg.norm(direction, axis=1), 1.0)
+    to_point = points - cam.eye
+    along = np.einsum("ij,ij->i", to_point, direction)
+    assert np.allclose(cam.eye + along[:, None] * direction, points, atol=1e-6)

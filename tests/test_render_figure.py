@@ -5,7 +5,7 @@ import pytest
 
 from locomotion.io import bvh
 from locomotion.model import Pose, Skeleton
-from locomotion.render.character import box_mesh, unit_mesh
+from locomotion.render.character import unit_mesh
 from locomotion.render.debug_draw import LIFT, DebugDraw
 from locomotion.render.figure import Figure, as_batch, as_colours, pack_bones, palette
 
@@ -113,17 +113,6 @@ def test_unit_meshes_are_closed_and_wound_outwards(capsule):
     edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), 1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     assert np.all(counts == 2)
-
-
-def test_impostor_box_encloses_the_capsule_and_faces_outwards():
-    verts, tris = box_mesh()
-    a, b, r = np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.2
-    p = _swept(verts, a, b, r, r)
-    assert np.allclose(p.min(0), [-r, -r, -r]) and np.allclose(p.max(0), [r, 1 + r, r])
-    v0, v1, v2 = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
-    centre = (v0 + v1 + v2) / 3.0 - (a + b) / 2
-    assert np.all(np.einsum("ij,ij->i", np.cross(v1 - v0, v2 - v0), centre) > 0)
-    assert len(tris) == 12
 
 
 def test_debug_draw_primitives():

@@ -57,61 +57,70 @@ def _summary(ms):
             "fps": float(1e3 / np.median(ms))}
 
 
-def run(quick=False):
-    from .camera import FollowCamera
-    from .debug_draw import DebugDraw
-    from .figure import Figure
-    from .gl import RenderTarget, create_context
-    from .renderer import Bodies, Renderer
+class _Scene:
+    """The benchmark's character, renderer and framebuffers; draw_* render frame i."""
 
-    label, skeleton, positions = walk_positions()
-    figure = Figure.from_skeleton(skeleton)
-    ctx = create_context(headless=True)
-    renderer = Renderer(ctx)
-    target = RenderTarget(ctx, SIZE)
-    frames = 30 if quick else 150
-    hips = figure.spheres[0]
-    cam = FollowCamera()
+    def __init__(self):
+        from .figure import Figure
+        from .gl import RenderTarget, create_context
+        from .renderer import Renderer
+        self.label, self.skeleton, self.positions = walk_positions()
+        self.figure = Figure.from_skeleton(self.skeleton)
+        self.hips = int(self.figure.spheres[0])
+        self.ctx = create_context(headless=True)
+        self.renderer = Renderer(self.ctx)
+        self.target = RenderTarget(self.ctx, SIZE)
+        self.gif_target = RenderTarget(self.ctx, (640, 360), samples=4)
 
-    def one(i, extras=False):
-        p = positions[i % len(positions)]
-        cam.snap(p[hips] * (1, 0, 1), 0.4)
+    def draw_one(self, i, extras=False, fbo=None):
+        from .camera import FollowCamera
+        from .debug_draw import DebugDraw
+        from .renderer import Bodies
+        k = i % len(self.positions)
+        p = self.positions[k]
+        cam = FollowCamera()
+        cam.snap(p[self.hips] * (1, 0, 1), 0.4)
         overlay = hud = None
-        if extras:
+        if extras:  # what the demo draws with F1 on: trail, heading, a 3-line HUD
             overlay = DebugDraw()
-            overlay.root_trail(positions[max(0, i % len(positions) - 60):i % len(positions) + 1, hips])
-            overlay.heading(p[hips], 0.0)
+            overlay.root_trail(self.positions[max(0, k - 60):k + 1, self.hips])
+            overlay.heading(p[self.hips], 0.0)
             hud = [([f"frame {i}", "mode: locomotion", "fps 60.0 update 1.00 ms render 9.99 ms"],
                     "topleft")]
-        renderer.render(target.fbo, cam.camera, [Bodies(figure, p)], overlay, hud)
+        self.renderer.render(fbo or self.target.fbo, cam.camera, [Bodies(self.figure, p)],
+                             overlay, hud)
 
-    far = FollowCamera(distance=26.0, pitch=0.55)
-    far.snap(np.zeros(3), 0.3)
+    def draw_crowd(self, i, n=100):
+        from .camera import FollowCamera
+        from .renderer import Bodies
+        cam = FollowCamera(distance=26.0, pitch=0.55)
+        cam.snap(np.zeros(3), 0.3)
+        bodies = [Bodies(self.figure, crowd(self.positions, i, n, self.hips))]
+        self.renderer.render(self.target.fbo, cam.camera, bodies)
 
-    def many(i):
-        renderer.render(target.fbo, far.camera, [Bodies(figure, crowd(positions, i, 100, hips))])
+    def gif_frame(self, i):
+        self.draw_one(i, fbo=self.gif_target.fbo)
+        self.gif_target.read()
 
-    results = {"1": _summary(_time_frames(one, ctx, frames)),
-               "1+overlay+hud": _summary(_time_frames(lambda i: one(i, True), ctx, frames)),
-               "100": _summary(_time_frames(many, ctx, max(10, frames // 3)))}
-    read_ms = _time_frames(lambda i: target.read(), ctx, 20 if quick else 60)
-    gif_target = RenderTarget(ctx, (640, 360), samples=4)
+    def release(self):
+        for res in (self.renderer, self.target, self.gif_target):
+            res.release()
 
-    def gif_frame(i):
-        p = positions[i % len(positions)]
-        cam.snap(p[hips] * (1, 0, 1), 0.4)
-        renderer.render(gif_target.fbo, cam.camera, [Bodies(figure, p)])
-        gif_target.read()
 
-    gif_ms = _time_frames(gif_frame, ctx, 20 if quick else 60)
-    info = ctx.info
-    obj = {"size": list(SIZE), "renderer": info.get("GL_RENDERER", "?"),
-           "cpus": os.cpu_count(), "skeleton": label, "joints": skeleton.num_joints,
-           "bones": len(figure.bones), "characters": results,
+def run(quick=False):
+    scene = _Scene()
+    ctx, frames = scene.ctx, 30 if quick else 150
+    results = {"1": _summary(_time_frames(scene.draw_one, ctx, frames)),
+               "1+overlay+hud": _summary(_time_frames(lambda i: scene.draw_one(i, True), ctx, frames)),
+               "100": _summary(_time_frames(scene.draw_crowd, ctx, max(10, frames // 3)))}
+    read_ms = _time_frames(lambda i: scene.target.read(), ctx, 20 if quick else 60)
+    gif_ms = _time_frames(scene.gif_frame, ctx, 20 if quick else 60)
+    obj = {"size": list(SIZE), "renderer": ctx.info.get("GL_RENDERER", "?"),
+           "cpus": os.cpu_count(), "skeleton": scene.label, "joints": scene.skeleton.num_joints,
+           "bones": len(scene.figure.bones), "characters": results,
            "readback_ms": float(np.median(read_ms)),
            "gif_frame_640x360_msaa4_ms": float(np.median(gif_ms))}
-    for res in (renderer, target, gif_target):
-        res.release()
+    scene.release()
     return obj, _lines(obj)
 
 

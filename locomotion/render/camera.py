@@ -64,6 +64,17 @@ class Camera:
         return px, in_front
 
 
+    def screen_to_ray(self, pixels, size):
+        """World rays through pixel coordinates (M, 2): origins (M, 3) (the eye) and unit
+        directions (M, 3). For mouse picking and dragging (e.g. an IK target on a plane)."""
+        px = np.atleast_2d(np.asarray(pixels, np.float64))
+        ndc = np.c_[px[:, 0] / size[0] * 2.0 - 1.0, 1.0 - px[:, 1] / size[1] * 2.0]
+        inv = np.linalg.inv(self.view_projection(size))
+        far = np.c_[ndc, np.ones(len(px)), np.ones(len(px))] @ inv.T
+        d = far[:, :3] / far[:, 3:4] - self.eye
+        return np.broadcast_to(self.eye, d.shape).copy(), d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
 def _ease(halflife, dt):
     """Fraction of the remaining gap closed in dt by exponential decay with this half-life."""
     return 1.0 if halflife <= 0 else 1.0 - 0.5 ** (dt / halflife)

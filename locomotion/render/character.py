@@ -1,37 +1,65 @@
 """Instanced, lit capsules and spheres: one small mesh uploaded once, one instance buffer per
 batch rewritten each frame, one draw call per kind.
 
-Capsules (and spheres: a == b) are ray-cast impostors: each instance draws the 12 triangles
-of a box around its capsule, and the fragment shader intersects the eye ray with the exact
-capsule (shading its true normal, writing its true depth). Mesa's llvmpipe runs vertex
-work on one thread, so 12 triangles per bone instead of a tessellated capsule's ~200 is what
-lets a crowd render at interactive rates; the surfaces are also perfectly round up close.
-Tapered capsules (arrow heads of debug_draw) use a swept unit-sphere mesh instead, since
-they are few. The shadow pass (shadow.py) reuses the same instances and GLSL."""
+Capsules (and spheres: a == b) are ray-cast impostors: each instance is one quad covering
+the screen-space bounds of its capsule's bounding box, and the fragment shader intersects
+the eye ray with the exact capsule (shading its true normal, writing its true depth).
+Mesa's llvmpipe runs vertex work and triangle setup on one thread, so two triangles per
+bone instead of a tessellated capsule's ~200 is what lets a crowd render at interactive
+rates; the surfaces are also perfectly round up close. Tapered capsules (arrow heads of
+debug_draw) are few and use a swept unit-sphere mesh instead. The shadow pass
+(shadow.py) draws the same instances with the same bounds and ray code."""
 import numpy as np
 
 from .gl import DynamicBuffer, program, set_uniforms
 from .figure import INSTANCE_FLOATS
 
-# Sweeps a unit-mesh vertex (offset xyz, y along the segment; t picks the end) along one
-# instance: a box vertex (+-1, +-1, +-1) lands on the capsule's bounding box, a unit-sphere
-# vertex on the (tapered) capsule's surface.
-SWEEP_GLSL = """
-in vec3 in_offset;
-in float in_t;
+INSTANCE_GLSL = """
+in vec3 in_offset;  // mesh vertex: unit-sphere offset (y along the segment), or quad corner
+in float in_t;      // which end the vertex follows (swept meshes)
 in vec4 in_a;       // end a, radius at a
 in vec4 in_b;       // end b, radius at b
 in vec4 in_colour;  // rgb, unlit amount
 
-vec3 sweep(out vec3 normal) {
+// an orthonormal frame with y along the segment a -> b (any frame for a sphere)
+mat3 segment_frame() {
     vec3 axis = in_b.xyz - in_a.xyz;
     float len = length(axis);
     vec3 y = len > 1e-6 ? axis / len : vec3(0.0, 1.0, 0.0);
     vec3 h = abs(y.y) < 0.99 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
     vec3 x = normalize(cross(h, y));
-    vec3 z = cross(x, y);
-    normal = x * in_offset.x + y * in_offset.y + z * in_offset.z;
+    return mat3(x, y, cross(x, y));
+}
+"""
+
+# Swept mesh: a unit-sphere vertex lands on the (tapered) capsule's surface.
+SWEEP_GLSL = INSTANCE_GLSL + """
+vec3 sweep(out vec3 normal) {
+    normal = segment_frame() * in_offset;
     return mix(in_a.xyz, in_b.xyz, in_t) + mix(in_a.w, in_b.w, in_t) * normal;
+}
+"""
+
+# Impostor quad: the corner in_offset.xy (0 or 1) of the rectangle bounding, after the
+# projection m, the 8 corners of the capsule's bounding box. A box corner behind the eye
+# (w near 0) makes the bounds the whole viewport, which is rare and always correct.
+BOUNDS_GLSL = INSTANCE_GLSL + """
+vec2 impostor_corner(mat4 m) {
+    mat3 f = segment_frame();
+    float r = in_a.w;
+    vec2 lo = vec2(1e9), hi = vec2(-1e9);
+    bool behind = false;
+    for (int i = 0; i < 8; ++i) {
+        vec3 p = ((i & 2) != 0 ? in_b.xyz + r * f[1] : in_a.xyz - r * f[1])
+               + ((i & 1) != 0 ? r : -r) * f[0] + ((i & 4) != 0 ? r : -r) * f[2];
+        vec4 c = m * vec4(p, 1.0);
+        behind = behind || c.w < 1e-4;
+        vec2 q = c.xy / max(c.w, 1e-4);
+        lo = min(lo, q);
+        hi = max(hi, q);
+    }
+    if (behind) { lo = vec2(-1.0); hi = vec2(1.0); }
+    return mix(max(lo, vec2(-1.0)), min(hi, vec2(1.0)), in_offset.xy);
 }
 """
 
@@ -100,29 +128,32 @@ vec3 shade(vec3 n, vec3 p, vec4 colour) {
 }
 """
 
-IMPOSTOR_VS = SWEEP_GLSL + """
+IMPOSTOR_VS = BOUNDS_GLSL + """
 uniform mat4 view_proj;
-out vec3 v_world;
+uniform mat3 eye_basis;   // camera right, up, back in world space
+uniform vec2 lens;        // projection scale x, y (1 / tan of the half angles)
+out vec3 v_ray;
 flat out vec4 v_a;
 flat out vec4 v_b;
 flat out vec4 v_colour;
 void main() {
-    vec3 n;
-    v_world = sweep(n);
+    vec2 ndc = impostor_corner(view_proj);
+    // the eye ray through this corner, linear in screen space so it interpolates exactly
+    v_ray = eye_basis * vec3(ndc / lens, -1.0);
     v_a = in_a; v_b = in_b; v_colour = in_colour;
-    gl_Position = view_proj * vec4(v_world, 1.0);
+    gl_Position = vec4(ndc, 0.0, 1.0);
 }
 """
 
 IMPOSTOR_FS = RAY_GLSL + SHADE_GLSL + """
 uniform mat4 view_proj;
-in vec3 v_world;
+in vec3 v_ray;
 flat in vec4 v_a;
 flat in vec4 v_b;
 flat in vec4 v_colour;
 out vec4 frag;
 void main() {
-    vec3 rd = normalize(v_world - eye);
+    vec3 rd = normalize(v_ray);
     float t = ray_capsule(eye, rd, v_a.xyz, v_b.xyz, v_a.w);
     if (t < 0.0) discard;
     vec3 p = eye + t * rd;
@@ -155,14 +186,11 @@ void main() { frag = vec4(shade(normalize(v_normal), v_world, v_colour), 1.0); }
 """
 
 
-def box_mesh():
-    """The unit box (+-1)^3 as (8, 4) float32 vertices (offset, t = end b for y = +1) and
-    12 triangles, counter-clockwise seen from outside."""
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float32)
-    verts = np.c_[corners, (corners[:, 1] + 1) / 2].astype(np.float32)
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tris = [t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))]
-    return verts, np.array(tris, np.int32)
+def quad_mesh():
+    """The impostor quad: corners (0|1, 0|1) as (4, 4) float32 vertices (offset xy, 0, t 0)
+    and 2 triangles."""
+    verts = np.array([[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [1, 1, 0, 0]], np.float32)
+    return verts, np.array([[0, 1, 2], [2, 1, 3]], np.int32)
 
 
 def unit_mesh(segments, rings, capsule):
@@ -194,14 +222,14 @@ def unit_mesh(segments, rings, capsule):
 
 class Shapes:
     """The programs and meshes every InstanceSet shares (compiled and uploaded once):
-    'box' for ray-cast capsules and spheres, 'cone' for tapered capsules."""
+    'quad' for ray-cast capsules and spheres, 'cone' for tapered capsules."""
 
     def __init__(self, ctx):
         self.ctx = ctx
-        self.programs = {"box": program(ctx, IMPOSTOR_VS, IMPOSTOR_FS),
+        self.programs = {"quad": program(ctx, IMPOSTOR_VS, IMPOSTOR_FS),
                          "cone": program(ctx, MESH_VS, MESH_FS)}
         self.meshes = {}
-        for name, (v, t) in (("box", box_mesh()), ("cone", unit_mesh(12, 3, True))):
+        for name, (v, t) in (("quad", quad_mesh()), ("cone", unit_mesh(12, 3, True))):
             self.meshes[name] = (ctx.buffer(v.tobytes()), ctx.buffer(t.tobytes()))
 
     def release(self):
@@ -227,10 +255,10 @@ def _binding(prog, buffer, attributes, divisor):
 
 class InstanceSet:
     """One batch of instances (12 floats each, see figure.py) drawn with one mesh: upload
-    once per frame with set(), draw with the lit program or any program using SWEEP_GLSL
-    (the shadow mask)."""
+    once per frame with set(), draw with the lit program or any program declaring the
+    INSTANCE_GLSL inputs (the shadow mask)."""
 
-    def __init__(self, shapes, mesh="box"):
+    def __init__(self, shapes, mesh="quad"):
         self.shapes, self.mesh = shapes, mesh
         self.instances = DynamicBuffer(shapes.ctx, 64 * INSTANCE_FLOATS * 4)
         self.count = 0
@@ -255,16 +283,22 @@ class InstanceSet:
         if self.count:
             self.vao(prog).render(instances=self.count)
 
-    def draw_lit(self, view_proj, eye, light_dir, sky, fog):
-        """Depth-tested, lit. Impostor boxes draw their back faces (front faces culled) so
-        a camera inside a bone's box still sees the bone."""
+    def draw_lit(self, camera, size, light_dir, sky, fog):
+        """Depth-tested and lit, seen by `camera` in a `size` viewport."""
         ctx = self.shapes.ctx
         prog = self.shapes.programs[self.mesh]
-        set_uniforms(prog, view_proj=view_proj, eye=eye, light_dir=light_dir, sky=sky, fog=fog)
-        ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.cull_face = "front" if self.mesh == "box" else "back"
+        view, proj = camera.view(), camera.projection(size)
+        set_uniforms(prog, view_proj=proj @ view, eye=camera.eye, light_dir=light_dir, sky=sky,
+                     fog=fog, lens=np.array([proj[0, 0], proj[1, 1]]))
+        if "eye_basis" in prog:
+            # rows of the view rotation are the camera axes; GL takes mat3 column by column
+            prog["eye_basis"].write(np.ascontiguousarray(view[:3, :3], np.float32).tobytes())
+        ctx.enable(ctx.DEPTH_TEST)
+        if self.mesh == "quad":
+            ctx.disable(ctx.CULL_FACE)  # bounds may come out mirrored; both faces are the quad
+        else:
+            ctx.enable(ctx.CULL_FACE)
         self.draw(prog)
-        ctx.cull_face = "back"
 
     def _release_vaos(self):
         for vao in self._vaos.values():

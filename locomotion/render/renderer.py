@@ -87,7 +87,9 @@ class Renderer:
         points = self.upload(bodies)
         if self.shadows:
             self.shadow.fit(points, camera.target, self.light_dir)
-            self.shadow.render((self.capsules, self.spheres), self.light_dir)
+            # bones only: the joint spheres sit inside the bones' blurred shadow anyway,
+            # and skipping them halves the mask's vertex work for a crowd
+            self.shadow.render((self.capsules,), self.light_dir)
         fbo.use()
         ctx.viewport = (0, 0, *size)
         if clear:
@@ -98,8 +100,7 @@ class Renderer:
         if self.shadows:
             self.shadow.draw_on_floor(view_proj, camera.eye, self.light_dir, self.fog)
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        lit = dict(view_proj=view_proj, eye=camera.eye, light_dir=self.light_dir,
-                   sky=self.sky, fog=self.fog)
+        lit = dict(camera=camera, size=size, light_dir=self.light_dir, sky=self.sky, fog=self.fog)
         self.capsules.draw_lit(**lit)
         self.spheres.draw_lit(**lit)
         if overlay is not None:

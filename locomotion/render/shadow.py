@@ -6,23 +6,21 @@ under every caster, so no depth comparison is needed: no acne, no peter-panning,
 cost is one small render plus two blur passes whatever the screen size."""
 import numpy as np
 
-from .character import RAY_GLSL, SWEEP_GLSL
+from .character import BOUNDS_GLSL, RAY_GLSL
 from .floor import AMBIENT, DIRECT
 from .gl import program, set_uniforms
 
-MASK_VS = SWEEP_GLSL + """
-uniform vec3 light_dir;   // towards the light, y > 0
+MASK_VS = BOUNDS_GLSL + """
+uniform mat4 flatten;     // world -> mask coordinates: along the light onto y = 0, then the region
 uniform vec3 region;      // centre x, centre z, half size (metres)
 out vec2 v_ground;
 flat out vec4 v_a;
 flat out vec4 v_b;
 void main() {
-    vec3 n;
-    vec3 p = sweep(n);
-    vec3 g = p - light_dir * (p.y / light_dir.y);   // along the light ray down to y = 0
-    v_ground = g.xz;
+    vec2 q = impostor_corner(flatten);
+    v_ground = region.xy + q * region.z;
     v_a = in_a; v_b = in_b;
-    gl_Position = vec4((g.xz - region.xy) / region.z, 0.0, 1.0);
+    gl_Position = vec4(q, 0.0, 1.0);
 }
 """
 
@@ -151,6 +149,17 @@ class ShadowMask:
         texel = 2.0 * half / self.resolution
         self.region = np.array([*(np.round(centre / texel) * texel), half])
 
+    def flatten(self, light_dir):
+        """(4, 4) affine map of a world point to mask coordinates (-1..1 over the region):
+        slide along the light to the floor (x - y Lx/Ly, z - y Lz/Ly), then scale."""
+        cx, cz, half = self.region
+        m = np.zeros((4, 4))
+        m[0, :] = (1.0, -light_dir[0] / light_dir[1], 0.0, -cx)
+        m[1, :] = (0.0, -light_dir[2] / light_dir[1], 1.0, -cz)
+        m[:2] /= half
+        m[3, 3] = 1.0
+        return m
+
     def render(self, instance_sets, light_dir):
         """Leaves the mask framebuffer bound: the caller binds its own target next."""
         ctx = self.ctx
@@ -158,7 +167,8 @@ class ShadowMask:
         ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)  # flattened triangles may face either way
         self.fbos[0].use()
         self.fbos[0].clear(0.0)
-        set_uniforms(self.mask_prog, light_dir=light_dir, region=self.region)
+        set_uniforms(self.mask_prog, light_dir=light_dir, region=self.region,
+                     flatten=self.flatten(light_dir))
         for s in instance_sets:
             s.draw(self.mask_prog)
         # the kernel has sigma 3 texels at spread 1: scale it to `penumbra` metres, within
