@@ -18,6 +18,11 @@ Events: `on("state", cb)` calls cb(previous_state, state, time) when the state c
 position being the ankle's world position (3,). `queue(clip_or_role)` plays clips next, in
 order, each once, connected at the blend windows as the course's demo does; the state
 machine resumes when the queue is empty (input is ignored meanwhile, state "queue").
+
+Foot locking (the IK issue) plugs into stage 11: set `ctrl.foot_lock` to a callable
+`foot_lock(bufs, contacts, dt)` that corrects `bufs.local_rot` (N, J, 4) after FK and refreshes
+`bufs.world_rot` / `bufs.world_pos` (e.g. `fk_range_into` over the legs). `footlock=False`
+(the CLI's --no-footlock) skips it. Until one is set the stage does nothing.
 """
 import math
 from dataclasses import dataclass
@@ -85,7 +90,7 @@ class Controller:
         self.machine = machine.with_mode(transition) if transition else machine
         self.hz, self.dt = float(hz), 1.0 / float(hz)
         self.footlock = bool(footlock)
-        self.foot_lock = None   # the IK issue's foot-lock solver plugs in here (stage 10)
+        self.foot_lock = None   # the IK issue's foot-lock solver plugs in here (stage 11)
         self._callbacks = {"state": [], "footstep": []}
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         self.bufs = Buffers(1, self.skeleton.num_joints)
@@ -281,7 +286,7 @@ class Controller:
 
     def _stage_foot_lock(self):
         if self.footlock and self.foot_lock is not None:
-            self.foot_lock(self.bufs, self.contacts)
+            self.foot_lock(self.bufs, self._contacts(), self.dt)
 
     def _stage_publish(self):
         b = self.bufs
