@@ -49,6 +49,11 @@ def test_continuity(library, mode):
     during = transition_frames(tr, 60)[1:-1]
     assert during.sum() > 100
     assert acc[during].max() <= 1.5 * source_acceleration(library, role_clips(ctrl), 60)
+    # connecting clips never makes the body root jump in height
+    hips = body_root(ctrl.skeleton)
+    src_dy = max(np.abs(np.diff(clip_world(library.clips[n].clip, 60)[:, hips, 1])).max()
+                 for n in role_clips(ctrl))
+    assert np.abs(np.diff(tr["joints"][:, hips, 1])).max() <= 1.5 * src_dy
 
 
 def test_response(library):
