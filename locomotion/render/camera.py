@@ -91,7 +91,7 @@ class FollowCamera:
     half-life; the yaw eases behind the heading unless the user orbited in the last
     `hold` seconds (so orbiting is not fought)."""
 
-    def __init__(self, distance=4.5, pitch=0.3, focus_height=0.9, fov_y=45.0,
+    def __init__(self, distance=4.0, pitch=0.3, focus_height=0.9, fov_y=45.0,
                  follow_halflife=0.12, yaw_halflife=0.8, hold=2.0):
         self.distance, self.pitch, self.yaw = float(distance), float(pitch), 0.0
         self.focus_height, self.fov_y = float(focus_height), float(fov_y)
