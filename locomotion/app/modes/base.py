@@ -21,7 +21,7 @@ from ...model.pose import Pose
 from ...render import Bodies
 
 TRAIL_POINTS = 240        # root trail length: 4 s at 60 Hz
-FRONT_VIEW_YAW = np.pi - 0.5   # camera yaw that looks at a +Z-facing character's front-left
+FRONT_VIEW_YAW = np.pi - 0.5   # camera in front of a +Z-facing character, a little to its right
 
 
 @dataclass
@@ -112,9 +112,16 @@ class Mode:
         return positions[self.app.body_root] * (1.0, 0.0, 1.0)
 
     # -- debug overlays --------------------------------------------------------------------
+    def contact_flags(self):
+        """(left, right) feet in contact now, or None; modes that know contacts override."""
+        return None
+
     def contact_points(self, positions):
-        """World positions of the feet in contact now (K, 3); modes that know contacts override."""
-        return np.zeros((0, 3))
+        """World positions (K, 3) of the feet in contact now."""
+        on = self.contact_flags()
+        if on is None:
+            return np.zeros((0, 3))
+        return positions[np.asarray(self.app.feet)[np.asarray(on, bool)]]
 
     def draw_debug(self, draw, positions, heading=None):
         draw.root_trail(list(self.trail))

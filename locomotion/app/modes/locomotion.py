@@ -55,9 +55,8 @@ class Locomotion(Mode):
         debug = lambda draw: self.draw_debug(draw, pos, c.heading)  # noqa: E731
         return Scene([self.body(pos)], focus, c.heading, None, debug)
 
-    def contact_points(self, positions):
-        on = np.asarray(self.controller.contacts, bool)
-        return positions[np.asarray(self.app.feet)[on]]
+    def contact_flags(self):
+        return self.controller.contacts
 
     @property
     def state(self):

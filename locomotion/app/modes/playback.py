@@ -1,0 +1,120 @@
+"""Playback of a library clip as recorded (its own root motion): pick the clip with ←/→,
+pause with Space, step frames with , and . and scrub by dragging with the left mouse button."""
+import numpy as np
+import pygame
+
+from ...model.pose import Pose
+from .base import Mode, Scene, WorldFK
+
+
+class Playback(Mode):
+    name = "playback"
+    keys = ("←/→  previous / next clip    Space  pause / play",
+            ", / .  one frame back / forward    Home  restart",
+            "left-drag  scrub (the window's width is the whole clip)")
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.names = list(app.library.clips)
+        walk = app.library.roles.get("walk")
+        self.index = self.names.index(walk) if walk in self.names else 0
+        self.time, self.paused = 0.0, False
+        self._drag = None  # (mouse x, clip time) when the scrub began
+        self._fk = WorldFK(self.skeleton)
+        self._pose(jump=True)
+
+    @property
+    def library_clip(self):
+        return self.app.library.clips[self.names[self.index]]
+
+    @property
+    def clip(self):
+        return self.library_clip.clip
+
+    @property
+    def duration(self):
+        return (self.clip.num_frames - 1) * self.clip.frame_time
+
+    @property
+    def frame(self):
+        return int(round(self.time / self.clip.frame_time))
+
+    def _pose(self, dt=None, jump=False):
+        pose = Pose.from_clip(self.clip, self.time)
+        self.publish(self._fk(pose.rotations, pose.translations), dt=dt, jump=jump)
+
+    def pick(self, step):
+        self.index = (self.index + step) % len(self.names)
+        self.time = 0.0
+        self.reset_motion()
+        self._pose(jump=True)
+
+    def seek(self, t):
+        self.time = float(np.clip(t, 0.0, self.duration))
+        self._pose(jump=True)
+
+    def handle_event(self, event):
+        if event.type == pygame.KEYDOWN:
+            k = event.key
+            if k in (pygame.K_LEFT, pygame.K_RIGHT):
+                self.pick(1 if k == pygame.K_RIGHT else -1)
+            elif k == pygame.K_SPACE:
+                self.paused = not self.paused
+            elif k in (pygame.K_COMMA, pygame.K_PERIOD):
+                self.paused = True
+                self.seek((self.frame + (1 if k == pygame.K_PERIOD else -1)) * self.clip.frame_time)
+            elif k == pygame.K_HOME:
+                self.seek(0.0)
+            else:
+                return False
+            return True
+        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+            self._drag = (event.pos[0], self.time)
+            return True
+        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
+            self._drag = None
+            return True
+        if event.type == pygame.MOUSEMOTION and self._drag is not None:
+            x0, t0 = self._drag
+            self.seek(t0 + (event.pos[0] - x0) / self.app.size[0] * self.duration)
+            return True
+        return False
+
+    def update(self, dt):
+        if self.paused or self._drag is not None:
+            return
+        self.time += dt
+        if self.time > self.duration:       # loop: start over where the clip starts
+            self.time = 0.0
+            self.reset_motion()
+            self._pose(jump=True)
+            return
+        self._pose(dt)
+
+    def _heading(self):
+        lc = self.library_clip
+        f = min(self.time / self.clip.frame_time, self.clip.num_frames - 1)
+        return float(np.interp(f, np.arange(self.clip.num_frames), lc.traj_yaw))
+
+    def scene(self, alpha):
+        pos = self.positions(alpha)
+        heading = self._heading()
+        debug = lambda draw: self.draw_debug(draw, pos, heading)  # noqa: E731
+        return Scene([self.body(pos)], self.ground_point(pos), heading, None, debug)
+
+    def contact_flags(self):
+        return self.library_clip.ann.contacts[min(self.frame, self.clip.num_frames - 1)]
+
+    @property
+    def state(self):
+        return "paused" if self.paused else "playing"
+
+    @property
+    def clips(self):
+        return [(self.names[self.index], 1.0)]
+
+    def hud_lines(self):
+        lc = self.library_clip
+        return [f"clip {self.index + 1}/{len(self.names)}: {lc.name}   role {lc.role or '-'}",
+                f"frame {self.frame}/{self.clip.num_frames - 1}   t {self.time:.2f} / "
+                f"{self.duration:.2f} s"]
