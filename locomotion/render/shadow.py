@@ -30,11 +30,11 @@ uniform vec3 light_dir;
 in vec2 v_ground;
 flat in vec4 v_a;
 flat in vec4 v_b;
-out float coverage;
+out vec4 coverage;
 void main() {
     vec3 ro = vec3(v_ground.x, 0.0, v_ground.y);
     if (ray_capsule(ro, light_dir, v_a.xyz, v_b.xyz, v_a.w) < 0.0) discard;
-    coverage = 1.0;
+    coverage = vec4(1.0);
 }
 """
 
@@ -50,7 +50,7 @@ BLUR_FS = """
 uniform sampler2D source;
 uniform vec2 step;        // one texel along the blur direction, times the spread
 in vec2 v_uv;
-out float value;
+out vec4 value;
 void main() {
     const float w[5] = float[](0.13357, 0.23331, 0.13593, 0.05138, 0.01259);
     const float o[5] = float[](0.0, 1.45843, 3.40398, 5.35181, 7.30294);
@@ -59,7 +59,7 @@ void main() {
         s += texture(source, v_uv + step * o[i]).r * w[i];
         s += texture(source, v_uv - step * o[i]).r * w[i];
     }
-    value = s;
+    value = vec4(s);
 }
 """
 
@@ -112,7 +112,8 @@ class ShadowMask:
         self.ctx, self.resolution = ctx, int(resolution)
         self.max_half, self.penumbra = float(max_half), float(penumbra)
         size = (self.resolution, self.resolution)
-        self.textures = [ctx.texture(size, 1, dtype="f1") for _ in range(2)]
+        # RGBA8 although one channel is used: llvmpipe samples it twice as fast as R8
+        self.textures = [ctx.texture(size, 4, dtype="f1") for _ in range(2)]
         for t in self.textures:
             t.repeat_x = t.repeat_y = False  # clamp: the border texels are 0 (margin)
         self.fbos = [ctx.framebuffer(color_attachments=[t]) for t in self.textures]
