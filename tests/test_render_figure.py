@@ -74,6 +74,18 @@ def test_pack_bones_puts_capsules_on_the_joints_and_tips_beyond_the_leaves():
     assert np.allclose(sph[:S, 0:3], p0[fig.spheres], atol=1e-6)
 
 
+def test_end_sites_set_the_tip_lengths():
+    names, parents, offsets = zip(*STICK)
+    sk = Skeleton(names, np.array(parents), np.array(offsets, float),
+                  site_parents=np.array([5, 8]), site_offsets=np.array([[0, 0.16, 0], [0, -0.12, 0]]))
+    fig = Figure.from_skeleton(sk)
+    tips = dict(zip(fig.tips[:, 0].tolist(), fig.tip_length))
+    head_r = fig.bone_radius[list(fig.bones[:, 0]).index(5)]
+    assert tips[5] + head_r == pytest.approx(0.16)   # the head's capsule reaches the End Site
+    assert tips[8] == pytest.approx(0.12 - fig.bone_radius[list(fig.bones[:, 0]).index(8)])
+    assert 0.02 < tips[11] < 0.08                    # no End Site: a short default
+
+
 def test_left_limbs_are_shaded_lighter():
     fig = Figure.from_skeleton(stick())
     shade = {int(c): s for (p, c), s in zip(fig.bones, fig.bone_shade)}

@@ -27,7 +27,7 @@ def palette(n):
 
 def _is_left(name):
     n = name.lower()
-    return n.startswith(("left", "l_")) or n.endswith(("_l", ".l", "left")) or "left" in n
+    return "left" in n or n.startswith("l_") or n.endswith(("_l", ".l"))
 
 
 def _trunk(parents, hidden):
@@ -75,9 +75,9 @@ def _body_bones(parents, rest, names, hidden, height, unit):
 class Figure:
     """Drawing description of a skeleton of J joints.
 
-    tips         (T, 2) int32 (joint, parent): a virtual point is added beyond each such joint,
-                 along parent -> joint, `tip_length` metres further (heads, hands and toes
-                 whose end sites are missing or zero-length)
+    tips         (T, 2) int32 (leaf joint, its parent): a virtual point is added beyond each
+                 leaf, along parent -> joint, `tip_length` metres further (the End Site's
+                 length when it has one): heads, hands and toes get their own capsule
     bones        (B, 2) int32 point pairs drawn as capsules (points = J joints then T tips)
     bone_radius  (B,) metres; bone_shade (B,) colour factor (left limbs lighter)
     spheres      (S,) int32 points drawn as joint spheres, sphere_radius (S,)

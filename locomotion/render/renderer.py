@@ -78,11 +78,12 @@ class Renderer:
         self.spheres.set(np.concatenate(sphs) if sphs else empty)
         return np.concatenate(points) if points else np.zeros((0, 3))
 
-    def render(self, fbo, camera, bodies=(), overlay=None, hud=None, clear=True):
-        """Draws one frame into `fbo` (its size sets the aspect). overlay: a DebugDraw or
-        None; hud: [(lines, anchor), ...] or None."""
+    def render(self, fbo, camera, bodies=(), overlay=None, hud=None, clear=True, size=None):
+        """Draws one frame into `fbo`. overlay: a DebugDraw or None; hud: [(lines, anchor),
+        ...] or None; size (w, h): the viewport, by default the framebuffer's size (pass the
+        window's size after a resize: `ctx.screen` keeps the size it was created with)."""
         ctx = self.ctx
-        size = fbo.size
+        size = tuple(int(v) for v in (size or fbo.size))
         view_proj = camera.view_projection(size)
         points = self.upload(bodies)
         if self.shadows:
