@@ -276,3 +276,19 @@ def test_benchmark_crowd_is_a_grid_of_walkers(skeleton):
     # 4 x 4 grid cells 2 m apart, centred; heights and limb shapes kept
     assert np.allclose(np.sort(np.unique(roots[:, 0].round(6))), [-3, -1, 1, 3])
     assert np.allclose(c[:, :, 1], poses[(3 + 7 * np.arange(10)) % 9][:, :, 1])
+
+
+def test_two_contexts_in_one_process_do_not_mix(off, skeleton, figure):
+    from locomotion.render.offscreen import Offscreen
+    cam = side_camera()
+    frame = Frame(cam, [Bodies(figure, walk_pose(skeleton, 0.2), ORANGE)], None,
+                  [(["first context"], "topleft")])
+    before = off.render(frame)
+    other = Offscreen(SIZE, samples=0)   # creating a context makes it current
+    try:
+        theirs = other.render(Frame(cam, [], None, [(["second context, other text"], "topleft")]))
+        assert np.array_equal(off.render(frame), before)
+        assert not np.array_equal(theirs, before)
+    finally:
+        other.release()
+    assert np.array_equal(off.render(frame), before)

@@ -20,31 +20,34 @@ class RenderTarget:
         self.ctx, self.size = ctx, (int(size[0]), int(size[1]))
         samples = min(int(samples), ctx.max_samples) if samples > 1 else 0
         self.samples = samples
-        colour = ctx.renderbuffer(self.size, 4, samples=samples)
-        depth = ctx.depth_renderbuffer(self.size, samples=samples)
-        self.fbo = ctx.framebuffer(colour, depth)
-        self._resolve = None
-        if samples:
-            self._resolve = ctx.framebuffer(ctx.renderbuffer(self.size, 4))
+        with ctx:  # see Renderer.render: the context must be current
+            colour = ctx.renderbuffer(self.size, 4, samples=samples)
+            depth = ctx.depth_renderbuffer(self.size, samples=samples)
+            self.fbo = ctx.framebuffer(colour, depth)
+            self._resolve = None
+            if samples:
+                self._resolve = ctx.framebuffer(ctx.renderbuffer(self.size, 4))
 
     def read(self):
         """(h, w, 3) uint8 RGB, top row first (image order): the only readback of the renderer."""
-        src = self.fbo
-        if self._resolve is not None:
-            self.ctx.copy_framebuffer(self._resolve, self.fbo)
-            src = self._resolve
+        with self.ctx:
+            src = self.fbo
+            if self._resolve is not None:
+                self.ctx.copy_framebuffer(self._resolve, self.fbo)
+                src = self._resolve
+            data = np.frombuffer(src.read(components=3, alignment=1), np.uint8)
         w, h = self.size
-        data = np.frombuffer(src.read(components=3, alignment=1), np.uint8)
         return data.reshape(h, w, 3)[::-1].copy()
 
     def release(self):
-        for fb in (self.fbo, self._resolve):
-            if fb is not None:
-                for att in fb.color_attachments:
-                    att.release()
-                if fb.depth_attachment is not None:
-                    fb.depth_attachment.release()
-                fb.release()
+        with self.ctx:
+            for fb in (self.fbo, self._resolve):
+                if fb is not None:
+                    for att in fb.color_attachments:
+                        att.release()
+                    if fb.depth_attachment is not None:
+                        fb.depth_attachment.release()
+                    fb.release()
 
 
 class DynamicBuffer:
