@@ -4,11 +4,14 @@ and a Window (the pygame + moderngl window loop around it).
 The simulation runs at a fixed 60 Hz whatever the display does: `App.tick(frame_dt)` runs
 the whole steps that fit in the elapsed time (at most MAX_STEPS_PER_FRAME: a very slow frame
 loses time instead of spiralling) and the frame is drawn `alpha` = leftover / step of the way
-from the last step to the next, so a slow or fast display never changes the motion.
+from the last step to the next, so a slow or fast display never changes the motion. The follow
+camera steps with the simulation too (WASD is relative to it, so its easing must not depend on
+the display rate either) and is interpolated the same way.
 
     python run_demo.py                     # a window (see locomotion/app/input.py for keys)
     App.headless((320, 240)).image()       # the same app offscreen (tests, headless runs)
 """
+import copy
 import time
 
 import numpy as np
@@ -68,7 +71,8 @@ class App:
         self.target = None
         self.mode_names = [m.name for m in MODES]
         self._modes = {}
-        self.scene = None
+        self.scene = self.view = None
+        self._camera_before = None   # (focus, yaw) before the last step, for interpolation
         self.switch(mode or DEFAULT_MODE)
 
     @classmethod
@@ -93,6 +97,8 @@ class App:
         self.mode.enter()
         self.scene = self.mode.scene(1.0)
         self.camera.snap(self.scene.focus, self.scene.heading)
+        self._camera_before = None
+        self.view = self.camera.camera
 
     def next_mode(self, step=1):
         i = self.mode_names.index(self.mode_name)
@@ -118,7 +124,10 @@ class App:
             self.next_mode(-1 if event.mod & pygame.KMOD_SHIFT else 1)
         elif event.type == pygame.MOUSEBUTTONDOWN and event.button == 2:
             self.next_mode()
-        elif not self.input.camera_control(event, motion, self.camera):
+        elif self.input.camera_control(event, motion, self.camera):
+            self._camera_before = None      # the user's orbit shows at once, not eased in
+            self.view = self.camera.camera
+        else:
             self.mode.handle_event(event)
 
     def tick(self, frame_dt):
@@ -127,17 +136,35 @@ class App:
         n = 0
         # the epsilon absorbs rounding when frame_dt is a multiple of the step (1/30 s)
         while self.accumulator >= self.step_dt - 1e-9 and n < MAX_STEPS_PER_FRAME:
-            self.mode.update(self.step_dt)
+            self.step()
             self.accumulator -= self.step_dt
-            self.steps += 1
             n += 1
         if n == MAX_STEPS_PER_FRAME:
             self.accumulator = min(self.accumulator, self.step_dt)
         self.accumulator = max(self.accumulator, 0.0)
         alpha = min(1.0, self.accumulator / self.step_dt)
         self.scene = self.mode.scene(alpha)
-        self.camera.update(self.scene.focus, self.scene.heading, frame_dt)
+        self.view = self.camera_between(alpha)
         return n
+
+    def step(self):
+        """One fixed step of the mode, then of the follow camera."""
+        self._camera_before = (self.camera.focus.copy(), self.camera.yaw)
+        self.mode.update(self.step_dt)
+        now = self.mode.scene(1.0)
+        self.camera.update(now.focus, now.heading, self.step_dt)
+        self.steps += 1
+
+    def camera_between(self, alpha):
+        """The follow camera `alpha` of the way from its state before the last step to now."""
+        if self._camera_before is None:
+            return self.camera.camera
+        focus, yaw = self._camera_before
+        cam = copy.copy(self.camera)
+        cam.focus = focus + (self.camera.focus - focus) * alpha
+        gap = (self.camera.yaw - yaw + np.pi) % (2 * np.pi) - np.pi
+        cam.yaw = yaw + gap * alpha
+        return cam.camera
 
     # ------------------------------------------------------------------ drawing
     def overlay(self):
@@ -174,13 +201,14 @@ class App:
 
     def draw(self, fbo=None):
         fbo = fbo if fbo is not None else self.target.fbo
-        self.renderer.render(fbo, self.camera.camera, self.scene.bodies, self.overlay(),
-                             self.hud_blocks())
+        self.renderer.render(fbo, self.view, self.scene.bodies, self.overlay(), self.hud_blocks())
 
     def image(self):
-        """Renders into the offscreen target: (h, w, 3) uint8 RGB, top row first."""
-        self.draw(self.target.fbo)
-        return self.target.read()
+        """Renders into the offscreen target: (h, w, 3) uint8 RGB, top row first. The
+        context is made current first: another App's standalone context may be."""
+        with self.ctx:
+            self.draw(self.target.fbo)
+            return self.target.read()
 
     def panel_row(self, pixel):
         """Which line of the mode's panel (top-right HUD block) the pixel is on, or None."""
@@ -197,9 +225,10 @@ class App:
         return row
 
     def release(self):
-        if self.target is not None:
-            self.target.release()
-        self.renderer.release()
+        with self.ctx:
+            if self.target is not None:
+                self.target.release()
+            self.renderer.release()
 
 
 def _gl_attributes():

@@ -101,7 +101,7 @@ class CCDIK(Mode):
         return False
 
     def drag_to(self, pixel):
-        self.target = drag_on_view_plane(self.app.camera.camera, self.app.size, pixel, self.target)
+        self.target = drag_on_view_plane(self.app.view, self.app.size, pixel, self.target)
 
     def update(self, dt):
         self.solve(dt)

@@ -45,6 +45,7 @@ class ForwardKinematics(Mode):
 
     def reset(self):
         self.pose = placed_pose(self.source, self.source.ann.cycle[0])
+        self.start_rotations = self.pose.rotations.copy()
         self._pose(jump=True)
 
     def _pose(self, dt=None, jump=False):
@@ -61,7 +62,7 @@ class ForwardKinematics(Mode):
 
     def pick_at(self, pixel):
         """Selects the drawn joint nearest the pixel (within PICK_RADIUS_PX); True if one was."""
-        px, front = self.app.camera.camera.world_to_screen(self.world[self.pickable], self.app.size)
+        px, front = self.app.view.world_to_screen(self.world[self.pickable], self.app.size)
         d = np.where(front, np.hypot(*(px - np.asarray(pixel, float)).T), np.inf)
         k = int(np.argmin(d))
         if d[k] > PICK_RADIUS_PX:
@@ -95,7 +96,7 @@ class ForwardKinematics(Mode):
 
     def drag(self, rel):
         """Horizontal drag turns about the camera's up axis, vertical about its right axis."""
-        cam = self.app.camera.camera
+        cam = self.app.view
         view = cam.view()
         right, up = view[0, :3], view[1, :3]
         dx, dy = rel
@@ -126,6 +127,10 @@ class ForwardKinematics(Mode):
 
     def hud_lines(self):
         j = self.joint
-        angle = 2.0 * np.degrees(np.arccos(np.clip(abs(self.pose.rotations[j][0]), 0.0, 1.0)))
         return [f"joint {self.skeleton.names[j]} ({j})   axis {'XYZ'[self.axis]} (world)",
-                f"local rotation {angle:.0f} deg from rest   posture: {self.source.name}"]
+                f"turned {self.turned(j):.0f} deg from the {self.source.name} posture"]
+
+    def turned(self, j):
+        """Degrees between the joint's local rotation now and in the starting posture."""
+        dot = abs(float(self.pose.rotations[j] @ self.start_rotations[j]))
+        return 2.0 * np.degrees(np.arccos(min(dot, 1.0)))

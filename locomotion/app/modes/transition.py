@@ -5,7 +5,7 @@ highlight then moves on, so clicking again walks through the list). T cycles the
 the machine's own settings, overlap, end-pose or inertialization."""
 import pygame
 
-from ...control.controller import Controller, Input
+from ...control.controller import QUEUE_STATE, Controller, Input
 from ...control.machine import MODES as TRANSITION_MODES
 from .base import Mode, Scene
 
@@ -26,7 +26,6 @@ class Transition(Mode):
         self.mode_index = 0
         self._controllers = {}
         self.controller = self._controller()
-        self.queued = []      # names queued by this mode, shown until the controller takes them
         self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
 
     def _controller(self):
@@ -45,13 +44,19 @@ class Transition(Mode):
         self.mode_index = (self.mode_index + 1) % len(MODES)
         self.controller = self._controller()
         self.controller.reset(old.root_position, old.heading)
-        self.queued = []
         self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
 
     def queue(self, index):
-        name = self.names[index]
-        self.controller.queue(name)
-        self.queued.append(name)
+        self.controller.queue(self.names[index])
+
+    def waiting(self):
+        """Clips queued but not started yet: the one waiting for the current clip's blend
+        window, then the rest (read from the controller's playback, which owns the queue)."""
+        c = self.controller
+        p, names = c.play, []
+        if p.pending is not None and p.pending.state == QUEUE_STATE:
+            names.append(c.bank.infos[p.pending.clip].name)
+        return names + [c.bank.infos[i].name for i in p.queue]
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN:
@@ -66,7 +71,6 @@ class Transition(Mode):
                 self.cycle_mode()
             elif k == pygame.K_r:
                 self.controller.reset()
-                self.queued = []
                 self.reset_motion()
                 self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
             else:
@@ -85,10 +89,7 @@ class Transition(Mode):
 
     def update(self, dt):
         c = self.controller
-        before = len(c.play.queue)
         c.step(Input())
-        taken = before - len(c.play.queue)
-        del self.queued[:max(taken, 0)]
         self.publish(c.pose.positions, c.root_position, dt)
 
     def scene(self, alpha):
@@ -114,4 +115,4 @@ class Transition(Mode):
 
     def hud_lines(self):
         return [f"transition mode: {self.transition_mode} (T)",
-                "queued: " + (", ".join(self.queued) or "-")]
+                "queued: " + (", ".join(self.waiting()) or "-")]

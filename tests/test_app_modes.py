@@ -1,0 +1,423 @@
+"""Every demo mode entered and rendered headless (EGL), driven by injected pygame events:
+assertions on the mode's state and poses and on the pixels, never "it ran"."""
+import numpy as np
+import pygame
+import pytest
+
+from locomotion.app.demo import App
+from locomotion.library import ClipLibrary
+
+SIZE = (480, 320)
+W, H = SIZE
+STEP = 1.0 / 60.0
+
+
+@pytest.fixture(scope="module")
+def library():
+    return ClipLibrary.builtin()
+
+
+@pytest.fixture(scope="module")
+def app(library):
+    try:
+        a = App.headless(SIZE, library)
+    except Exception as e:  # no EGL / Mesa on this machine
+        pytest.skip(f"no headless OpenGL context (EGL): {e}")
+    yield a
+    a.release()
+
+
+def fresh(library, mode):
+    try:
+        return App.headless(SIZE, library, mode)
+    except Exception as e:
+        pytest.skip(f"no headless OpenGL context (EGL): {e}")
+
+
+def key(app, k, down=True, mod=0):
+    app.handle_event(pygame.event.Event(pygame.KEYDOWN if down else pygame.KEYUP, key=k, mod=mod))
+
+
+def press(app, k):
+    key(app, k)
+    key(app, k, down=False)
+
+
+def mouse(app, kind, pos, button=1, rel=(0, 0)):
+    if kind == "motion":
+        app.handle_event(pygame.event.Event(pygame.MOUSEMOTION, pos=pos, rel=rel, buttons=(1, 0, 0)))
+    else:
+        t = pygame.MOUSEBUTTONDOWN if kind == "down" else pygame.MOUSEBUTTONUP
+        app.handle_event(pygame.event.Event(t, pos=pos, button=button))
+
+
+def drag(app, start, end, button=1, steps=4):
+    mouse(app, "down", start, button)
+    last = np.asarray(start, float)
+    for p in np.linspace(start, end, steps + 1)[1:]:
+        mouse(app, "motion", tuple(int(v) for v in p), rel=tuple(int(v) for v in p - last))
+        last = np.round(p)
+    mouse(app, "up", end, button)
+
+
+def run(app, seconds, frame_dt=STEP):
+    for _ in range(int(round(seconds / frame_dt))):
+        app.tick(frame_dt)
+
+
+def figure_mask(img):
+    """Pixels of the orange main character (ghosts are grey, the floor and sky unsaturated)."""
+    img = img.astype(np.int32)
+    return (img[..., 0] - img[..., 2] > 70) & (img[..., 0] > 120)
+
+
+def project(app, points):
+    px, front = app.view.world_to_screen(np.atleast_2d(points), app.size)
+    assert front.all()
+    return px
+
+
+# ------------------------------------------------------------------------- every mode
+def test_every_mode_renders_its_character_where_it_stands_with_a_hud(app):
+    for name in app.mode_names:
+        app.switch(name)
+        run(app, 0.25)
+        img = app.image()
+        mask = figure_mask(img)
+        assert mask.sum() > 150, f"{name}: no character pixels"
+        ys, xs = np.nonzero(mask)
+        pos = app.mode.positions(1.0)
+        hips = project(app, pos[app.body_root])[0]
+        # the figure's pixels are centred near its projected hips (+-10% of the frame)
+        assert abs(np.median(xs) - hips[0]) < 0.1 * W, name
+        assert abs(np.median(ys) - hips[1]) < 0.1 * H + 0.12 * (ys.max() - ys.min()), name
+        hud = img[:40, :160].astype(int)
+        assert (hud.min(-1) > 220).sum() > 50, f"{name}: no HUD text at the top left"
+
+
+def test_m_key_and_middle_mouse_cycle_the_modes(app):
+    app.switch("locomotion")
+    seen = [app.mode_name]
+    for k in range(len(app.mode_names) - 1):
+        if k % 2:
+            mouse(app, "down", (10, 10), button=2)
+            mouse(app, "up", (10, 10), button=2)
+        else:
+            press(app, pygame.K_m)
+        seen.append(app.mode_name)
+    assert seen == app.mode_names
+    press(app, pygame.K_m)
+    assert app.mode_name == "locomotion"
+    key(app, pygame.K_m, mod=pygame.KMOD_SHIFT)
+    assert app.mode_name == app.mode_names[-1]
+    app.switch("locomotion")
+
+
+def test_help_and_debug_overlays_toggle_and_draw(app):
+    app.switch("locomotion")
+    key(app, pygame.K_w)
+    run(app, 1.0)
+    key(app, pygame.K_w, down=False)
+    plain = app.image().astype(int)
+    press(app, pygame.K_F1)
+    assert app.show_debug
+    debug = app.image().astype(int)
+    press(app, pygame.K_F1)
+    # the root trail is yellow (high red and green, low blue) on the floor behind the figure
+    trail = lambda im: ((im[..., 0] > 180) & (im[..., 1] > 160) & (im[..., 2] < 110)).sum()  # noqa: E731
+    assert trail(debug) > trail(plain) + 30
+    press(app, pygame.K_h)
+    helped = app.image().astype(int)
+    press(app, pygame.K_h)
+    centre = (slice(H // 3, 2 * H // 3), slice(W // 4, 3 * W // 4))
+    assert (helped[centre].min(-1) > 220).sum() > (plain[centre].min(-1) > 220).sum() + 200
+
+
+# ------------------------------------------------------------------------- locomotion
+def test_locomotion_keys_walk_run_and_turn_relative_to_the_camera(library):
+    app = fresh(library, "locomotion")
+    c = app.mode.controller
+    key(app, pygame.K_w)
+    run(app, 2.0)
+    assert c.state == "walk"
+    p_walk = c.root_position
+    assert p_walk[2] > 1.5 and abs(p_walk[0]) < 0.2  # the camera starts behind: W is +Z
+    key(app, pygame.K_LSHIFT)
+    run(app, 2.0)
+    assert c.state == "run"
+    assert c.root_position[2] - p_walk[2] > 2.0 * (p_walk[2] - 0.0) * 0.9
+    key(app, pygame.K_LSHIFT, down=False)
+    key(app, pygame.K_w, down=False)
+    key(app, pygame.K_a)                      # to the camera's left: the character turns left
+    h0 = c.heading
+    run(app, 1.5)
+    assert c.heading - h0 > np.radians(45)
+    key(app, pygame.K_a, down=False)
+    run(app, 2.5)
+    assert c.state == "idle"
+    app.release()
+
+
+def test_right_drag_orbits_and_wheel_zooms_the_camera(app):
+    app.switch("locomotion")
+    yaw, dist = app.camera.yaw, app.camera.distance
+    drag(app, (200, 150), (300, 150), button=3)
+    assert app.camera.yaw != pytest.approx(yaw, abs=0.3)
+    app.handle_event(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=2))
+    assert app.camera.distance < dist * 0.85
+
+
+def test_fixed_step_motion_does_not_depend_on_the_display_rate(library):
+    slow, fast = fresh(library, "locomotion"), fresh(library, "locomotion")
+    for a in (slow, fast):
+        key(a, pygame.K_w)
+    run(slow, 2.0, 1.0 / 24.0)     # 24 fps display
+    run(fast, 2.0, 1.0 / 120.0)    # 120 fps display
+    assert slow.steps == fast.steps == 120
+    assert np.array_equal(slow.mode.controller.root_position, fast.mode.controller.root_position)
+    # between steps the frame is interpolated: half a step on, half way between the postures
+    fast.tick(STEP / 2)
+    m = fast.mode
+    prev, curr = m.controller.bufs.prev_world_pos[0], m.controller.bufs.world_pos[0]
+    shown = m.controller.render_pose(fast.accumulator / STEP).positions
+    np.testing.assert_allclose(shown, 0.5 * (prev + curr), atol=1e-9)
+    assert np.abs(curr - prev).max() > 1e-3
+    slow.release()
+    fast.release()
+
+
+# ------------------------------------------------------------------------- playback
+def test_playback_pick_pause_step_and_scrub(app):
+    app.switch("playback")
+    m = app.mode
+    first = m.clips[0][0]
+    press(app, pygame.K_RIGHT)
+    assert m.clips[0][0] != first and m.frame == 0
+    press(app, pygame.K_LEFT)
+    assert m.clips[0][0] == first
+    press(app, pygame.K_SPACE)
+    f = m.frame
+    run(app, 0.3)
+    assert m.frame == f and m.state == "paused"
+    press(app, pygame.K_PERIOD)
+    assert m.frame == f + 1
+    before = m.positions(1.0).copy()
+    img0 = app.image()
+    drag(app, (100, 200), (340, 200))          # half the width: half the clip
+    assert m.time == pytest.approx(min((f + 1) * m.clip.frame_time + 0.5 * m.duration, m.duration), abs=1e-6)
+    after = m.positions(1.0)
+    assert np.abs(after - before).max() > 0.05
+    run(app, STEP)                               # the next frame shows it
+    moved = np.abs(app.image().astype(int) - img0).sum(-1) > 30
+    assert figure_mask(img0)[moved].sum() > 20
+    press(app, pygame.K_SPACE)
+    t = m.time
+    run(app, 0.1)
+    assert m.state == "playing" and m.time != t
+
+
+# ------------------------------------------------------------------------- keyframes
+def test_keyframes_hit_the_clip_at_keys_and_interpolate_between(app):
+    app.switch("keyframes")
+    m = app.mode
+    press(app, pygame.K_SPACE)                   # pause, then place the time by hand
+    k = 1
+    for t, expect_equal in ((m.keyframes.times[k], True),
+                            (m.keyframes.times[k] + 0.5 * m.spacing, False)):
+        m.time = float(t)
+        m._pose(jump=True)
+        err = np.abs(m.positions(1.0) - (m.ghost_positions - (1.0, 0.0, 0.0))).max()
+        assert (err < 1e-6) == expect_equal, (t, err)
+    linear = m.positions(1.0).copy()
+    press(app, pygame.K_k)
+    assert m.smooth
+    assert np.abs(m.positions(1.0) - linear).max() > 1e-4
+    n = m.keyframes.num_keys
+    press(app, pygame.K_UP)
+    assert m.keyframes.num_keys > n
+    press(app, pygame.K_SPACE)
+    press(app, pygame.K_k)
+
+
+# ------------------------------------------------------------------------- FK
+def test_fk_click_picks_a_joint_and_keys_rotate_only_its_descendants(app):
+    app.switch("fk")
+    run(app, 0.5)                                # let the camera settle
+    m = app.mode
+    sk = m.skeleton
+    fore = sk.index("RightForeArm")
+    pos = m.positions(1.0)
+    mouse(app, "down", tuple(int(v) for v in project(app, pos[fore])[0]))
+    mouse(app, "up", (0, 0))
+    assert m.joint == fore
+    press(app, pygame.K_z)
+    img0 = app.image().astype(int)
+    key(app, pygame.K_RIGHT)
+    run(app, 0.5)
+    key(app, pygame.K_RIGHT, down=False)
+    after = m.positions(1.0)
+    below = set(j for j in range(sk.num_joints) if fore in sk.chain(j) and j != fore)
+    moved = np.linalg.norm(after - pos, axis=1) > 1e-3
+    assert below and all(moved[j] for j in below)
+    assert not any(moved[j] for j in range(sk.num_joints) if j not in below)
+    assert m.turned(fore) == pytest.approx(45.0, abs=1.0)   # 90 deg/s for 0.5 s
+    hand = sk.index("RightHand")
+    assert np.linalg.norm(after[hand] - after[fore]) == pytest.approx(np.linalg.norm(pos[hand] - pos[fore]))
+    assert np.abs(app.image().astype(int) - img0).sum() > 1000
+    press(app, pygame.K_r)
+    np.testing.assert_allclose(m.positions(1.0), pos, atol=1e-9)
+
+
+# ------------------------------------------------------------------------- CCD
+def test_ccd_dragging_the_target_moves_the_hand_there(app):
+    app.switch("ccd")
+    run(app, 0.5)
+    m = app.mode
+    hand = m.joint
+    start = m.positions(1.0)[hand].copy()
+    px = project(app, m.target)[0]
+    goal_px = (int(px[0] - 40), int(px[1] + 30))
+    drag(app, tuple(int(v) for v in px), goal_px)
+    run(app, 2 * STEP)
+    # the target sits under the mouse, at the depth it had
+    assert np.abs(project(app, m.target)[0] - goal_px).max() < 1.5
+    reached = m.positions(1.0)[hand]
+    assert np.linalg.norm(reached - m.target) < 0.01 and m.state == "reached"
+    assert np.linalg.norm(reached - start) > 0.1
+    # the cyan target marker is drawn where the target projects
+    img = app.image().astype(int)
+    cyan = (img[..., 2] > 170) & (img[..., 1] > 170) & (img[..., 0] < 120)
+    ys, xs = np.nonzero(cyan)
+    assert len(xs) > 10
+    assert np.hypot(np.median(xs) - goal_px[0], np.median(ys) - goal_px[1]) < 12
+
+
+def test_ccd_base_toggle_root_keeps_the_hips_pinned_keeps_the_foot(app):
+    app.switch("ccd")
+    m = app.mode
+    press(app, pygame.K_r)
+    hips = m.rest_world[app.body_root].copy()
+    far = hips + (0.0, 0.3, 1.4)                 # beyond the arm: the body must lean to get near
+    m.target = far
+    run(app, 2 * STEP)
+    pos = m.positions(1.0)
+    assert m.base == app.body_root
+    np.testing.assert_allclose(pos[app.body_root], hips, atol=1e-9)
+    root_gap = np.linalg.norm(pos[m.joint] - far)
+    press(app, pygame.K_b)
+    assert m.base_mode == 1 and m.base in app.feet
+    foot = m.rest_world[m.base].copy()
+    m.target = far
+    run(app, 2 * STEP)
+    pos = m.positions(1.0)
+    np.testing.assert_allclose(pos[m.base], foot, atol=1e-6)
+    assert np.linalg.norm(pos[app.body_root] - hips) > 0.05   # the body swung about the foot
+    assert np.linalg.norm(pos[m.joint] - far) < root_gap        # and got the hand nearer
+    press(app, pygame.K_b)
+    press(app, pygame.K_r)
+
+
+# ------------------------------------------------------------------------- interpolation
+def test_posture_slider_moves_the_pose_from_a_to_b(app):
+    app.switch("posture_interp")
+    m = app.mode
+    side = np.array([1.2, 0.0, 0.0])
+    drag(app, (200, 200), (0, 200))
+    run(app, STEP)
+    np.testing.assert_allclose(m.positions(1.0), m.ghost_a + side, atol=1e-9)
+    drag(app, (0, 200), (W - 1, 200))
+    run(app, STEP)
+    assert m.slider.value == 1.0
+    np.testing.assert_allclose(m.positions(1.0), m.ghost_b - side, atol=1e-9)
+    mouse(app, "down", (W // 2, 200))
+    mouse(app, "up", (W // 2, 200))
+    run(app, STEP)
+    mid = m.positions(1.0)
+    assert np.abs(mid - (m.ghost_a + side)).max() > 0.02 and np.abs(mid - (m.ghost_b - side)).max() > 0.02
+    key(app, pygame.K_LEFT)
+    run(app, 0.5)
+    key(app, pygame.K_LEFT, down=False)
+    assert m.slider.value == pytest.approx(0.5 - 0.25, abs=0.02)
+
+
+def test_motion_interp_drag_changes_the_speed_while_it_plays(app):
+    app.switch("motion_interp")
+    m = app.mode
+    press(app, pygame.K_r)
+    drag(app, (100, 100), (0, 100))
+    run(app, 0.5)
+
+    def speed():
+        p0 = m.blend.root_pos[0].copy()
+        run(app, 1.0)
+        return np.hypot(*(m.blend.root_pos[0] - p0)[[0, 2]])
+
+    walk = speed()
+    drag(app, (0, 100), (W - 1, 100))            # all the way to the second clip (run)
+    run(app, 0.5)
+    fast = speed()
+    assert m.clips[1] == (m.set.names[1], 1.0)
+    assert walk == pytest.approx(app.library.get(m.set.names[0]).ann.speed, rel=0.1)
+    assert fast == pytest.approx(app.library.get(m.set.names[1]).ann.speed, rel=0.1)
+    assert fast > walk + 0.5
+
+
+# ------------------------------------------------------------------------- transition
+def text_rows(img, x0):
+    """Row bands of bright HUD text right of x0 (underscore-only slivers join their line)."""
+    bright = img[:, x0:].astype(int).min(-1) > 225
+    rows = np.nonzero(bright.any(1))[0]
+    bands = [list(b) for b in np.split(rows, np.nonzero(np.diff(rows) > 1)[0] + 1)]
+    merged = []
+    for b in bands:
+        if merged and len(b) <= 2:
+            merged[-1] += b
+        else:
+            merged.append(b)
+    return merged
+
+
+def test_transition_click_on_a_listed_clip_plays_it_next(library):
+    app = fresh(library, "transition")
+    m = app.mode
+    app.tick(STEP)
+    img = app.image()
+    bands = text_rows(img[: int(0.7 * H)], int(0.6 * W))
+    assert len(bands) == 1 + len(m.names)       # title, then one line per clip
+    k = m.names.index("walk")
+    row = bands[1 + k]
+    y = int(np.mean(row))
+    xs = np.nonzero(img[y - 2:y + 3, int(0.6 * W):].astype(int).min(-1).max(0) > 225)[0] + int(0.6 * W)
+    mouse(app, "down", (int(xs.mean()), y))
+    mouse(app, "up", (int(xs.mean()), y))
+    assert m.waiting() == ["walk"]
+    # it is connected at the idle clip's blend window (3 s into it), then plays
+    played = []
+    for _ in range(int(4.0 / STEP)):
+        app.tick(STEP)
+        played.append((m.state, [n for n, _ in m.clips]))
+    assert ("queue", ["walk"]) in played
+    assert np.linalg.norm(m.controller.root_position) > 0.5     # the walk moved it on
+    # a click elsewhere queues the highlighted clip and moves the highlight on
+    h = m.highlight
+    mouse(app, "down", (20, H - 20))
+    mouse(app, "up", (20, H - 20))
+    assert m.waiting()[-1] == m.names[h] and m.highlight == (h + 1) % len(m.names)
+    app.release()
+
+
+def test_transition_t_cycles_the_mode_and_keeps_the_place(app):
+    app.switch("transition")
+    m = app.mode
+    press(app, pygame.K_5)
+    run(app, 1.0)
+    where, heading = m.controller.root_position, m.controller.heading
+    seen = [m.transition_mode]
+    for _ in range(3):
+        press(app, pygame.K_t)
+        seen.append(m.transition_mode)
+        np.testing.assert_allclose(m.controller.root_position, where, atol=1e-9)
+        assert m.controller.heading == pytest.approx(heading)
+    assert seen == ["machine", "overlap", "endpose", "inertialize"]
+    press(app, pygame.K_t)
+    assert m.transition_mode == "machine"
