@@ -27,6 +27,7 @@ STEP_HZ = 60
 MAX_STEPS_PER_FRAME = 8
 DEFAULT_MODE = "locomotion"
 PANEL_ANCHOR = "topright"
+HUD_MIN_SIZE = (320, 180)   # smaller frames (thumbnails, tiny GIFs) are all character, no HUD
 
 
 class Timing:
@@ -95,6 +96,10 @@ class App:
         if name not in self._modes:
             self._modes[name] = MODES[self.mode_names.index(name)](self)
         self.mode.enter()
+        self.snap_camera()
+
+    def snap_camera(self):
+        """The camera jumps onto the mode's character (after a switch or a restart)."""
         self.scene = self.mode.scene(1.0)
         self.camera.snap(self.scene.focus, self.scene.heading)
         self._camera_before = None
@@ -192,6 +197,8 @@ class App:
         return lines
 
     def hud_blocks(self):
+        if self.size[0] < HUD_MIN_SIZE[0] or self.size[1] < HUD_MIN_SIZE[1]:
+            return []
         blocks = [(self.status_lines(), "topleft"), (self.mode.hud_lines(), "bottomleft"),
                   (self.mode.panel_lines(), PANEL_ANCHOR)]
         if self.show_help:

@@ -64,13 +64,9 @@ def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None,
                   app=None):
     """Renders a script (a path, or a parsed (duration, events) pair) into OUT.gif and a
     contact sheet OUT.png next to it. Returns (gif path, png path, frames rendered)."""
-    if not str(out).lower().endswith(".gif"):
-        raise LocomotionError("--out", f"{out}: only animated GIF output is supported (.gif)")
-    if not (isinstance(fps, (int, float)) and 1 <= fps <= 120):
-        raise LocomotionError("--fps", f"must be between 1 and 120, got {fps!r}")
+    check_output(out, fps)
     duration, events = load_script(script) if isinstance(script, (str, os.PathLike)) else script
-    folder = os.path.dirname(os.path.abspath(out))
-    if not os.path.isdir(folder):
+    if not os.path.isdir(os.path.dirname(os.path.abspath(out))):
         raise LocomotionError(out, "the output folder does not exist")
     own = app is None
     app = app or App.headless(size, library, "locomotion", samples)
@@ -86,13 +82,23 @@ def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None,
     return out, png, len(frames)
 
 
+def check_output(out, fps):
+    if not str(out).lower().endswith(".gif"):
+        raise LocomotionError("--out", f"{out}: only animated GIF output is supported (.gif)")
+    if not (isinstance(fps, (int, float)) and 1 <= fps <= 120):
+        raise LocomotionError("--fps", f"must be between 1 and 120, got {fps!r}")
+
+
 def script_frames(app, duration, events, fps):
     """Frames (h, w, 3) of the scripted run, one every 1/fps s from t = 1/fps to duration."""
     if app.mode_name != "locomotion":
         app.switch("locomotion")
     mode = app.mode
     check_queues(mode.controller, events)
+    mode.restart()                 # a script starts from the controller's initial state
     mode.source = ScriptInput(events)
+    app.accumulator, app.steps = 0.0, 0
+    app.snap_camera()
     frames = []
     for _ in range(int(round(duration * fps))):
         app.tick(1.0 / fps)
@@ -102,5 +108,6 @@ def script_frames(app, duration, events, fps):
 
 def tour(out=TOUR_GIF, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
     """The default ~10 s tour (walk, turn, run, stop) rendered headless."""
+    check_output(out, fps)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     return render_script(parse_script(TOUR), out, size, fps, library)

@@ -26,11 +26,16 @@ class Locomotion(Mode):
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN and event.key == pygame.K_r:
-            self.controller.reset()
-            self.reset_motion()
-            self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+            self.restart()
             return True
         return False
+
+    def restart(self):
+        """The controller starts over at the origin."""
+        self.controller.reset()
+        self.input = Input()
+        self.reset_motion()
+        self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
 
     def keyboard_input(self):
         state = self.app.input
