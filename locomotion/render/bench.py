@@ -38,18 +38,23 @@ def crowd(positions, frame, n, root, spacing=2.0):
     return out
 
 
-def _time_frames(draw, ctx, frames):
-    """Per-frame wall times (ms) of draw(i) + glFinish, after two warm-up frames."""
-    for i in range(2):
-        draw(i)
-        ctx.finish()
-    ms = np.empty(frames)
-    for i in range(frames):
-        t0 = time.perf_counter()
-        draw(i)
-        ctx.finish()
-        ms[i] = (time.perf_counter() - t0) * 1e3
-    return ms
+def _time_frames(cases, ctx, frames, blocks=5):
+    """Per-frame wall times (ms) of each case's draw(i) + glFinish, {name: (frames,)}.
+    Every case is warmed up first (llvmpipe compiles shader variants on first use), then
+    the cases take turns in blocks, so a load change on a shared machine hits them alike."""
+    for draw, _ in cases.values():
+        for i in range(10):
+            draw(i)
+            ctx.finish()
+    ms = {name: [] for name in cases}
+    for b in range(blocks):
+        for name, (draw, n) in cases.items():
+            for i in range(b * n // blocks, (b + 1) * n // blocks):
+                t0 = time.perf_counter()
+                draw(i)
+                ctx.finish()
+                ms[name].append((time.perf_counter() - t0) * 1e3)
+    return {name: np.array(v) for name, v in ms.items()}
 
 
 def _summary(ms):
@@ -110,16 +115,17 @@ class _Scene:
 def run(quick=False):
     scene = _Scene()
     ctx, frames = scene.ctx, 30 if quick else 150
-    results = {"1": _summary(_time_frames(scene.draw_one, ctx, frames)),
-               "1+overlay+hud": _summary(_time_frames(lambda i: scene.draw_one(i, True), ctx, frames)),
-               "100": _summary(_time_frames(scene.draw_crowd, ctx, max(10, frames // 3)))}
-    read_ms = _time_frames(lambda i: scene.target.read(), ctx, 20 if quick else 60)
-    gif_ms = _time_frames(scene.gif_frame, ctx, 20 if quick else 60)
+    ms = _time_frames({"1": (scene.draw_one, frames),
+                       "1+overlay+hud": (lambda i: scene.draw_one(i, True), frames),
+                       "100": (scene.draw_crowd, max(10, frames // 3)),
+                       "read": (lambda i: scene.target.read(), frames // 3),
+                       "gif": (scene.gif_frame, frames // 3)}, ctx, frames)
     obj = {"size": list(SIZE), "renderer": ctx.info.get("GL_RENDERER", "?"),
            "cpus": os.cpu_count(), "skeleton": scene.label, "joints": scene.skeleton.num_joints,
-           "bones": len(scene.figure.bones), "characters": results,
-           "readback_ms": float(np.median(read_ms)),
-           "gif_frame_640x360_msaa4_ms": float(np.median(gif_ms))}
+           "bones": len(scene.figure.bones),
+           "characters": {k: _summary(ms[k]) for k in ("1", "1+overlay+hud", "100")},
+           "readback_ms": float(np.median(ms["read"])),
+           "gif_frame_640x360_msaa4_ms": float(np.median(ms["gif"]))}
     scene.release()
     return obj, _lines(obj)
 

@@ -1,15 +1,34 @@
 """moderngl plumbing shared by the render modules: contexts, render targets, growable buffers,
 programs and uniform upload. Nothing here knows what is drawn."""
+import weakref
+
 import numpy as np
 import moderngl
+
+_current = [None]  # weak reference to the context this module last made current
 
 
 def create_context(headless=False):
     """The current window's context, or a standalone EGL context (no display needed; Mesa's
-    llvmpipe when there is no GPU)."""
+    llvmpipe when there is no GPU). Creating a context makes it current."""
     if headless:
-        return moderngl.create_standalone_context(backend="egl")
-    return moderngl.create_context()
+        ctx = moderngl.create_standalone_context(backend="egl")
+    else:
+        ctx = moderngl.create_context()
+    _current[0] = weakref.ref(ctx)
+    return ctx
+
+
+def use(ctx):
+    """Makes `ctx` current unless it already is. Several contexts may live in one process
+    (tests, tools); GL object names resolve in the current one, so every entry point of
+    the renderer calls this first. Switching is rare and costs a flush; staying is free.
+    (A context made current behind this module's back, e.g. `with other_ctx:`, is not
+    seen: create contexts with create_context.)"""
+    ref = _current[0]
+    if ref is None or ref() is not ctx:
+        ctx.__enter__()
+        _current[0] = weakref.ref(ctx)
 
 
 class RenderTarget:
@@ -20,34 +39,34 @@ class RenderTarget:
         self.ctx, self.size = ctx, (int(size[0]), int(size[1]))
         samples = min(int(samples), ctx.max_samples) if samples > 1 else 0
         self.samples = samples
-        with ctx:  # see Renderer.render: the context must be current
-            colour = ctx.renderbuffer(self.size, 4, samples=samples)
-            depth = ctx.depth_renderbuffer(self.size, samples=samples)
-            self.fbo = ctx.framebuffer(colour, depth)
-            self._resolve = None
-            if samples:
-                self._resolve = ctx.framebuffer(ctx.renderbuffer(self.size, 4))
+        use(ctx)
+        colour = ctx.renderbuffer(self.size, 4, samples=samples)
+        depth = ctx.depth_renderbuffer(self.size, samples=samples)
+        self.fbo = ctx.framebuffer(colour, depth)
+        self._resolve = None
+        if samples:
+            self._resolve = ctx.framebuffer(ctx.renderbuffer(self.size, 4))
 
     def read(self):
         """(h, w, 3) uint8 RGB, top row first (image order): the only readback of the renderer."""
-        with self.ctx:
-            src = self.fbo
-            if self._resolve is not None:
-                self.ctx.copy_framebuffer(self._resolve, self.fbo)
-                src = self._resolve
-            data = np.frombuffer(src.read(components=3, alignment=1), np.uint8)
+        use(self.ctx)
+        src = self.fbo
+        if self._resolve is not None:
+            self.ctx.copy_framebuffer(self._resolve, self.fbo)
+            src = self._resolve
+        data = np.frombuffer(src.read(components=3, alignment=1), np.uint8)
         w, h = self.size
         return data.reshape(h, w, 3)[::-1].copy()
 
     def release(self):
-        with self.ctx:
-            for fb in (self.fbo, self._resolve):
-                if fb is not None:
-                    for att in fb.color_attachments:
-                        att.release()
-                    if fb.depth_attachment is not None:
-                        fb.depth_attachment.release()
-                    fb.release()
+        use(self.ctx)
+        for fb in (self.fbo, self._resolve):
+            if fb is not None:
+                for att in fb.color_attachments:
+                    att.release()
+                if fb.depth_attachment is not None:
+                    fb.depth_attachment.release()
+                fb.release()
 
 
 class DynamicBuffer:

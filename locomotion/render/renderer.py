@@ -14,6 +14,7 @@ import numpy as np
 from .character import InstanceSet, Shapes
 from .figure import Figure, as_batch, as_colours, pack_bones
 from .floor import Floor
+from .gl import use
 from .shadow import ShadowMask
 
 SKY = np.array([0.70, 0.76, 0.84])
@@ -47,14 +48,14 @@ class Renderer:
         self.sky = SKY.copy()
         self.shadows = shadows
         self._hud = None
-        with ctx:
-            self.shapes = Shapes(ctx)
-            self.capsules = InstanceSet(self.shapes)
-            self.spheres = InstanceSet(self.shapes)
-            self.debug_capsules = InstanceSet(self.shapes)
-            self.debug_cones = InstanceSet(self.shapes, "cone")
-            self.floor = Floor(ctx)
-            self.shadow = ShadowMask(ctx, shadow_resolution)
+        use(ctx)
+        self.shapes = Shapes(ctx)
+        self.capsules = InstanceSet(self.shapes)
+        self.spheres = InstanceSet(self.shapes)
+        self.debug_capsules = InstanceSet(self.shapes)
+        self.debug_cones = InstanceSet(self.shapes, "cone")
+        self.floor = Floor(ctx)
+        self.shadow = ShadowMask(ctx, shadow_resolution)
 
     @property
     def hud(self):
@@ -83,12 +84,7 @@ class Renderer:
         """Draws one frame into `fbo`. overlay: a DebugDraw or None; hud: [(lines, anchor),
         ...] or None; size (w, h): the viewport, by default the framebuffer's size (pass the
         window's size after a resize: `ctx.screen` keeps the size it was created with)."""
-        # several contexts may live in one process (tests, tools): ours must be current,
-        # or GL object names would resolve in whichever context was made current last
-        with self.ctx:
-            self._render(fbo, camera, bodies, overlay, hud, clear, size)
-
-    def _render(self, fbo, camera, bodies, overlay, hud, clear, size):
+        use(self.ctx)  # another context may have been made current since (gl.use)
         ctx = self.ctx
         size = tuple(int(v) for v in (size or fbo.size))
         view_proj = camera.view_projection(size)
@@ -126,8 +122,8 @@ class Renderer:
         self.render(fbo, frame.camera, frame.bodies, frame.overlay, frame.hud)
 
     def release(self):
-        with self.ctx:
-            for obj in (self.capsules, self.spheres, self.debug_capsules, self.debug_cones,
-                        self.floor, self.shadow, self.shapes, self._hud):
-                if obj is not None:
-                    obj.release()
+        use(self.ctx)
+        for obj in (self.capsules, self.spheres, self.debug_capsules, self.debug_cones,
+                    self.floor, self.shadow, self.shapes, self._hud):
+            if obj is not None:
+                obj.release()
