@@ -90,7 +90,8 @@ def leg_chains(skeleton, feet):
     for ankle, _ in feet:
         knee = int(P[int(ankle)])
         if knee < 0 or P[knee] < 0:
-            raise LocomotionError("feet", f"ankle {skeleton.names[ankle]} has no knee and hip above it")
+            raise LocomotionError("feet", f"ankle {skeleton.names[ankle]} has no knee and hip "
+                                  "above it")
         chains.append((int(P[knee]), knee, int(ankle)))
     return tuple(chains)
 
@@ -136,10 +137,10 @@ class Knees:
         swing = self.azimuth_steps().max() if self.flexion.size else 0.0
         backward = int((self.flexion < -backward_deg).sum())
         over = int((self.flexion > max_deg).sum())
+        ok = backward == 0 and over == 0 and az <= max_azimuth and swing <= max_swing
         return {"min_flexion": float(self.flexion.min()), "max_flexion": float(self.flexion.max()),
                 "backward_frames": backward, "over_frames": over,
-                "max_azimuth": float(az), "max_azimuth_step": float(swing),
-                "ok": bool(backward == 0 and over == 0 and az <= max_azimuth and swing <= max_swing)}
+                "max_azimuth": float(az), "max_azimuth_step": float(swing), "ok": bool(ok)}
 
 
 def knees(joints, legs, yaw):

@@ -13,14 +13,14 @@ lift after it never leak in.
 
 `feet` is two (ankle, toe) joint index pairs (left, right), or an Annotation's
 {"left": (ankle, toe), "right": (ankle, toe)}. A trace (simulate's TRACE.npz) records only the
-ankles; `trace_feet` finds each ankle's toe by name.
+ankles; `trace_feet` finds each ankle's toe by name, and `library_ground` gives the floor the
+library's clips (and so the trace) stand on.
 """
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import LocomotionError
-from .contacts import ground_height
 from .feet import _is_toe, side_of
 
 NEAR_GROUND = 0.035   # fraction of the character's height (~6 cm on a 1.75 m person)
@@ -53,9 +53,11 @@ def foot_pairs(feet):
     try:
         pairs = tuple((int(a), int(t)) for a, t in feet)
     except (TypeError, ValueError):
-        raise LocomotionError("feet", f"must be two (ankle, toe) index pairs, got {feet!r}") from None
+        raise LocomotionError("feet", f"must be two (ankle, toe) index pairs, got {feet!r}") \
+            from None
     if len(pairs) != 2:
-        raise LocomotionError("feet", f"must be two (ankle, toe) pairs (left, right), got {len(pairs)}")
+        raise LocomotionError("feet", f"must be two (ankle, toe) pairs (left, right), "
+                              f"got {len(pairs)}")
     return pairs
 
 
@@ -149,11 +151,10 @@ def trace_feet(trace):
     return tuple(pairs)
 
 
-def trace_ground(trace, feet=None):
-    """The floor a trace's feet stand on: the planted height of its lowest foot joint (as the
-    clip analysis finds it for joint-only feet)."""
-    (la, lt), (ra, rt) = foot_pairs(feet or trace_feet(trace))
-    return ground_height(np.asarray(trace["joints"]), {"left": (la, lt), "right": (ra, rt)})
+def library_ground(library):
+    """The floor of a ClipLibrary's clips (m): the median of their annotated grounds (the
+    height of the lowest planted foot point), which a controller's trace keeps."""
+    return float(np.median([lc.ann.ground for lc in library.clips.values()]))
 
 
 def trace_dt(trace):
@@ -163,13 +164,11 @@ def trace_dt(trace):
     return float(t[1] - t[0])
 
 
-def trace_skate(trace, ground=None, frames=None, feet=None):
-    """foot_skate of a simulate trace; ground defaults to `trace_ground` (pass the library's
-    Annotation.ground to measure against the clips' own floor)."""
-    feet = feet or trace_feet(trace)
-    ground = trace_ground(trace, feet) if ground is None else ground
-    return foot_skate(trace["joints"], trace_dt(trace), feet, float(trace["height"]),
-                      ground, frames)
+def trace_skate(trace, ground, frames=None, feet=None):
+    """foot_skate of a simulate trace; ground: its floor's y, e.g. `library_ground(library)`
+    of the library it played."""
+    return foot_skate(trace["joints"], trace_dt(trace), feet or trace_feet(trace),
+                      float(trace["height"]), ground, frames)
 
 
 def trace_contact_speed(trace, frames=None, feet=None, **kw):
