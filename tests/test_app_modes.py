@@ -158,6 +158,23 @@ def test_locomotion_keys_walk_run_and_turn_relative_to_the_camera(library):
     app.release()
 
 
+def test_ctrl_keeps_the_facing_to_strafe_and_walk_back(library):
+    app = fresh(library, "locomotion")
+    c = app.mode.controller
+    key(app, pygame.K_LCTRL)
+    key(app, pygame.K_a)
+    run(app, 1.5)
+    assert c.state == "strafe_left" and abs(c.heading) < 0.05
+    assert c.root_position[0] > 0.8                  # it moved to its left (+X), still facing +Z
+    key(app, pygame.K_a, down=False)
+    key(app, pygame.K_s)
+    x = c.root_position[0]
+    run(app, 1.5)
+    assert c.state == "walk_back" and abs(c.heading) < 0.05
+    assert c.root_position[2] < -0.8 and abs(c.root_position[0] - x) < 0.3
+    app.release()
+
+
 def test_right_drag_orbits_and_wheel_zooms_the_camera(app):
     app.switch("locomotion")
     yaw, dist = app.camera.yaw, app.camera.distance

@@ -126,7 +126,7 @@ class App:
         elif event.type == pygame.KEYDOWN and event.key == pygame.K_F1:
             self.show_debug = not self.show_debug
         elif event.type == pygame.KEYDOWN and event.key == pygame.K_m:
-            self.next_mode(-1 if event.mod & pygame.KMOD_SHIFT else 1)
+            self.next_mode(-1 if getattr(event, "mod", 0) & pygame.KMOD_SHIFT else 1)
         elif event.type == pygame.MOUSEBUTTONDOWN and event.button == 2:
             self.next_mode()
         elif self.input.camera_control(event, motion, self.camera):
