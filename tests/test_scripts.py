@@ -93,3 +93,14 @@ def test_bad_duration_names_the_field(duration):
         with pytest.raises(LocomotionError) as e:
             make(duration, 0)
         assert e.value.where == "duration"
+
+
+def test_command_writes_the_script(tmp_path):
+    out = tmp_path / "s.json"
+    assert S.main(["stress", "--duration", "30", "--seed", "4", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == S.transition_stress_script(30, 4)
+    assert S.main(["soak", "--duration", "30", "--seed", "4", "--facing", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == S.random_soak_script(30, 4, facing=True)
+    bad = tmp_path / "bad.json"
+    assert S.main(["soak", "--duration", "0", "--out", str(bad)]) == 2
+    assert not bad.exists()

@@ -219,3 +219,19 @@ def test_naive_crossfade_skates_far_more_inside_its_window(walk_file, run_file):
     raw_walk = foot_skate(walk.clip.global_positions(), dt, walk.ann.feet,
                           walk.ann.body_height, walk.ann.ground).mean
     assert inside / count > 0.45 and inside / count > 3 * raw_walk
+
+
+def test_trace_report_splits_a_simulated_trace_at_its_blends(builtin):
+    from locomotion import Controller
+    from locomotion.analysis.skate import trace_report
+    from locomotion.control import scripts, simulate as sim
+    tr = sim.run(Controller(builtin, hz=60), *sim.parse_script(
+        scripts.transition_stress_script(8, 0)))
+    r = trace_report(tr, library_ground(builtin))
+    assert r["steps"] == 480 and r["ground_m"] == pytest.approx(0.025, abs=1e-6)
+    whole, inside, outside = r["skate"], r["skate_in_blends"], r["skate_outside_blends"]
+    assert [a + b for a, b in zip(inside["frames"], outside["frames"])] == whole["frames"]
+    assert sum(inside["frames"]) > 0 and sum(outside["frames"]) > 0
+    lo, hi = sorted([inside["mean"], outside["mean"]])
+    assert lo <= whole["mean"] <= hi
+    assert sum(r["in_contact"]["frames"]) <= int(tr["contacts"].sum())

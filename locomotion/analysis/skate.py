@@ -175,3 +175,16 @@ def trace_contact_speed(trace, frames=None, feet=None, **kw):
     """contact_speed of a simulate trace while its own `contacts` say a foot is down."""
     return contact_speed(trace["joints"], trace_dt(trace), feet or trace_feet(trace),
                          trace["contacts"], frames, **kw)
+
+
+def trace_report(trace, ground):
+    """Skate overall, inside and outside blends (weights[:, 1] > 0), and in-contact speed of a
+    simulate trace, in cm/s."""
+    blending = np.asarray(trace["weights"])[:, 1] > 0
+    return {"skate": trace_skate(trace, ground).summary(100),
+            "skate_in_blends": trace_skate(trace, ground, blending).summary(100),
+            "skate_outside_blends": trace_skate(trace, ground, ~blending).summary(100),
+            "in_contact": trace_contact_speed(trace).summary(100),
+            "ground_m": float(ground), "height_m": float(trace["height"]),
+            "steps": int(len(trace["t"]))}
+

@@ -99,3 +99,34 @@ def random_soak_script(duration, seed=0, facing=False):
             e["facing"] = yaw
         events.append(e)
     return {"duration": duration, "events": events}
+
+
+def main(argv=None):
+    """`python -m locomotion.control.scripts stress|soak --duration S [--seed N] [--facing]
+    --out SCRIPT.json`: write a script for `python -m locomotion simulate --script`."""
+    import argparse
+    import json
+    import sys
+
+    from ..fileio import atomic_write_text
+    p = argparse.ArgumentParser(prog="python -m locomotion.control.scripts")
+    p.add_argument("kind", choices=("stress", "soak"))
+    p.add_argument("--duration", type=float, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--facing", action="store_true", help="soak: hold facings too")
+    p.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+    try:
+        script = transition_stress_script(args.duration, args.seed) if args.kind == "stress" \
+            else random_soak_script(args.duration, args.seed, args.facing)
+        atomic_write_text(args.out, json.dumps(script) + "\n")
+    except (LocomotionError, OSError) as e:
+        where, what = (e.where, e.what) if isinstance(e, LocomotionError) else (args.out, e)
+        print(f"error: {where}: {what}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.out}: {len(script['events'])} events over {args.duration:g} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
