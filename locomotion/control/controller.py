@@ -19,6 +19,10 @@ position being the ankle's world position (3,). `queue(clip_or_role)` plays clip
 order, each once, connected at the blend windows as the course's demo does; the state
 machine resumes when the queue is empty (input is ignored meanwhile, state "queue").
 
+A state of the machine may be a blend space (control/blend_state.py): the input's magnitude
+and run flag set a desired speed, the steering's turn rate a desired turn rate, and the state
+plays the BlendSet whose weights give them, re-solved every step.
+
 Foot locking (the IK issue) plugs into stage 11: set `ctrl.foot_lock` to a callable
 `foot_lock(bufs, contacts, dt)` that corrects `bufs.local_rot` (N, J, 4) after FK and refreshes
 `bufs.world_rot` / `bufs.world_pos` (e.g. `fk_range_into` over the legs). `footlock=False`
@@ -35,8 +39,9 @@ from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from . import steering as S
 from .bank import ClipBank
+from .blend_state import build_sources
 from .machine import Machine
-from .playback import Buffers, Playback
+from .playback import EMPTY, Buffers, Playback
 
 MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
 QUEUE_STATE = "queue"
@@ -94,6 +99,7 @@ class Controller:
         self._callbacks = {"state": [], "footstep": []}
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         self.bufs = Buffers(1, self.skeleton.num_joints)
+        self.sources = build_sources(self.machine, self.bank, library, 1)   # warmed up
         self._warm_up()
         self.reset()
 
@@ -104,12 +110,12 @@ class Controller:
         self.bufs = b = Buffers(1, J)
         b.root_pos[0] = (position[0], 0.0, position[2])
         b.root_yaw[0] = heading
-        self.play = Playback(self.machine, self.bank, b, 0, self.dt)
+        self.play = Playback(self.machine, self.bank, b, 0, self.dt, self.sources)
         clip = self.play.clip_of(self.machine.initial)
         if clip is None:
             raise LocomotionError("machine.initial", f"the library has no clip for state "
                                   f"{self.machine.initial!r}")
-        info = self.bank.infos[clip]
+        info = self.play.info_of(clip)
         self.play.start(clip, info.blend["begin"] if info.locomotion else info.cycle[0])
         self.time, self.accumulator, self.steps = 0.0, 0.0, 0
         self.input = Input()
@@ -169,14 +175,26 @@ class Controller:
 
     @property
     def active_clips(self):
-        """[(clip name, local time s, weight)] of the slots playing now."""
+        """[(clip name, local time s, weight)] of the slots playing now (a blend-space slot:
+        its members with weight joined by '+', the local time of the main one)."""
         b, out = self.bufs, []
         for s in (0, 1):
             c = int(b.slot_clip[0, s])
-            if c >= 0:
-                w = float(b.weight[0]) if s == 1 else 1.0 - (float(b.weight[0]) if b.slot_clip[0, 1] >= 0 else 0.0)
-                out.append((self.bank.infos[c].name, float(b.slot_time[0, s]), w))
+            if c != EMPTY:
+                w = self.play.slot_weight(s, float(b.weight[0]))
+                info = self.play.info_of(c)
+                t = float(b.slot_time[0, s]) if c >= 0 else info.local_time()
+                out.append((info.name, t, w))
         return out
+
+    @property
+    def blend_weights(self):
+        """{clip name: weight} of the blend space the character shows most ({} if none)."""
+        c = int(self.bufs.slot_clip[0, self.play.dominant()])
+        if c >= 0:
+            return {}
+        src = self.play.info_of(c).source
+        return dict(zip(src.set.names, src.weights[0].tolist()))
 
     # ---------------------------------------------------------------- one step
     def step(self, inp=None):
@@ -218,7 +236,7 @@ class Controller:
     def _travel_direction(self):
         b, p = self.bufs, self.play
         d0 = p.info(0).direction
-        if b.slot_clip[0, 1] < 0:
+        if b.slot_clip[0, 1] == EMPTY:
             return d0
         return d0 + float(b.weight[0]) * S.wrap_angle(p.info(1).direction - d0)
 
@@ -252,6 +270,7 @@ class Controller:
         P.root_motion_into(b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
                            b.slot_loop, b.weight_mid, bank.traj, bank.clip_start,
                            bank.clip_frames, bank.clip_dt, bank.clip_wrap, self.dt)
+        p.advance_sources(self.input, b.weight_mid[0])
         p.last_times[:, 1] = b.slot_time[0]
 
     def _stage_integrate_root(self):
@@ -263,6 +282,7 @@ class Controller:
         b, bank = self.bufs, self.bank
         P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
                             bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
+        self.play.pose_sources()
         P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip,
                            b.weight)
 
@@ -321,6 +341,7 @@ class Controller:
     def _warm_up(self):
         """Run every kernel once (compiles, or loads numba's cache) so no JIT lands mid-frame."""
         b, bank = self.bufs, self.bank
+        self.play = Playback(self.machine, self.bank, b, 0, self.dt)   # reset() makes the real one
         b.slot_clip[0, 0] = 0
         P.root_motion_into(b.delta, b.new_time, b.slot_time, b.slot_clip, b.slot_rate,
                            b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,

@@ -8,8 +8,13 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   steering     max_turn_rate_deg, turn_halflife (s: how fast the heading settles),
                deadzone (|move| below it is no input),
                turn_enter_deg / turn_exit_deg (heading error that starts / ends a turn clip)
-  states       name -> {"role": ROLE} or {"clip": NAME}, and "steer": "move" (face the move
-               direction) or "facing" (keep Input.facing, e.g. strafing)
+  states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND}, and
+               "steer": "move" (face the move direction) or "facing" (keep Input.facing,
+               e.g. strafing). BLEND plays a blend space (control/blend_state.py):
+               clips        roles or clip names blended (at least two), e.g. walk, run
+               params       what drives the weights: ["speed"] or ["speed", "turn_rate"]
+               speed_halflife  seconds: how fast the speed follows the input (default 0.2)
+               sync         key events synchronised: auto | all | downs (blend/cycles.py)
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
                to        a state
@@ -27,7 +32,8 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
 Each tick the transitions whose `from` matches the current state are tried in order and the
 first whose conditions hold wins; if it leads to the current state the character stays.
 Transitions into a state the library has no clip for are skipped, so a missing role degrades
-to the next rule (no strafe clips: the character turns and walks instead).
+to the next rule (no strafe clips: the character turns and walks instead); a blend space
+drops the clips the library lacks and is skipped when fewer than two remain.
 Validation happens once, on load, and every error names its field.
 """
 import json
@@ -45,6 +51,8 @@ MODES = ("overlap", "endpose", "inertialize")
 CURVES = ("linear", "smooth")
 SYNCS = ("none", "phase", "foot", "window")
 STEERS = ("move", "facing")
+BLEND_PARAMS = ("speed", "turn_rate")
+BLEND_SYNCS = ("auto", "all", "downs")
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 
 _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "none",
@@ -52,6 +60,7 @@ _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "non
 _STEERING = {"max_turn_rate_deg": 200.0, "turn_halflife": 0.15, "deadzone": 0.1,
              "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
 _TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
+_BLEND_KEYS = ("clips", "params", "speed_halflife", "sync")
 
 
 @dataclass(frozen=True)
@@ -77,11 +86,21 @@ class Transition:
 
 
 @dataclass(frozen=True)
+class BlendSpec:
+    """A state that plays a blend space instead of one clip."""
+    clips: tuple                # roles or clip names, in the file's order
+    params: tuple = ("speed",)  # blend-space axes driven by the desired speed / turn rate
+    speed_halflife: float = 0.2
+    sync: str = "auto"
+
+
+@dataclass(frozen=True)
 class State:
     name: str
     role: str = None
     clip: str = None
     steer: str = "move"
+    blend: BlendSpec = None
 
 
 @dataclass(frozen=True)
@@ -198,14 +217,41 @@ def _states(obj, where):
     for name, s in obj.items():
         f = f"{where}.{name}"
         _expect(isinstance(s, dict), f, "must be a JSON object")
-        _unknown(s, ("role", "clip", "steer"), f)
-        _expect(("role" in s) != ("clip" in s), f, "needs exactly one of 'role' or 'clip'")
+        _unknown(s, ("role", "clip", "blend_space", "steer"), f)
+        _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1, f,
+                "needs exactly one of 'role', 'clip' or 'blend_space'")
         role = _choice(s["role"], ROLES, f"{f}.role") if "role" in s else None
         clip = s.get("clip")
         _expect(clip is None or (isinstance(clip, str) and clip), f"{f}.clip", "must be a clip name")
+        blend = _blend_space(s["blend_space"], f"{f}.blend_space") if "blend_space" in s else None
         steer = _choice(s.get("steer", "move"), STEERS, f"{f}.steer")
-        states[name] = State(name, role, clip, steer)
+        states[name] = State(name, role, clip, steer, blend)
     return states
+
+
+def _names(v, options, where, what, least):
+    """A list of at least `least` distinct strings (from `options` when given)."""
+    _expect(isinstance(v, list) and len(v) >= least, where,
+            f"must be a list of at least {least} {what}, got {v!r}")
+    for i, x in enumerate(v):
+        f = f"{where}[{i}]"
+        if options:
+            _choice(x, options, f)
+        _expect(isinstance(x, str) and x, f, f"must be a non-empty string, got {x!r}")
+        _expect(x not in v[:i], f, f"{x!r} is listed twice")
+    return tuple(v)
+
+
+def _blend_space(obj, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object")
+    _unknown(obj, _BLEND_KEYS, where)
+    _expect("clips" in obj, f"{where}.clips", "missing (the roles or clip names to blend)")
+    clips = _names(obj["clips"], None, f"{where}.clips", "roles or clip names", 2)
+    params = _names(obj.get("params", ["speed"]), BLEND_PARAMS, f"{where}.params",
+                    "blend-space params", 1)
+    halflife = _number(obj.get("speed_halflife", 0.2), f"{where}.speed_halflife", strict=True)
+    sync = _choice(obj.get("sync", "auto"), BLEND_SYNCS, f"{where}.sync")
+    return BlendSpec(clips, params, halflife, sync)
 
 
 def _transition(obj, index, defaults, states, where):

@@ -5,15 +5,22 @@ The machine and the bank are shared data; everything that changes per character 
 A pending request is started when its sync point passes in the clip the character shows most
 (its dominant slot); a start that fell inside the last step begins that far into the new clip
 and its fade, so the path does not depend on the step rate.
+
+A slot holds a bank clip (slot_clip >= 0), nothing (EMPTY) or a blend-space source (a code
+<= -2, see blend_state.py), whose slot time is its phase; `info(slot)` gives a ClipInfo or a
+BlendInfo, and `units` / `seconds` convert the few spans that cross between the two.
 """
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.pipeline import blend_slots_into, sample_slots_into
+from ..kernels.pipeline import blend_slots_into, root_motion_into, sample_slots_into
 from . import transition as T
+from .blend_state import BlendInfo
 from .transition import Fade, Inertializer
+
+EMPTY = -1   # slot_clip of an empty slot
 
 
 class Buffers:
@@ -68,8 +75,10 @@ class Playback:
     """One character's playback of the shared machine over the shared bank (index i into
     the shared Buffers)."""
 
-    def __init__(self, machine, bank, bufs, i, dt):
+    def __init__(self, machine, bank, bufs, i, dt, sources=None):
         self.machine, self.bank, self.b, self.i, self.dt = machine, bank, bufs, i, dt
+        self.sources = dict(sources or {})      # blend-space state -> BlendSource (shared)
+        self.views = {s.code: BlendInfo(s, i, bank) for s in self.sources.values()}
         self.state = machine.initial
         self.time_in_state = 0.0
         self.fade = None
@@ -77,21 +86,35 @@ class Playback:
         self.queue = deque()
         self.resume_state = machine.initial
         self.last_times = np.zeros((2, 2))   # (t0, t1) per slot over the last step
-        self.inert = Inertializer(bufs, bank)
+        self.inert = Inertializer(bufs)
         self._tmp_rot = np.zeros_like(bufs.slot_rot)
         self._tmp_pos = np.zeros_like(bufs.slot_pos)
+        self._tmp_time = np.zeros_like(bufs.slot_time)
 
     # ---------------------------------------------------------------- slots
     def clip_of(self, state):
+        """What plays a state: a bank clip, a blend source's code, or None (unavailable)."""
         s = self.machine.states[state]
+        if s.blend is not None:
+            src = self.sources.get(state)
+            return None if src is None else src.code
         return self.bank.by_role(s.role) if s.role else self.bank.index.get(s.clip)
+
+    def info_of(self, clip):
+        return self.bank.infos[clip] if clip >= 0 else self.views[clip]
 
     def info(self, slot):
         c = int(self.b.slot_clip[self.i, slot])
-        return None if c < 0 else self.bank.infos[c]
+        return None if c == EMPTY else self.info_of(c)
 
     def dominant(self):
-        return 1 if self.b.slot_clip[self.i, 1] >= 0 and self.b.weight[self.i] >= 0.5 else 0
+        return 1 if self.b.slot_clip[self.i, 1] != EMPTY and self.b.weight[self.i] >= 0.5 else 0
+
+    def slot_weight(self, s, weight):
+        """Share of slot s in the crossfade at slot-1 weight `weight`."""
+        if self.b.slot_clip[self.i, 1] == EMPTY:
+            return 1.0
+        return weight if s == 1 else 1.0 - weight
 
     def set_slot(self, s, clip, t, loop, rate=1.0):
         b, i = self.b, self.i
@@ -100,20 +123,99 @@ class Playback:
         self.last_times[s] = t
 
     def clear_slot1(self):
-        self.b.slot_clip[self.i, 1] = -1
+        self.b.slot_clip[self.i, 1] = EMPTY
         self.b.weight[self.i] = 0.0
         self.fade = None
 
     def start(self, clip, t):
+        self._prepare(clip)
         self.set_slot(0, clip, t, True)
         self.clear_slot1()
+        self._enter(clip, t)
 
-    def pose_at(self, out_rot, out_pos, times):
-        """The blended (pre-offset) posture of the current slots at other slot times."""
+    def pose_now(self, out_rot, out_pos):
+        """The blended (pre-offset) posture of the current slots at their times."""
+        self._pose_slots(out_rot, out_pos, self.b.slot_time, False)
+
+    def pose_ahead(self, out_rot, out_pos, out_delta):
+        """The same one step on, and the root step (N, 3) to it: the new motion's velocity."""
         b, bank = self.b, self.bank
+        root_motion_into(out_delta, self._tmp_time, b.slot_time, b.slot_clip, b.slot_rate,
+                         b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
+                         bank.clip_dt, bank.clip_wrap, self.dt)
+        for src, s in self._playing():
+            src.peek(self.i, self.dt, b.slot_rate[self.i, s] == 0.0)
+            out_delta[self.i] += self._source_share(src, b.weight[self.i]) * src.ahead_delta[self.i]
+        self._pose_slots(out_rot, out_pos, self._tmp_time, True)
+
+    def _pose_slots(self, out_rot, out_pos, times, ahead):
+        b, bank, i = self.b, self.bank, self.i
         sample_slots_into(self._tmp_rot, self._tmp_pos, bank.rel_rot, bank.rel_pos,
                           bank.clip_start, bank.clip_frames, bank.clip_dt, b.slot_clip, times)
+        for src, _ in self._playing():
+            st = src.ahead if ahead else src.state
+            self._into_slots(src, self._tmp_rot, self._tmp_pos, st.rot[i], st.pos[i])
         blend_slots_into(out_rot, out_pos, self._tmp_rot, self._tmp_pos, b.slot_clip, b.weight)
+
+    # ---------------------------------------------------------------- blend sources
+    def _playing(self):
+        """(source, first slot holding it) for the blend sources in this character's slots."""
+        out = []
+        for s in (0, 1):
+            c = int(self.b.slot_clip[self.i, s])
+            if c <= -2 and all(src.code != c for src, _ in out):
+                out.append((self.views[c].source, s))
+        return out
+
+    def _source_share(self, src, weight):
+        return sum(self.slot_weight(s, weight) for s in (0, 1)
+                   if self.b.slot_clip[self.i, s] == src.code)
+
+    def _into_slots(self, src, slot_rot, slot_pos, rot, pos):
+        for s in (0, 1):
+            if self.b.slot_clip[self.i, s] == src.code:
+                slot_rot[self.i, s] = rot
+                slot_pos[self.i, s] = pos
+
+    def _prepare(self, clip):
+        """A blend source about to enter: its speed spring and weights from where the
+        character is (its last ground speed and turn rate)."""
+        b, i = self.b, self.i
+        if clip <= -2 and clip not in b.slot_clip[i]:   # one already playing keeps its own
+            speed = float(np.hypot(b.last_delta[i, 0], b.last_delta[i, 1])) / self.dt
+            self.views[clip].source.prepare(i, speed, float(b.heading_rate[i]))
+
+    def _enter(self, clip, t):
+        if clip <= -2:
+            self.views[clip].source.enter(self.i, t, self.dt)
+
+    def advance_sources(self, inp, weight_mid):
+        """Step the blend sources playing: weights from the input's speed and the steering's
+        turn rate, phase into the slot times, root step added to the slots' delta."""
+        b, i = self.b, self.i
+        for src, s in self._playing():
+            held = b.slot_rate[i, s] == 0.0
+            if not held:
+                src.drive(i, inp.magnitude, inp.run, float(b.heading_rate[i]), self.dt)
+            src.step(i, self.dt, held)
+            for k in (0, 1):
+                if b.slot_clip[i, k] == src.code:
+                    b.slot_time[i, k] = src.state.phase[i]
+            b.delta[i] += self._source_share(src, weight_mid) * src.delta[i]
+
+    def pose_sources(self):
+        """The blend sources' postures (this step's weights) into their slots."""
+        b, i = self.b, self.i
+        for src, _ in self._playing():
+            src.pose(i)
+            self._into_slots(src, b.slot_rot, b.slot_pos, src.state.rot[i], src.state.pos[i])
+
+    def units(self, info, seconds):
+        """Seconds of playing time in a source's own time units (a blend's are phase units)."""
+        return info.units(seconds) if isinstance(info, BlendInfo) else seconds
+
+    def seconds(self, info, span):
+        return info.seconds(span) if isinstance(info, BlendInfo) else span
 
     # ---------------------------------------------------------------- requests
     def request(self, state, clip, settings, loop):
@@ -137,11 +239,12 @@ class Playback:
         info, (t0, t1) = self.info(s), self.last_times[s]
         wrap = info.cycle if info.seamless and self.b.slot_loop[self.i, s] else None
         if sync == "foot":
-            if len(info.downs) == 0:
+            downs = info.downs
+            if len(downs) == 0:
                 return 0.0
-            return T.first_crossed(t0, t1, info.downs, wrap)
+            return self.seconds(info, T.first_crossed(t0, t1, downs, wrap))
         mark = info.blend["end"] if p.settings.mode == "endpose" else info.blend["blend_begin"]
-        return T.crossed(t0, t1, mark, wrap)
+        return self.seconds(info, T.crossed(t0, t1, mark, wrap))
 
     def trigger(self, on_switch):
         """Start the pending request if its sync point has passed, else a loop if one is due.
@@ -191,8 +294,9 @@ class Playback:
         begin or the shown clip's gait phase, kept before the clip's loop point."""
         b, i = self.b, self.i
         s = self.dominant()
-        nxt = self.bank.infos[clip]
-        t = T.entry_time(self.info(s), b.slot_time[i, s] - late, nxt, settings.sync) + late
+        prev, nxt = self.info(s), self.info_of(clip)
+        t_prev = b.slot_time[i, s] - self.units(prev, late)
+        t = T.entry_time(prev, t_prev, nxt, settings.sync) + self.units(nxt, late)
         if not nxt.seamless:
             leave, _ = T.loop_mark(nxt, self._loop_settings(nxt)[1])
             period = nxt.cycle[1] - nxt.cycle[0]
@@ -205,27 +309,34 @@ class Playback:
     # ---------------------------------------------------------------- switching
     def begin(self, clip, settings, late, loop, entry=None, loop_fade=False):
         """Switch to `clip` with a transition's settings, its sync point `late` s ago."""
-        b, i, bank = self.b, self.i, self.bank
-        nxt = bank.infos[clip]
+        b, i = self.b, self.i
+        nxt = self.info_of(clip)
         prev = self.info(self.dominant())
         if entry is None:
+            self._prepare(clip)
             entry = self.entry(clip, settings, late)
         if settings.mode == "inertialize":
             self.set_slot(0, clip, entry, loop)
             self.clear_slot1()
-            self.inert.record(i, settings.halflife, self.dt, self.pose_at)
+            self._enter(clip, entry)
+            self.inert.record(i, settings.halflife, self.dt, self)
             return
         if self.fade is None or not self._interrupt(clip, settings, loop_fade):
-            duration = (T.window_duration(prev, nxt) if settings.duration == "window"
-                        else float(settings.duration))
-            self.set_slot(1, clip, entry, loop)
-            if settings.mode == "endpose":
-                b.slot_rate[i, 0] = 0.0
-            self.fade = Fade(duration, settings.curve, late, 0.0, settings.halflife, loop_fade)
-            b.weight[i] = self.fade.weight()
+            if clip <= -2 and b.slot_clip[i, 0] == clip:
+                b.slot_rate[i, 0] = 1.0   # one blend state per character: the kept one resumes
+            else:
+                duration = (T.window_duration(_windowed(prev), _windowed(nxt))
+                            if settings.duration == "window" else float(settings.duration))
+                self.set_slot(1, clip, entry, loop)
+                self._enter(clip, entry)
+                if settings.mode == "endpose":
+                    b.slot_rate[i, 0] = 0.0
+                self.fade = Fade(duration, settings.curve, late, 0.0, settings.halflife,
+                                 loop_fade)
+                b.weight[i] = self.fade.weight()
         # whatever the switch changed at once (a held pose's stopped limbs, a late start's
         # first weight, a dropped slot) is absorbed by an offset that decays: no pop, no kink
-        self.inert.record(i, settings.halflife, self.dt, self.pose_at)
+        self.inert.record(i, settings.halflife, self.dt, self)
 
     def _interrupt(self, clip, settings, loop_fade):
         """A new switch while a fade runs. Back to the clip being left: reverse the fade from
@@ -270,3 +381,8 @@ class Playback:
                       b.slot_rate[i, 1])
         self.last_times[0] = self.last_times[1]
         self.clear_slot1()
+
+
+def _windowed(info):
+    """The ClipInfo whose blend windows time a "window" transition (a blend: its main clip)."""
+    return info.window_clip if isinstance(info, BlendInfo) else info

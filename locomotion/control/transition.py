@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.pipeline import inertialize_record_into, root_motion_into
+from ..kernels.pipeline import inertialize_record_into
 
 
 def ramp(u, curve):
@@ -119,26 +119,23 @@ def loop_mark(info, window):
 class Inertializer:
     """Records offsets at a switch into a character's buffers (the pipeline decays them)."""
 
-    def __init__(self, bufs, bank):
-        self.b, self.bank = bufs, bank
-        J = bank.skeleton.num_joints
-        n = bufs.n
+    def __init__(self, bufs):
+        self.b = bufs
+        n, J = bufs.rel_rot.shape[:2]
         self.dst_rot, self.dst_pos = np.zeros((n, J, 4)), np.zeros((n, J, 3))
         self.dst_next_rot, self.dst_next_pos = np.zeros((n, J, 4)), np.zeros((n, J, 3))
         self.mask = np.zeros(n, np.uint8)
         self.delta = np.zeros((n, 3))
-        self.times = np.zeros((n, 2))
 
-    def record(self, i, halflife, dt, pose_at):
+    def record(self, i, halflife, dt, motion):
         """Character i switched to the slots now in its buffers: offset = shown - new, for
         the posture, its velocity and the root's ground velocity. The new motion's velocity
-        is taken forward (now -> one step on): a clip entered at its first frame has no past."""
-        b, bank = self.b, self.bank
-        pose_at(self.dst_rot, self.dst_pos, b.slot_time)
-        root_motion_into(self.delta, self.times, b.slot_time, b.slot_clip, b.slot_rate,
-                         b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
-                         bank.clip_dt, bank.clip_wrap, dt)
-        pose_at(self.dst_next_rot, self.dst_next_pos, self.times)
+        is taken forward (now -> one step on): a clip entered at its first frame has no past.
+        `motion` gives the new slots' posture: pose_now(rot, pos) and
+        pose_ahead(rot, pos, delta) one step on with the root step to it (playback.Playback)."""
+        b = self.b
+        motion.pose_now(self.dst_rot, self.dst_pos)
+        motion.pose_ahead(self.dst_next_rot, self.dst_next_pos, self.delta)
         self.mask[:] = 0
         self.mask[i] = 1
         inertialize_record_into(b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel,

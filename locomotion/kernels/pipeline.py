@@ -17,7 +17,9 @@ Data layouts
   traj (P, 3) = (x, z, yaw), the motion root in clip space (a smoothed ground projection of the
   hips). clip_dt (C,) frame times; clip_wrap (C, 2) the seamless cycle [begin, end) in seconds
   (end <= begin: the clip does not wrap by itself).
-- Two *slots* per character: slot_clip (N, 2) int64 (-1 empty), slot_time (N, 2) seconds,
+- Two *slots* per character: slot_clip (N, 2) int64 (-1 empty; <= -2 a blend-space source,
+  control/blend_state.py, which these kernels skip but weigh: its posture and root step are
+  written into the slot by the caller), slot_time (N, 2) seconds,
   slot_rate (N, 2) (0 holds the posture: end-pose blending), slot_loop (N, 2) uint8.
   The slot-1 weight is `weight` (N,); slot 0 gets 1 - weight.
 - A *horizontal transform* is (x, z, yaw): a rotation about +Y followed by a ground
@@ -109,7 +111,7 @@ def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_
                                         clip_wrap[c, 0], clip_wrap[c, 1], slot_loop[n, s] != 0,
                                         slot_rate[n, s], slot_time[n, s], dt)
             out_time[n, s] = t1
-            w = 1.0 if slot_clip[n, 1] < 0 else (weight[n] if s == 1 else 1.0 - weight[n])
+            w = 1.0 if slot_clip[n, 1] == -1 else (weight[n] if s == 1 else 1.0 - weight[n])
             acc_x, acc_z, acc_y = acc_x + w * dx, acc_z + w * dz, acc_y + w * dy
         out_delta[n, 0], out_delta[n, 1], out_delta[n, 2] = acc_x, acc_z, acc_y
 
@@ -172,7 +174,7 @@ def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
     """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
     (the motion-root relative root too) lerp. A character with one slot copies it."""
     for n in range(slot_clip.shape[0]):
-        w = weight[n] if slot_clip[n, 1] >= 0 else 0.0
+        w = weight[n] if slot_clip[n, 1] != -1 else 0.0
         for j in range(out_rot.shape[1]):
             out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_slerp(
                 slot_rot[n, 0, j, 0], slot_rot[n, 0, j, 1], slot_rot[n, 0, j, 2], slot_rot[n, 0, j, 3],

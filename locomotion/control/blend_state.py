@@ -1,0 +1,311 @@
+"""Blend-space states: a machine state that plays a BlendSet (blend/interp.py) whose weights
+follow the desired speed, and optionally the turn rate, every step, so the speed changes
+continuously instead of switching clips.
+
+A state {"blend_space": {"clips": [...], "params": [...]}} (machine.BlendSpec) becomes one
+BlendSource per controller. Its BlendSet and BlendSpace are built once; every member clip is
+first re-expressed against the bank's motion root (the smoothed ground path the clip states
+play on) at the clip's own height, so the blend at weight 1 is the clip state's posture and a
+transition between the two compares like with like. Members the library lacks are dropped,
+and so is a param the remaining members barely span (MIN_SPAN: e.g. turn_rate without turn
+clips); with fewer than two members or no param left the state is unavailable and the
+machine's rules fall through, as for a missing role.
+
+Desired speed: the input's magnitude (0..1) scales the top speed of the gait asked for,
+    target = |move| * (run_speed if Input.run else walk_speed),
+walk_speed being the speed of the member that is the library's walk (else the slowest
+member), run_speed that of the fastest member; clamped to the members' range, then followed
+by a critically damped spring (speed_halflife) so no input jumps the weights. turn_rate is
+the steering's turn rate (its heading spring), so a turn leans into the turn clips while the
+steering keeps the heading. Weights are solved at the mid-step speed (the root path then
+barely depends on the step rate), warm-started from the last step's solution.
+
+In the pipeline a source occupies a slot like a clip: slot_clip holds its code (-2 - k; -1 is
+an empty slot), slot_time its phase (BlendSet's shared stride phase, in knot units), and each
+step its motion-root relative posture and root step (the blend's per-step root motion, in the
+character frame) enter the slots' crossfade, the inertialization and the root integration as
+a clip's do. `BlendInfo` is what playback reads of one character's source (a ClipInfo's
+fields, times in phase units, with `units` / `seconds` to convert).
+"""
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..blend.blend_space import AXES, blend_features
+from ..blend.cycles import phase_of
+from ..blend.interp import BlendSet
+from ..errors import LocomotionError
+
+MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
+
+
+def code_of(k):
+    """slot_clip value of blend source k (-1 is an empty slot, >= 0 a bank clip)."""
+    return -2 - k
+
+
+def follow(value, rate, target, halflife, dt):
+    """(value, rate) after dt of a critically damped spring pulling value onto target (exact
+    for any dt, as steering.heading_step)."""
+    y = 2.0 * math.log(2.0) / halflife
+    j0 = value - target
+    j1 = rate + j0 * y
+    e = math.exp(-y * dt)
+    return target + e * (j0 + j1 * dt), e * (rate - j1 * y * dt)
+
+
+def build_sources(machine, bank, library, n):
+    """{state name: BlendSource} for the machine's blend-space states the library can play."""
+    out = {}
+    for name, state in machine.states.items():
+        if state.blend is not None:
+            src = BlendSource.build(len(out), name, state.blend, bank, library, n)
+            if src is not None:
+                out[name] = src
+    return out
+
+
+def _members(spec, bank, library):
+    """{clip name: LibraryClip on the bank's motion root} for the listed clips the library has
+    (a name is a clip's first, else a role's, as ClipBank.find)."""
+    out = {}
+    for c in spec.clips:
+        name = c if c in library.clips else library.roles.get(c)
+        if name is None or name not in library.clips or name in out:
+            continue
+        k = bank.index[name]
+        s, F = bank.clip_start[k], bank.clip_frames[k]
+        root = bank.traj[s:s + F]
+        lc = library.clips[name]
+        out[name] = replace(lc, traj_pos=np.column_stack([root[:, 0], np.zeros(F), root[:, 1]]),
+                            traj_yaw=root[:, 2].copy(), ann=replace(lc.ann, ground=0.0))
+    return out
+
+
+class BlendSource:
+    """One blend-space state for n characters: the shared BlendSet / BlendSpace and each
+    character's playback (phase, clip times, weights, speed spring, last root step)."""
+
+    @classmethod
+    def build(cls, k, name, spec, bank, library, n):
+        """The source, or None when the library cannot play it (see module doc)."""
+        where = f"states.{name}.blend_space"
+        members = _members(spec, bank, library)
+        if len(members) < 2:
+            return None
+        try:
+            bset = BlendSet.from_library(members, sync=spec.sync)
+            feats = blend_features(np.eye(len(members)), *bset.cycle_summary())
+            axes = tuple(p for p in spec.params
+                         if np.ptp(feats[:, AXES.index(p)]) >= MIN_SPAN[p])
+            if not axes:
+                return None
+            space = bset.blend_space(axes)
+        except LocomotionError as e:
+            raise LocomotionError(f"{where}.clips", f"{e.where}: {e.what}") from None
+        return cls(k, name, spec, bset, space, feats, bank, library, n)
+
+    def __init__(self, k, name, spec, bset, space, feats, bank, library, n):
+        self.code, self.name, self.spec = code_of(k), name, spec
+        self.set, self.space, self.axes = bset, space, space.axes
+        K = len(bset.names)
+        self.members = tuple(bank.index[m] for m in bset.names)   # bank clips, for windows
+        speed = feats[:, 0]
+        walk = [j for j, m in enumerate(bset.names) if library.roles.get("walk") == m]
+        self.walk_speed = float(speed[walk[0]] if walk else speed.min())
+        self.run_speed = float(speed.max())
+        self.low, self.high = float(speed.min()), self.run_speed
+        self.directions = np.where(speed > 0.2, feats[:, AXES.index("direction")], 0.0)
+        self._phase_tables(bank)
+        self.state, self.ahead = bset.new_state(n), bset.new_state(n)
+        self.weights = np.tile(np.eye(K)[0], (n, 1))
+        self.query = np.zeros((n, len(self.axes)))
+        self.fresh = np.ones(n, bool)          # no warm start yet
+        self.speed, self.speed_rate = np.zeros(n), np.zeros(n)
+        self.delta, self.ahead_delta = np.zeros((n, 3)), np.zeros((n, 3))
+        self._warm_up()
+
+    def _phase_tables(self, bank):
+        """Per member: phase of its R and L lifts (unwrapped against the first), segment
+        durations, and the phase at which the clip state would begin (the walk's blend begin)."""
+        bset = self.set
+        self.period = float(bset.knot_u[-1])
+        self.seg_duration = np.diff(np.asarray(bset.knot_t), axis=1)       # (K, M) s
+        lifts = np.full((len(bset.names), 2), np.nan)
+        for j, c in enumerate(bset.cycles):
+            if c.knots is not None and c.key_times is not None:
+                lifts[j] = phase_of(c, [c.key_times[0], c.key_times[2]])
+        known = ~np.isnan(lifts[:, 0])
+        if known.any():
+            ref, M = lifts[np.argmax(known)], self.period
+            lifts[known] = ref + np.mod(lifts[known] - ref + 0.5 * M, M) - 0.5 * M
+        self.lifts, self.has_lifts = np.nan_to_num(lifts), known
+        first = int(np.argmax(np.asarray(bset.synced)))
+        c = bset.cycles[first]
+        start = bank.infos[self.members[first]].blend["begin"]
+        self.begin_phase = float(np.mod(phase_of(c, start), self.period)) if c.knots is not None else 0.0
+
+    def _warm_up(self):
+        """Every kernel once (compile or load the cache) so none compiles mid-frame."""
+        self.set.warm_up()
+        self.space.weights(np.clip(np.zeros(len(self.axes)), self.space.low, self.space.high))
+
+    # ---------------------------------------------------------------- per step
+    def prepare(self, i, speed, turn_rate):
+        """About to enter: start the speed spring at the character's speed (clamped to the
+        members' range) and solve the weights there from scratch."""
+        self.speed[i], self.speed_rate[i] = min(max(speed, self.low), self.high), 0.0
+        self.fresh[i] = True
+        self._solve(i, self.speed[i], turn_rate)
+
+    def enter(self, i, phase, dt):
+        """Start playing at a phase: clip times from it, the posture, and a first root step."""
+        st = self.state
+        st.phase[i] = phase
+        self.set.advance(st, self.weights, 0.0)     # clip times at the phase, nothing moves
+        self.pose(i)
+        self.peek(i, dt, held=False)
+        self.delta[i] = self.ahead_delta[i]
+
+    def drive(self, i, magnitude, run, turn_rate, dt):
+        """Follow the desired speed over the step and solve this step's weights (mid-step)."""
+        target = magnitude * (self.run_speed if run else self.walk_speed)
+        target = min(max(target, self.low), self.high)
+        v, r, h = float(self.speed[i]), float(self.speed_rate[i]), self.spec.speed_halflife
+        mid = follow(v, r, target, h, 0.5 * dt)[0]
+        self.speed[i], self.speed_rate[i] = follow(v, r, target, h, dt)
+        self._solve(i, mid, turn_rate)
+
+    def _solve(self, i, speed, turn_rate):
+        target = [speed if a == "speed" else turn_rate for a in self.axes]
+        guess = None if self.fresh[i] else self.query[i]
+        self.weights[i] = self.space.weights(target, guess=guess)
+        self.query[i] = self.space.query
+        self.fresh[i] = False
+
+    def step(self, i, dt, held):
+        """Advance one step (a held source, end-pose blending, keeps its phase and last root
+        step); the root step (dx, dz, dyaw) in the character frame lands in delta[i]."""
+        if held:
+            return
+        st = self.state
+        st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
+        self.set.advance(st, self.weights, dt)
+        self.delta[i] = st.root_pos[i, 0], st.root_pos[i, 2], st.root_yaw[i]
+
+    def pose(self, i):
+        """The motion-root relative posture at the current phase into state.rot / pos."""
+        st = self.state
+        st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
+        self.set.pose(st, self.weights)
+
+    def peek(self, i, dt, held):
+        """The posture one step on (ahead.rot / pos) and the root step to it (ahead_delta),
+        from a copy: what inertialization needs of a new motion."""
+        st, a = self.state, self.ahead
+        for name in ("phase", "times", "prev_times", "wrap", "rot", "pos", "contacts"):
+            np.copyto(getattr(a, name), getattr(st, name))
+        if held:
+            self.ahead_delta[i] = self.delta[i]
+            return
+        a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
+        self.set.advance(a, self.weights, dt)
+        self.ahead_delta[i] = a.root_pos[i, 0], a.root_pos[i, 2], a.root_yaw[i]
+        a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
+        self.set.pose(a, self.weights)
+
+    # ---------------------------------------------------------------- what playback reads
+    def seconds_per_unit(self, i):
+        """Seconds one phase unit lasts now (the blended duration of the current segment)."""
+        w = self.weights[i] * np.asarray(self.set.synced)
+        total = w.sum()
+        if total <= 0.0:
+            return 1.0
+        seg = min(int(self.state.phase[i]), self.seg_duration.shape[1] - 1)
+        return float(w @ self.seg_duration[:, seg] / total)
+
+    def phase_keys(self, i):
+        """(R lift, L lift, next R lift) phases of the blended stride, or None."""
+        w = self.weights[i] * self.has_lifts
+        total = w.sum()
+        if total <= 0.0:
+            return None
+        r, left = (w @ self.lifts) / total
+        return (float(r), float(r + np.mod(left - r, self.period)), float(r + self.period))
+
+    def downs(self, i):
+        """Phases at which a foot is planted: the blended stance starts (sorted)."""
+        stance = np.asarray(self.set.stance)                              # (K, 2, 2)
+        out = []
+        for foot in (0, 1):
+            w = self.weights[i] * (stance[:, foot, 1] >= 0.0)
+            if w.sum() > 0.0:
+                out.append(np.mod(w @ stance[:, foot, 0] / w.sum(), self.period))
+        return np.sort(np.array(out))
+
+    def direction(self, i):
+        return float(self.weights[i] @ self.directions)
+
+    def dominant_clip(self, i):
+        """Bank index of the member with the most weight."""
+        return self.members[int(np.argmax(self.weights[i]))]
+
+    def label(self, i):
+        """The members playing, e.g. "walk+run" (those above 0.1% weight)."""
+        w = self.weights[i]
+        return "+".join(n for n, x in zip(self.set.names, w) if x > 1e-3) or self.set.names[0]
+
+
+class BlendInfo:
+    """Character i's blend source as playback reads a clip (a ClipInfo's fields), in phase
+    units: a seamless cycle [0, period) of the blended stride."""
+    seamless = True
+    locomotion = True
+    role = None
+
+    def __init__(self, source, i, bank):
+        self.source, self.i, self.bank = source, i, bank
+        self.index = source.code
+        self.cycle = (0.0, source.period)
+        b = source.begin_phase
+        # marks: begins where the clip state would; its window closes where its stride wraps
+        self.blend = {"begin": b, "blend_end": b, "blend_begin": source.period,
+                      "end": source.period}
+
+    @property
+    def name(self):
+        return self.source.label(self.i)
+
+    @property
+    def phase_keys(self):
+        return self.source.phase_keys(self.i)
+
+    @property
+    def downs(self):
+        return self.source.downs(self.i)
+
+    @property
+    def direction(self):
+        return self.source.direction(self.i)
+
+    @property
+    def window_clip(self):
+        """The ClipInfo whose blend windows time transitions of "window" duration."""
+        return self.bank.infos[self.source.dominant_clip(self.i)]
+
+    def contacts_at(self, t):
+        c = self.source.state.contacts[self.i]
+        return bool(c[0]), bool(c[1])
+
+    def units(self, seconds):
+        """Seconds of playing time as phase units, at the current weights."""
+        return seconds / self.source.seconds_per_unit(self.i)
+
+    def seconds(self, units):
+        return None if units is None else units * self.source.seconds_per_unit(self.i)
+
+    def local_time(self):
+        """Local time (s) of the member with the most weight."""
+        k = int(np.argmax(self.source.weights[self.i]))
+        return float(self.source.state.times[self.i, k])
