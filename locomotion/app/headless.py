@@ -61,15 +61,17 @@ def parse_size(text):
 
 
 def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None, samples=4,
-                  app=None):
+                  app=None, overlays=False):
     """Renders a script (a path, or a parsed (duration, events) pair) into OUT.gif and a
-    contact sheet OUT.png next to it. Returns (gif path, png path, frames rendered)."""
+    contact sheet OUT.png next to it; `overlays` shows the F1 debug overlays (root trail,
+    foot contacts, velocity and heading). Returns (gif path, png path, frames rendered)."""
     check_output(out, fps)
     duration, events = load_script(script) if isinstance(script, (str, os.PathLike)) else script
     if not os.path.isdir(os.path.dirname(os.path.abspath(out))):
         raise LocomotionError(out, "the output folder does not exist")
     own = app is None
     app = app or App.headless(size, library, "locomotion", samples)
+    app.show_debug = overlays
     try:
         frames = script_frames(app, duration, events, fps)
     finally:
@@ -107,7 +109,8 @@ def script_frames(app, duration, events, fps):
 
 
 def tour(out=TOUR_GIF, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
-    """The default ~10 s tour (walk, turn, run, stop) rendered headless."""
+    """The default ~10 s tour (walk, turn, run, stop) rendered headless, with the debug
+    overlays on so the root path and the planted feet show."""
     check_output(out, fps)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    return render_script(parse_script(TOUR), out, size, fps, library)
+    return render_script(parse_script(TOUR), out, size, fps, library, overlays=True)
