@@ -37,7 +37,8 @@ def _available():
 
 
 def build_parser():
-    parser = _Parser(prog="python -m locomotion", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="python -m locomotion",
+                     description="Character locomotion: clips, analysis, controller and blending tools.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, (mod, help_) in _available().items():
         p = sub.add_parser(name, help=help_, description=help_)
