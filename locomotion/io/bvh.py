@@ -13,8 +13,8 @@ import numpy as np
 
 from .. import quat
 from ..errors import LocomotionError
-from ..model.clip import UNIT_SCALE, Clip
-from ..model.skeleton import Skeleton
+from ..model.clip import UNIT_SCALE, Clip, body_extent
+from ..model.skeleton import Skeleton, body_root  # noqa: F401 (re-exported: callers import it from here)
 
 POSITION = ("Xposition", "Yposition", "Zposition")
 ROTATION = ("Xrotation", "Yrotation", "Zrotation")
@@ -236,27 +236,6 @@ def _to_clip(path, h, frame_time, data, name):
     clip = Clip(skel, rotations, translations, frame_time, name)
     up, units = detect_axes_and_units(clip)
     return Clip(skel, rotations, translations, frame_time, name, units, up)
-
-
-def body_root(skeleton):
-    """First joint with two or more children (the hips): joints above it are dummy roots
-    (a `joint_Root` left at the origin) that would stretch the character's extent."""
-    for j in range(skeleton.num_joints):
-        if len(skeleton.children(j)) >= 2:
-            return j
-    return 0
-
-
-def body_extent(clip, frame=0):
-    """Axis-aligned extent (3,) of the body's joints and end sites in one frame (file units)."""
-    sk = clip.skeleton
-    b = body_root(sk)
-    p = clip.frames(frame, frame + 1).global_positions(end_sites=True)[0]
-    keep = np.ones(len(p), bool)
-    keep[:b] = False  # ancestors of the body root come first in topological order
-    keep[sk.num_joints:] = sk.site_parents >= b
-    p = p[keep]
-    return p.max(axis=0) - p.min(axis=0)
 
 
 def detect_axes_and_units(clip):

@@ -3,8 +3,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import quat
 from ..kernels.fk import end_sites_into, fk_into
-from .skeleton import Skeleton, _frozen
+from .skeleton import Skeleton, _frozen, body_root
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "in": 0.0254}
 
@@ -79,7 +80,6 @@ class Clip:
     def height(self):
         """Up-axis extent of the body's joints and end sites in the first frame, file units
         (dummy roots above the hips are left out: they sit at the origin, not on the body)."""
-        from ..io.bvh import body_extent
         return float(body_extent(self)[1 if self.up_axis == "Y" else 2])
 
     def to_metres_y_up(self):
@@ -90,8 +90,7 @@ class Clip:
         rot = self.rotations.copy()
         pos = self.translations * s
         if self.up_axis == "Z":
-            from .. import quat
-            c = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0])
+            c = quat.from_axis_angle((1.0, 0.0, 0.0), -np.pi / 2)
             rot[:, 0] = quat.mul(c, rot[:, 0])
             pos[:, 0] = quat.rotate(c, pos[:, 0])
         return Clip(self.skeleton.scaled(s), rot, pos, self.frame_time, self.name, "m", "Y")
@@ -100,3 +99,15 @@ class Clip:
         """Sub-clip of frames [start, stop)."""
         return Clip(self.skeleton, self.rotations[start:stop], self.translations[start:stop],
                     self.frame_time, self.name, self.units, self.up_axis)
+
+
+def body_extent(clip, frame=0):
+    """Axis-aligned extent (3,) of the body's joints and end sites in one frame (file units)."""
+    sk = clip.skeleton
+    b = body_root(sk)
+    p = clip.frames(frame, frame + 1).global_positions(end_sites=True)[0]
+    keep = np.ones(len(p), bool)
+    keep[:b] = False  # ancestors of the body root come first in topological order
+    keep[sk.num_joints:] = sk.site_parents >= b
+    p = p[keep]
+    return p.max(axis=0) - p.min(axis=0)

@@ -98,3 +98,12 @@ class Skeleton:
             j = int(np.nonzero(self.parents != other.parents)[0][0])
             return f"joint {self.names[j]} has a different parent"
         return None
+
+
+def body_root(skeleton):
+    """First joint with two or more children (the hips): joints above it are dummy roots
+    (a `joint_Root` left at the origin) that would stretch the character's extent."""
+    for j in range(skeleton.num_joints):
+        if len(skeleton.children(j)) >= 2:
+            return j
+    return 0
