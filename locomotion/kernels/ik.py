@@ -14,7 +14,7 @@ import math
 from numba import njit
 
 from .fk import _joint
-from .quat import EPS, q_mul, q_normalize, q_rotate, q_slerp
+from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
 
 FREE, HINGE, CONE = 0, 1, 2  # joint limit kinds
 POLE_FADE = 0.01  # two-bone: the pole twist fades in over knee/pole offsets of 0..1% thigh
@@ -63,8 +63,7 @@ def _qn(q):
 
 @njit(cache=True, inline="always")
 def _axis_angle(a, angle):
-    s = math.sin(0.5 * angle)
-    return math.cos(0.5 * angle), a[0] * s, a[1] * s, a[2] * s
+    return q_axis_angle(a[0], a[1], a[2], angle)
 
 
 @njit(cache=True, inline="always")
