@@ -14,11 +14,15 @@ machine's rules fall through, as for a missing role.
 Desired speed: the input's magnitude (0..1) scales the top speed of the gait asked for,
     target = |move| * (run_speed if Input.run else walk_speed),
 walk_speed being the speed of the member that is the library's walk (else the slowest
-member), run_speed that of the fastest member; clamped to the members' range, then followed
-by a critically damped spring (speed_halflife) so no input jumps the weights. turn_rate is
-the steering's turn rate (its heading spring), so a turn leans into the turn clips while the
-steering keeps the heading. Weights are solved at the mid-step speed (the root path then
-barely depends on the step rate), warm-started from the last step's solution.
+member), run_speed that of the fastest member; clamped to [slowest straight member, fastest]
+(below the walk only slower turn clips could slow it, and their blend bends the weights
+sharply). The turn rate asked for is the steering's (its heading spring's rate), so a turn
+leans into the turn clips while the steering keeps the heading; it is clamped to the band the
+blend reaches at the current speed (`turn_band`, tabulated once), so a sharp turn never trades
+speed for lean. Both follow critically damped springs (`halflife`): the steering's rate leaps
+within a step when the input turns, and weights that followed it would snap to a turn clip.
+Weights are solved at the springs' mid-step values, from scratch every step: they are then a
+function of the target alone (no solver history), so paths agree across step rates.
 
 In the pipeline a source occupies a slot like a clip: slot_clip holds its code (-2 - k; -1 is
 an empty slot), slot_time its phase (BlendSet's shared stride phase, in knot units), and each
@@ -38,6 +42,7 @@ from ..blend.interp import BlendSet
 from ..errors import LocomotionError
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
+BAND_SPEEDS = 33        # speeds at which the reachable turn band is tabulated
 
 
 def code_of(k):
@@ -113,16 +118,20 @@ class BlendSource:
         self.members = tuple(bank.index[m] for m in bset.names)   # bank clips, for windows
         speed = feats[:, 0]
         walk = [j for j, m in enumerate(bset.names) if library.roles.get("walk") == m]
+        straight = np.abs(feats[:, AXES.index("turn_rate")]) < MIN_SPAN["turn_rate"]
         self.walk_speed = float(speed[walk[0]] if walk else speed.min())
         self.run_speed = float(speed.max())
-        self.low, self.high = float(speed.min()), self.run_speed
-        self.directions = np.where(speed > 0.2, feats[:, AXES.index("direction")], 0.0)
+        self.low = float(speed[straight].min() if straight.any() else speed.min())
+        self.high = self.run_speed
+        # travel direction per step (not a turning cycle's chord, which points half its turn
+        # aside): what steering subtracts so the character travels where the stick points
+        self.directions = np.array([bank.infos[c].direction for c in self.members])
         self._phase_tables(bank)
+        self._turn_band()
         self.state, self.ahead = bset.new_state(n), bset.new_state(n)
         self.weights = np.tile(np.eye(K)[0], (n, 1))
-        self.query = np.zeros((n, len(self.axes)))
-        self.fresh = np.ones(n, bool)          # no warm start yet
-        self.speed, self.speed_rate = np.zeros(n), np.zeros(n)
+        self.speed, self.speed_rate = np.zeros(n), np.zeros(n)   # the springs: value, rate
+        self.turn, self.turn_rate = np.zeros(n), np.zeros(n)
         self.delta, self.ahead_delta = np.zeros((n, 3)), np.zeros((n, 3))
         self._warm_up()
 
@@ -146,6 +155,36 @@ class BlendSource:
         start = bank.infos[self.members[first]].blend["begin"]
         self.begin_phase = float(np.mod(phase_of(c, start), self.period)) if c.knots is not None else 0.0
 
+    def _turn_band(self):
+        """Per tabulated speed, the turn rates (min, max) the blend produces while keeping
+        that speed (within 1%), found by bisection outwards from straight."""
+        self.band_speed = np.linspace(self.low, self.high, BAND_SPEEDS)
+        self.band = np.zeros((BAND_SPEEDS, 2))
+        if "turn_rate" not in self.axes:
+            return
+        sp = self.space
+        j = self.axes.index("turn_rate")
+        lo, hi = sp.low[j], sp.high[j]
+        for r, v in enumerate(self.band_speed):
+            for side, edge in ((0, lo), (1, hi)):
+                a, b = 0.0, edge                      # a reaches, b does not (or is the edge)
+                if self._keeps_speed(v, b):
+                    a = b
+                for _ in range(12 if a != b else 0):
+                    m = 0.5 * (a + b)
+                    a, b = (m, b) if self._keeps_speed(v, m) else (a, m)
+                self.band[r, side] = a
+
+    def _keeps_speed(self, speed, turn):
+        target = [speed if a == "speed" else turn for a in self.axes]
+        got = self.space.produced(self.space.weights(target)[None])[0]
+        return abs(got[self.axes.index("speed")] - speed) <= 0.01 * speed if "speed" in self.axes else True
+
+    def turn_band(self, speed):
+        """(min, max) turn rate reachable at a speed (interpolated in the table)."""
+        return (float(np.interp(speed, self.band_speed, self.band[:, 0])),
+                float(np.interp(speed, self.band_speed, self.band[:, 1])))
+
     def _warm_up(self):
         """Every kernel once (compile or load the cache) so none compiles mid-frame."""
         self.set.warm_up()
@@ -156,7 +195,7 @@ class BlendSource:
         """About to enter: start the speed spring at the character's speed (clamped to the
         members' range) and solve the weights there from scratch."""
         self.speed[i], self.speed_rate[i] = min(max(speed, self.low), self.high), 0.0
-        self.fresh[i] = True
+        self.turn[i], self.turn_rate[i] = turn_rate, 0.0
         self._solve(i, self.speed[i], turn_rate)
 
     def enter(self, i, phase, dt):
@@ -169,20 +208,24 @@ class BlendSource:
         self.delta[i] = self.ahead_delta[i]
 
     def drive(self, i, magnitude, run, turn_rate, dt):
-        """Follow the desired speed over the step and solve this step's weights (mid-step)."""
+        """Follow the desired speed and turn rate over the step and solve this step's weights
+        (at the springs' mid-step values)."""
         target = magnitude * (self.run_speed if run else self.walk_speed)
         target = min(max(target, self.low), self.high)
-        v, r, h = float(self.speed[i]), float(self.speed_rate[i]), self.spec.speed_halflife
-        mid = follow(v, r, target, h, 0.5 * dt)[0]
-        self.speed[i], self.speed_rate[i] = follow(v, r, target, h, dt)
-        self._solve(i, mid, turn_rate)
+        h = self.spec.halflife
+        v, dv = float(self.speed[i]), float(self.speed_rate[i])
+        u, du = float(self.turn[i]), float(self.turn_rate[i])
+        lo, hi = self.turn_band(v)
+        turn_rate = min(max(turn_rate, lo), hi)
+        mid_v, mid_u = follow(v, dv, target, h, 0.5 * dt)[0], follow(u, du, turn_rate, h, 0.5 * dt)[0]
+        self.speed[i], self.speed_rate[i] = follow(v, dv, target, h, dt)
+        self.turn[i], self.turn_rate[i] = follow(u, du, turn_rate, h, dt)
+        self._solve(i, mid_v, mid_u)
 
     def _solve(self, i, speed, turn_rate):
-        target = [speed if a == "speed" else turn_rate for a in self.axes]
-        guess = None if self.fresh[i] else self.query[i]
-        self.weights[i] = self.space.weights(target, guess=guess)
-        self.query[i] = self.space.query
-        self.fresh[i] = False
+        lo, hi = self.turn_band(speed)
+        target = [speed if a == "speed" else min(max(turn_rate, lo), hi) for a in self.axes]
+        self.weights[i] = self.space.weights(target)
 
     def step(self, i, dt, held):
         """Advance one step (a held source, end-pose blending, keeps its phase and last root

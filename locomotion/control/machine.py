@@ -13,7 +13,8 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
                e.g. strafing). BLEND plays a blend space (control/blend_state.py):
                clips        roles or clip names blended (at least two), e.g. walk, run
                params       what drives the weights: ["speed"] or ["speed", "turn_rate"]
-               speed_halflife  seconds: how fast the speed follows the input (default 0.2)
+               halflife     seconds: how fast speed and turn rate follow the input and
+                            the steering (a critically damped spring; default 0.2)
                sync         key events synchronised: auto | all | downs (blend/cycles.py)
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
@@ -60,7 +61,7 @@ _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "non
 _STEERING = {"max_turn_rate_deg": 200.0, "turn_halflife": 0.15, "deadzone": 0.1,
              "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
 _TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
-_BLEND_KEYS = ("clips", "params", "speed_halflife", "sync")
+_BLEND_KEYS = ("clips", "params", "halflife", "sync")
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class BlendSpec:
     """A state that plays a blend space instead of one clip."""
     clips: tuple                # roles or clip names, in the file's order
     params: tuple = ("speed",)  # blend-space axes driven by the desired speed / turn rate
-    speed_halflife: float = 0.2
+    halflife: float = 0.2
     sync: str = "auto"
 
 
@@ -249,7 +250,7 @@ def _blend_space(obj, where):
     clips = _names(obj["clips"], None, f"{where}.clips", "roles or clip names", 2)
     params = _names(obj.get("params", ["speed"]), BLEND_PARAMS, f"{where}.params",
                     "blend-space params", 1)
-    halflife = _number(obj.get("speed_halflife", 0.2), f"{where}.speed_halflife", strict=True)
+    halflife = _number(obj.get("halflife", 0.2), f"{where}.halflife", strict=True)
     sync = _choice(obj.get("sync", "auto"), BLEND_SYNCS, f"{where}.sync")
     return BlendSpec(clips, params, halflife, sync)
 
