@@ -36,6 +36,12 @@ def facing_yaw(positions, pairs, frame_time):
     return gaussian_smooth(raw, FACING_SMOOTH_S / frame_time)
 
 
+def to_facing(v, yaw):
+    """World vectors (F, K, 3) in the facing frame of yaw (F,): (left, up, forward) axes."""
+    s, c = np.sin(yaw)[:, None], np.cos(yaw)[:, None]
+    return np.stack([v[..., 0] * c - v[..., 2] * s, v[..., 1], v[..., 0] * s + v[..., 2] * c], -1)
+
+
 def ground_trajectory(positions, hips):
     """(F, 3) the hips projected onto y = 0: the motion root the pose is expressed against."""
     traj = positions[:, hips].copy()

@@ -9,6 +9,7 @@ meaning (which foot, which event) and `order` gives the row's time order.
 import numpy as np
 
 from .contacts import runs
+from .features import to_facing
 
 SEAM_VELOCITY_HORIZON_S = 0.1   # a velocity mismatch counts as the drift it makes in this time
 WALK_ORDER = (0, 1, 2, 3, 4)    # R lift, R down, L lift, L down, R lift
@@ -76,17 +77,14 @@ def order(row):
 
 def _local(positions, traj, yaw, frames):
     """Joint positions relative to the ground trajectory, in the facing frame (left, up, fwd)."""
-    p = positions[frames] - traj[frames][:, None]
-    s, c = np.sin(yaw[frames])[:, None], np.cos(yaw[frames])[:, None]
-    return np.stack([p[..., 0] * c - p[..., 2] * s, p[..., 1], p[..., 0] * s + p[..., 2] * c], -1)
+    return to_facing(positions[frames] - traj[frames][:, None], yaw[frames])
 
 
 def _local_velocity(positions, yaw, frames, frame_time):
     F = positions.shape[0]
     lo, hi = np.maximum(frames - 1, 0), np.minimum(frames + 1, F - 1)
     v = (positions[hi] - positions[lo]) / np.maximum(hi - lo, 1)[:, None, None] / frame_time
-    s, c = np.sin(yaw[frames])[:, None], np.cos(yaw[frames])[:, None]
-    return np.stack([v[..., 0] * c - v[..., 2] * s, v[..., 1], v[..., 0] * s + v[..., 2] * c], -1)
+    return to_facing(v, yaw[frames])
 
 
 def seam_errors(positions, traj, yaw, begin, end, frame_time, velocity=True):

@@ -15,6 +15,7 @@ knot times are read off the warp.
 """
 import numpy as np
 
+from ..analysis.features import to_facing
 from ..errors import LocomotionError
 from ..io.bvh import body_root
 from ..kernels.blend import dtw_accumulate_into
@@ -28,9 +29,7 @@ def facing_positions(lclip):
     sit at the origin, not on the body) relative to the ground trajectory, facing frame."""
     b = body_root(lclip.clip.skeleton)
     p = lclip.clip.global_positions()[:, b:] - np.asarray(lclip.traj_pos)[:, None, :]
-    yaw = np.asarray(lclip.traj_yaw)[:, None]
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([p[..., 0] * c - p[..., 2] * s, p[..., 1], p[..., 0] * s + p[..., 2] * c], -1)
+    return to_facing(p, np.asarray(lclip.traj_yaw))
 
 
 def pose_cost(a, b):
