@@ -22,14 +22,16 @@ KNEE_MAX_AZIMUTH_DEG = 90.0 # a bent knee points into the facing's half-space
 KNEE_MAX_SWING_DEG = 45.0   # per frame: more is a pole flip, not a motion
 
 
-def _joints(joints):
+def as_joints(joints):
+    """(T, J, 3) float world positions, or LocomotionError('joints')."""
     joints = np.asarray(joints, float)
     if joints.ndim != 3 or joints.shape[2] != 3:
         raise LocomotionError("joints", f"must be (T, J, 3), got shape {joints.shape}")
     return joints
 
 
-def _mask(frames, T):
+def frame_mask(frames, T):
+    """(T,) bool mask of the frames that count (all when None), or LocomotionError('frames')."""
     if frames is None:
         return np.ones(T, bool)
     frames = np.asarray(frames, bool)
@@ -54,7 +56,7 @@ def max_root_step(root_pos):
 def joint_accelerations(joints, dt):
     """(T,) per frame the largest joint acceleration |p[k+1] - 2 p[k] + p[k-1]| / dt^2 (m/s^2);
     the first and last frames have no second difference and read 0."""
-    joints = _joints(joints)
+    joints = as_joints(joints)
     acc = np.zeros(joints.shape[0])
     if len(acc) >= 3:
         second = joints[2:] - 2.0 * joints[1:-1] + joints[:-2]
@@ -65,7 +67,7 @@ def joint_accelerations(joints, dt):
 def max_acceleration(joints, dt, frames=None):
     """The largest joint acceleration over the frames of a (T,) mask (all by default)."""
     acc = joint_accelerations(joints, dt)
-    m = _mask(frames, len(acc))
+    m = frame_mask(frames, len(acc))
     return float(acc[m].max()) if m.any() else 0.0
 
 
@@ -146,7 +148,7 @@ class Knees:
 def knees(joints, legs, yaw):
     """Knees of (T, J, 3) world positions: legs are (hip, knee, ankle) triples, yaw (T,) the
     character's heading (facing = (sin yaw, 0, cos yaw))."""
-    joints = _joints(joints)
+    joints = as_joints(joints)
     fwd = facing(yaw)
     if fwd.shape != (joints.shape[0], 3):
         raise LocomotionError("yaw", f"must be (T,) = ({joints.shape[0]},), got {np.shape(yaw)}")

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import LocomotionError
 from .feet import _is_toe, side_of
+from .motion_quality import as_joints, frame_mask
 
 NEAR_GROUND = 0.035   # fraction of the character's height (~6 cm on a 1.75 m person)
 SAME_SPEED = 1e-6     # m/s: ankle and toe speeds closer than this are equal
@@ -62,19 +63,13 @@ def foot_pairs(feet):
 
 
 def _check(joints, dt, pairs, frames):
-    joints = np.asarray(joints, float)
-    if joints.ndim != 3 or joints.shape[2] != 3:
-        raise LocomotionError("joints", f"must be (T, J, 3), got shape {joints.shape}")
+    joints = as_joints(joints)
     if not dt > 0:
         raise LocomotionError("dt", f"must be > 0, got {dt!r}")
     J = joints.shape[1]
     if any(not 0 <= j < J for p in pairs for j in p):
         raise LocomotionError("feet", f"joint index outside 0..{J - 1}: {pairs}")
-    T = joints.shape[0]
-    frames = np.ones(T, bool) if frames is None else np.asarray(frames, bool)
-    if frames.shape != (T,):
-        raise LocomotionError("frames", f"must be a (T,) = ({T},) bool mask, got {frames.shape}")
-    return joints, frames
+    return joints, frame_mask(frames, joints.shape[0])
 
 
 def _points(joints, pairs):
