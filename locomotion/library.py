@@ -3,7 +3,6 @@ annotated (sidecar FILE.clip.json overrides detection field by field), with role
 the features, and missing mirror roles (turn_right from turn_left, strafe_right from
 strafe_left) filled with mirror images.
 """
-import os
 import pathlib
 import sys
 from dataclasses import dataclass
@@ -53,11 +52,6 @@ def _check_skeletons(clips, files):
                               + "; ".join(bad[:5]) + (" ..." if len(bad) > 5 else ""))
 
 
-def _read_sidecar(path, clip):
-    side = sidecar.sidecar_path(path)
-    return sidecar.read(side, clip) if os.path.exists(side) else {}
-
-
 def make_clip(name, file, clip, overrides=None, mirrored_from=None):
     """Annotate one metres, Y-up clip into a LibraryClip (role from features unless given)."""
     o = dict(overrides or {})
@@ -100,7 +94,7 @@ class ClipLibrary:
             raw.append(c)
             if raw[0].skeleton.same_topology(c.skeleton) is None:
                 m = c.to_metres_y_up()
-                clips.append(make_clip(f.stem, f, m, _read_sidecar(f, m)))
+                clips.append(make_clip(f.stem, f, m, sidecar.read_beside(f, m)))
         _check_skeletons(raw, files)
         return cls(clips[0].clip.skeleton, clips)
 

@@ -156,6 +156,12 @@ class _Reader:
         return v
 
 
+def read_beside(bvh_path, clip):
+    """Overrides from the sidecar next to a BVH file (FILE.clip.json), {} when it has none."""
+    side = sidecar_path(bvh_path)
+    return read(side, clip) if os.path.exists(side) else {}
+
+
 def read(path, clip):
     """Overrides from the sidecar at `path` for `clip` (LocomotionError on any bad field)."""
     path = os.fspath(path)

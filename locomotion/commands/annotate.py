@@ -60,7 +60,7 @@ def _text(result, side_used):
 def run(args):
     clip = bvh.load(args.file)
     side = sidecar.sidecar_path(args.file)
-    overrides = sidecar.read(side, clip) if os.path.exists(side) else {}
+    overrides = sidecar.read_beside(args.file, clip)
     if args.write:
         _check_writable(args.file)
     ann = analysis(clip, overrides)

@@ -86,9 +86,7 @@ def load_clips(files):
     clips = []
     for f, c in zip(files, raw):
         m = c.to_metres_y_up()
-        side = sidecar.sidecar_path(f)
-        overrides = sidecar.read(side, m) if pathlib.Path(side).exists() else {}
-        clips.append(make_clip(pathlib.Path(f).stem, f, m, overrides))
+        clips.append(make_clip(pathlib.Path(f).stem, f, m, sidecar.read_beside(f, m)))
     return clips
 
 
