@@ -8,6 +8,7 @@ the first and after the last they hold. `--align dtw` time-aligns every clip aft
 to it by dynamic time warping instead of by key times (the first still needs key times)."""
 import numpy as np
 
+from ..blend.nway import check_weights
 from ..errors import LocomotionError
 from ..fileio import atomic_path
 from ..io import bvh
@@ -33,16 +34,10 @@ def add_arguments(p):
 def parse_weights(text, count, where="--weights"):
     """'0.5,0.5' -> (count,) float64 summing to 1."""
     try:
-        w = np.array([float(x) for x in text.split(",")], dtype=np.float64)
+        w = [float(x) for x in text.split(",")]
     except ValueError:
         raise LocomotionError(where, f"{text!r} is not a comma-separated list of numbers") from None
-    if len(w) != count:
-        raise LocomotionError(where, f"{len(w)} weights for {count} clips")
-    if not np.isfinite(w).all() or (w < 0).any():
-        raise LocomotionError(where, f"{text!r}: weights must be finite and >= 0")
-    if not w.sum() > 0:
-        raise LocomotionError(where, f"{text!r}: weights must sum to a positive number")
-    return w / w.sum()
+    return check_weights(w, count, where)
 
 
 def parse_schedule(text, count):
