@@ -46,6 +46,19 @@ def throughput(fn, work, quick, min_sample_s=0.05):
     return work / float(np.median(samples))
 
 
+def latency_us(fn, calls, reset=None):
+    """Median and p99 wall time (us) of fn() over `calls` calls, reset() run untimed before each."""
+    clock = time.perf_counter_ns
+    ns = np.empty(calls)
+    for i in range(calls):
+        if reset is not None:
+            reset()
+        t0 = clock()
+        fn()
+        ns[i] = clock() - t0
+    return float(np.median(ns)) / 1e3, float(np.percentile(ns, 99)) / 1e3
+
+
 # ---------------------------------------------------------------- fk
 def fk_numpy(rot_ls, pos_ls, parents):
     """Vectorised plain-numpy FK, the baseline: one pass over the joints, each a whole-batch

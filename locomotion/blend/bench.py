@@ -1,10 +1,8 @@
 """Interpolation benchmark (`python -m locomotion.bench interp`): per-step cost of a synchronised
 blend for 1 and many characters, the N-way kernel alone, and blend-space weights."""
-import time
-
 import numpy as np
 
-from ..bench import REPO, throughput
+from ..bench import REPO, latency_us, throughput
 
 
 def _clips():
@@ -20,16 +18,6 @@ def _clips():
     return "built-in", [lib.get(r) for r in ("walk", "run", "walk_back")]
 
 
-def _step_p99_us(bs, weights, steps):
-    s = bs.new_state(1, weights)
-    times = np.empty(steps)
-    for i in range(steps):
-        t0 = time.perf_counter()
-        bs.step(s, weights, 1.0 / 60.0)
-        times[i] = time.perf_counter() - t0
-    return float(np.percentile(times, 99) * 1e6), float(np.median(times) * 1e6)
-
-
 def run(quick):
     from ..kernels.blend import nway_into
     from .interp import BlendSet
@@ -39,7 +27,8 @@ def run(quick):
         bs = BlendSet.from_library(clips[:K])
         bs.warm_up()
         w = np.full(K, 1.0 / K)
-        p99, med = _step_p99_us(bs, w, 200 if quick else 2000)
+        s = bs.new_state(1, w)
+        med, p99 = latency_us(lambda: bs.step(s, w, 1.0 / 60.0), 200 if quick else 2000)
         obj[f"step_us_K{K}_N1"] = {"median": med, "p99": p99}
         lines.append(f"K={K}, 1 character: step {med:.0f} us median, {p99:.0f} us p99 (sample, "
                      f"N-way blend, root, contacts; no FK)")

@@ -9,13 +9,11 @@ Figures, on a real walk (the mocap take, else the built-in walk):
   look-ahead step and the course's plain step: sweeps used, cost per solve and per sweep;
 - the acceptance figures measured on the way (errors, foot drift).
 """
-import pathlib
 import time
 
 import numpy as np
 
-REPO = pathlib.Path(__file__).resolve().parent.parent.parent
-MOCAP_WALK = REPO.parent / "shared" / "mocap" / "bandai-namco-2" / "dataset-2_walk_normal_001.bvh"
+from ..bench import MOCAP_WALK, REPO, latency_us, throughput
 
 
 def _walk():
@@ -29,18 +27,6 @@ def _joint(sk, *names):
         if n in sk.names:
             return sk.index(n)
     raise KeyError(f"none of {names} in the skeleton")
-
-
-def _latency_us(fn, reset, calls):
-    """Median and p99 wall time (us) of fn(), with reset() run untimed before each call."""
-    clock = time.perf_counter_ns
-    ns = np.empty(calls)
-    for i in range(calls):
-        reset()
-        t0 = clock()
-        fn()
-        ns[i] = clock() - t0
-    return float(np.median(ns)) / 1e3, float(np.percentile(ns, 99)) / 1e3
 
 
 def _legs_case(clip, n, rng):
@@ -65,7 +51,6 @@ def _legs_case(clip, n, rng):
 
 
 def legs_figures(clip, quick):
-    from ..bench import throughput
     from ..kernels.fk import fk_into
     rng = np.random.default_rng(0)
     job, start, ankles = _legs_case(clip, 1, rng)
@@ -75,8 +60,8 @@ def legs_figures(clip, quick):
         for b, s in zip(bufs, start):
             np.copyto(b, s)
     calls = 2000 if quick else 20000
-    fast = _latency_us(lambda: job.run(*bufs, check=False), reset, calls)
-    checked = _latency_us(lambda: job.run(*bufs), reset, calls)
+    fast = latency_us(lambda: job.run(*bufs, check=False), calls, reset)
+    checked = latency_us(lambda: job.run(*bufs), calls, reset)
     big, bstart, _ = _legs_case(clip, 1000, rng)
     bbufs = [a.copy() for a in bstart]
     rate = throughput(lambda: big.run(*bbufs, check=False), 1000, quick)
@@ -130,8 +115,8 @@ def ccd_figures(clip, quick):
             def reset():
                 np.copyto(one[0], rot0[:1])
                 np.copyto(one[1], pos0[:1])
-            single = _latency_us(lambda: ch.solve(one[0], one[1], target[:1]), reset,
-                                 500 if quick else 5000)
+            single = latency_us(lambda: ch.solve(one[0], one[1], target[:1]),
+                                500 if quick else 5000, reset)
             rot, pos = rot0.copy(), pos0.copy()
             t0 = time.perf_counter()
             res = ch.solve(rot, pos, target, tol=1e-3, max_iter=20)

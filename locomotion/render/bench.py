@@ -4,13 +4,12 @@ frame at 1280x720 for 1 and 100 walking characters, offscreen on this machine's 
 output. Each frame is finished (glFinish) before the clock stops, as a window's buffer swap
 would; readback is timed separately because a window never reads pixels."""
 import os
-import pathlib
 import time
 
 import numpy as np
 
-REPO = pathlib.Path(__file__).resolve().parent.parent.parent
-MOCAP_WALK = REPO.parent / "shared" / "mocap" / "bandai-namco-2" / "dataset-2_walk_normal_001.bvh"
+from ..bench import MOCAP_WALK, REPO
+
 SIZE = (1280, 720)
 
 
