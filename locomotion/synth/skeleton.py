@@ -18,9 +18,8 @@ HIP_WIDTH = 0.09      # hip joint's sideways offset from the pelvis centre
 HIP_DROP = 0.05       # hip joints below the Hips (root) joint
 TOE_OFFSET = (0.0, -0.065, 0.13)   # ankle -> ball of the foot (LeftToeBase), foot frame
 TOE_TIP = (0.0, 0.0, 0.06)         # ball -> toe tip (End Site), toe frame
-# Sole points in the foot's (ankle's) frame: where the foot meets the ground when flat.
+# The heel's sole point in the foot's (ankle's) frame: where the heel meets the ground when flat.
 HEEL = np.array([0.0, -ANKLE_HEIGHT, -0.055])
-BALL_GROUND = np.array([0.0, -ANKLE_HEIGHT, TOE_OFFSET[2]])
 
 # (name, parent, offset); left = +X. Order is parent-before-child.
 _JOINTS = [
