@@ -16,6 +16,16 @@ def _flat(a, width):
     return a.reshape(-1, width)
 
 
+def _unary(kernel, a, width, out_tail, *params):
+    """kernel(out, a, *params) over a (..., width) seen as contiguous (n, width) rows; out is
+    (n,) + out_tail, returned as (...,) + out_tail."""
+    a = np.asarray(a, dtype=np.float64)
+    lead = a.shape[:-1]
+    out = np.empty((int(np.prod(lead)),) + out_tail)
+    kernel(out, _flat(a, width), *params)
+    return out.reshape(lead + out_tail)
+
+
 def _pair(a, b, wa, wb):
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
@@ -33,10 +43,7 @@ def mul(a, b):
 
 
 def inv(q):
-    q = np.asarray(q, dtype=np.float64)
-    out = np.empty((int(np.prod(q.shape[:-1])), 4))
-    K.inv_into(out, _flat(q, 4))
-    return out.reshape(q.shape)
+    return _unary(K.inv_into, q, 4, (4,))
 
 
 def rotate(q, v):
@@ -47,40 +54,28 @@ def rotate(q, v):
 
 
 def normalize(q):
-    q = np.asarray(q, dtype=np.float64)
-    out = np.empty((int(np.prod(q.shape[:-1])), 4))
-    K.normalize_into(out, _flat(q, 4))
-    return out.reshape(q.shape)
+    return _unary(K.normalize_into, q, 4, (4,))
 
 
 def axes_code(order):
-    """'ZXY' -> int32 array [2, 0, 1]."""
+    """'ZXY' -> int64 array [2, 0, 1]."""
     return np.array([AXES[c] for c in order.upper()], dtype=np.int64)
 
 
 def from_euler(angles, order):
     """Rotation R_order[0](a0) R_order[1](a1) ... (radians), BVH's channel convention."""
-    angles = np.asarray(angles, dtype=np.float64)
-    out = np.empty((int(np.prod(angles.shape[:-1])), 4))
-    K.from_euler_into(out, _flat(angles, angles.shape[-1]), axes_code(order))
-    return out.reshape(angles.shape[:-1] + (4,))
+    return _unary(K.from_euler_into, angles, np.shape(angles)[-1], (4,), axes_code(order))
 
 
 def to_euler(q, order):
     """Angles (radians) for three distinct axes in `order`, inverse of `from_euler`."""
-    q = np.asarray(q, dtype=np.float64)
     if len(order) != 3 or len(set(order.upper())) != 3:
         raise ValueError(f"to_euler needs three distinct axes, got {order!r}")
-    out = np.empty((int(np.prod(q.shape[:-1])), 3))
-    K.to_euler_into(out, _flat(q, 4), axes_code(order))
-    return out.reshape(q.shape[:-1] + (3,))
+    return _unary(K.to_euler_into, q, 4, (3,), axes_code(order))
 
 
 def to_matrix(q):
-    q = np.asarray(q, dtype=np.float64)
-    out = np.empty((int(np.prod(q.shape[:-1])), 3, 3))
-    K.to_matrix_into(out, _flat(q, 4))
-    return out.reshape(q.shape[:-1] + (3, 3))
+    return _unary(K.to_matrix_into, q, 4, (3, 3))
 
 
 def from_matrix(m):
@@ -109,17 +104,11 @@ def nlerp(a, b, t):
 
 def log(q):
     """Half rotation vector (axis * angle / 2) on the shorter arc."""
-    q = np.asarray(q, dtype=np.float64)
-    out = np.empty((int(np.prod(q.shape[:-1])), 3))
-    K.log_into(out, _flat(q, 4))
-    return out.reshape(q.shape[:-1] + (3,))
+    return _unary(K.log_into, q, 4, (3,))
 
 
 def exp(v):
-    v = np.asarray(v, dtype=np.float64)
-    out = np.empty((int(np.prod(v.shape[:-1])), 4))
-    K.exp_into(out, _flat(v, 3))
-    return out.reshape(v.shape[:-1] + (4,))
+    return _unary(K.exp_into, v, 3, (4,))
 
 
 def swing_twist(q, axis):
@@ -135,10 +124,7 @@ def swing_twist(q, axis):
 
 def yaw(q, forward=(0.0, 0.0, 1.0)):
     """Heading about +Y of the rotated local `forward` axis (the course's ComputeOrientation)."""
-    q = np.asarray(q, dtype=np.float64)
-    out = np.empty(int(np.prod(q.shape[:-1])))
-    K.yaw_into(out, _flat(q, 4), np.asarray(forward, dtype=np.float64))
-    return out.reshape(q.shape[:-1])
+    return _unary(K.yaw_into, q, 4, (), np.asarray(forward, dtype=np.float64))
 
 
 def from_yaw(angle):
