@@ -148,19 +148,25 @@ def from_euler_into(out, angles, axes):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = w, x, y, z
 
 
+@njit(cache=True, inline="always")
+def _matrix(m, w, x, y, z):
+    """Write the rotation matrix of unit (w, x, y, z) into the (3, 3) array m."""
+    m[0, 0] = 1 - 2 * (y * y + z * z)
+    m[0, 1] = 2 * (x * y - w * z)
+    m[0, 2] = 2 * (x * z + w * y)
+    m[1, 0] = 2 * (x * y + w * z)
+    m[1, 1] = 1 - 2 * (x * x + z * z)
+    m[1, 2] = 2 * (y * z - w * x)
+    m[2, 0] = 2 * (x * z - w * y)
+    m[2, 1] = 2 * (y * z + w * x)
+    m[2, 2] = 1 - 2 * (x * x + y * y)
+
+
 @njit(cache=True)
 def to_matrix_into(out, q):
     for i in range(out.shape[0]):
         w, x, y, z = q_normalize(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
-        out[i, 0, 0] = 1 - 2 * (y * y + z * z)
-        out[i, 0, 1] = 2 * (x * y - w * z)
-        out[i, 0, 2] = 2 * (x * z + w * y)
-        out[i, 1, 0] = 2 * (x * y + w * z)
-        out[i, 1, 1] = 1 - 2 * (x * x + z * z)
-        out[i, 1, 2] = 2 * (y * z - w * x)
-        out[i, 2, 0] = 2 * (x * z - w * y)
-        out[i, 2, 1] = 2 * (y * z + w * x)
-        out[i, 2, 2] = 1 - 2 * (x * x + y * y)
+        _matrix(out[i], w, x, y, z)
 
 
 @njit(cache=True)
@@ -200,15 +206,7 @@ def to_euler_into(out, q, axes):
     r = np.empty((3, 3))
     for n in range(out.shape[0]):
         w, x, y, z = q_normalize(q[n, 0], q[n, 1], q[n, 2], q[n, 3])
-        r[0, 0] = 1 - 2 * (y * y + z * z)
-        r[0, 1] = 2 * (x * y - w * z)
-        r[0, 2] = 2 * (x * z + w * y)
-        r[1, 0] = 2 * (x * y + w * z)
-        r[1, 1] = 1 - 2 * (x * x + z * z)
-        r[1, 2] = 2 * (y * z - w * x)
-        r[2, 0] = 2 * (x * z - w * y)
-        r[2, 1] = 2 * (y * z + w * x)
-        r[2, 2] = 1 - 2 * (x * x + y * y)
+        _matrix(r, w, x, y, z)
         sb = min(1.0, max(-1.0, s * r[i, k]))
         b = math.asin(sb)
         if math.sqrt(r[i, i] ** 2 + r[i, j] ** 2) > 1e-9:
