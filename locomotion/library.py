@@ -14,7 +14,7 @@ from .analysis import sidecar
 from .analysis.roles import MIRROR_ROLE, ROLES, classify, representatives
 from .errors import LocomotionError
 from .io import bvh
-from .model import Clip, Skeleton
+from .model import Clip
 
 ASSETS = pathlib.Path(__file__).resolve().parent.parent / "assets"
 MIRROR_SUFFIX = ".mirror"
@@ -124,4 +124,4 @@ class ClipLibrary:
         return iter(self.clips.values())
 
 
-__all__ = ["ClipLibrary", "LibraryClip", "Skeleton"]
+__all__ = ["ClipLibrary", "LibraryClip"]

@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import quat
 from ..io.bvh import body_root
+from ..model import Clip
 from .features import facing_yaw
 from .feet import find_feet, lateral_pairs, side_pairs
 
@@ -69,7 +70,8 @@ def _reflection(B):
     return U @ np.diag(d) @ Vt
 
 
-def _child_offsets(skeleton):
+def _children(skeleton):
+    """Every joint's children, all in one pass (Skeleton.children scans for one joint)."""
     kids = [[] for _ in range(skeleton.num_joints)]
     for j in range(1, skeleton.num_joints):
         kids[skeleton.parents[j]].append(j)
@@ -81,7 +83,7 @@ def joint_reflections(skeleton, partner, rot_ws, yaw, M):
     X = np.diag([-1.0, 1.0, 1.0])                     # the facing frame's mirror
     heading = quat.to_matrix(quat.from_yaw(-yaw))      # (F, 3, 3) world -> facing frame
     G = heading[:, None] @ quat.to_matrix(rot_ws)      # (F, J, 3, 3)
-    kids = _child_offsets(skeleton)
+    kids = _children(skeleton)
     S = np.empty((skeleton.num_joints, 3, 3))
     for j in range(skeleton.num_joints):
         p = int(partner[j])
@@ -128,5 +130,4 @@ def mirror(clip):
     moving = sk.has_translation[1:]
     trans = np.where(moving[None, :, None], trans, clip.translations[:, 1:])
     pos = np.concatenate([root[:, None], trans], axis=1)
-    from ..model import Clip
     return Clip(sk, rot, pos, clip.frame_time, clip.name, clip.units, clip.up_axis)
