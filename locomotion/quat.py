@@ -85,21 +85,22 @@ def from_matrix(m):
     return out.reshape(m.shape[:-2] + (4,))
 
 
-def slerp(a, b, t):
-    """Shortest-arc spherical interpolation; t broadcasts against the leading shape."""
+def _interpolate(kernel, a, b, t):
     lead, a, b = _pair(a, b, 4, 4)
     t = _flat(np.broadcast_to(np.asarray(t, dtype=np.float64), lead)[..., None], 1)[:, 0]
     out = np.empty((a.shape[0], 4))
-    K.slerp_into(out, a, b, np.ascontiguousarray(t))
+    kernel(out, a, b, np.ascontiguousarray(t))
     return out.reshape(lead + (4,))
+
+
+def slerp(a, b, t):
+    """Shortest-arc spherical interpolation; t broadcasts against the leading shape."""
+    return _interpolate(K.slerp_into, a, b, t)
 
 
 def nlerp(a, b, t):
-    lead, a, b = _pair(a, b, 4, 4)
-    t = _flat(np.broadcast_to(np.asarray(t, dtype=np.float64), lead)[..., None], 1)[:, 0]
-    out = np.empty((a.shape[0], 4))
-    K.nlerp_into(out, a, b, np.ascontiguousarray(t))
-    return out.reshape(lead + (4,))
+    """Shortest-arc normalised linear interpolation; t broadcasts as for slerp."""
+    return _interpolate(K.nlerp_into, a, b, t)
 
 
 def log(q):
