@@ -17,14 +17,14 @@ weights lie in [0, 1] and sum to 1. At a sample no clamping happens: its weights
 A `BlendSpace` maps a *target* (e.g. a desired speed) to weights. Blending does not produce the
 feature average (a blend of timings: speed = blended stride / blended duration), so the space
 solves for the query whose predicted result hits the target (a few damped Newton steps, jitted
-per target in `kernels.blend.blend_space_into`).
+per target in `kernels.blend_space.blend_space_into`).
 """
 import math
 
 import numpy as np
 
 from ..errors import LocomotionError
-from ..kernels.blend import blend_space_into
+from ..kernels.blend_space import blend_space_into
 
 AXES = ("speed", "turn_rate", "direction", "velocity")  # velocity = (left, forward) m/s, 2 dims
 
