@@ -29,8 +29,8 @@ import math
 
 from numba import njit
 
-from .quat import q_exp, q_log, q_mul, q_rotate
-from .sample import frame_and_alpha, q_slerp
+from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
+from .sample import frame_and_alpha
 
 
 # ---------------------------------------------------------------- horizontal transforms
