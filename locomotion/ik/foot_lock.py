@@ -114,6 +114,17 @@ class FootLock:
             lock.use_bank(bank)
         return lock
 
+    @classmethod
+    def for_controller(cls, library, bank):
+        """The controller's default job (warmed up), or None when the library's clips give no
+        usable legs (no knee ever bends, no toe below an ankle): nothing to lock then."""
+        try:
+            lock = cls.from_library(library, bank=bank)
+        except ValueError:
+            return None
+        lock.warm_up()
+        return lock
+
     def use_bank(self, bank):
         """Read the contact labels' future from a ClipBank's clips (see `__call__`)."""
         self.bank = bank

@@ -72,7 +72,7 @@ def time_to_contact_into(out, slot_clip, slot_time, slot_rate, weight, prev_weig
         while k * dt <= lead + 1e-9:
             tau = k * dt
             s = 0
-            if slot_clip[n, 1] >= 0 and min(1.0, max(0.0, weight[n] + rate_w * tau)) >= 0.5:
+            if slot_clip[n, 1] != -1 and min(1.0, max(0.0, weight[n] + rate_w * tau)) >= 0.5:
                 s = 1
             c = slot_clip[n, s]
             if c >= 0:
@@ -125,8 +125,8 @@ def _settle(corr, corr_vel, prev_anim, pos_ws, n, leg, k, j, cap, dt):
     (a toe pushing off stays where the straight leg can reach)."""
     d = pos_ws[n, j, 1] - prev_anim[n, leg, k, 1]
     held = 0.0
-    if d < 0.0:
-        held = max(d, corr[n, leg, 1] - cap) if corr[n, leg, 1] < cap else 0.0
+    if d < 0.0 and corr[n, leg, 1] < cap:
+        held = max(d, corr[n, leg, 1] - cap)
     corr[n, leg, 1] -= held
     corr_vel[n, leg, 1] = -held / dt
 
@@ -222,7 +222,7 @@ def _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, stop, parents, drop):
 
 @njit(cache=True, inline="always")
 def _targets(phase, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls, n, legs,
-             toes, rest, soften):
+             rest, soften):
     """Ankle targets and foot rotation goals of one character; the pelvis drop its locked
     legs ask for (each may reach as far as its animated extension or the exact zone)."""
     goal = 0.0
@@ -233,13 +233,22 @@ def _targets(phase, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls
         for c in range(4):
             foot_goal[n, leg, c] = rot_ws[n, ankle, c]
         foot_weight[n, leg] = 1.0
-        # the whole foot moves by corr: keep its ankle and toe above their resting heights
-        target[n, leg, 1] += max(0.0, rest[leg, 0] - target[n, leg, 1],
-                                 rest[leg, 1] - pos_ws[n, toes[leg], 1] - corr[n, leg, 1])
         if phase[n, leg] == LOCKED:
             reach = max(soften * _length(pos_ls, n, knee, ankle), _dist(pos_ws, n, hip, ankle))
             goal = max(goal, _leg_need(pos_ws, target, n, leg, hip, reach))
     return goal
+
+
+@njit(cache=True, inline="always")
+def _ground(phase, corr, target, pos_ws, n, legs, toes, rest, drop):
+    """Feet that are not pinned go down with the pelvis (as animated relative to it); then
+    every foot, moved as a whole, keeps its ankle and toe above their resting heights. Runs
+    after the drop, so pos_ws holds the dropped pose."""
+    for leg in range(legs.shape[0]):
+        if phase[n, leg] != LOCKED:
+            target[n, leg, 1] -= drop
+        toe_y = target[n, leg, 1] + pos_ws[n, toes[leg], 1] - pos_ws[n, legs[leg, 2], 1]
+        target[n, leg, 1] += max(0.0, rest[leg, 0] - target[n, leg, 1], rest[leg, 1] - toe_y)
 
 
 @njit(cache=True)
@@ -270,11 +279,12 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, lag, pin_p
                        to_contact[n, leg], radius, max_lag, halflife, dt)
         primed[n] = 1
         goal = min(_targets(phase, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
-                            n, legs, toes, rest, soften), max_drop)
+                            n, legs, rest, soften), max_drop)
         x, drop_vel[n] = spring_decay(drop[n] - goal, drop_vel[n], drop_halflife, dt)
         drop[n] = max(0.0, goal + x)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
+        _ground(phase, corr, target, pos_ws, n, legs, toes, rest, drop[n])
         for leg in range(legs.shape[0]):
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
             if phase[n, leg] == LOCKED and _leg_need(pos_ws, target, n, leg, hip, (
