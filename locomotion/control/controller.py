@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
-from ..ik.foot_lock import FootLock
 from ..kernels import pipeline as P
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
@@ -96,7 +95,7 @@ class Controller:
         self.machine = machine.with_mode(transition) if transition else machine
         self.hz, self.dt = float(hz), 1.0 / float(hz)
         self.footlock = bool(footlock)
-        self.foot_lock = FootLock.for_controller(library, self.bank)   # stage 11, warmed up
+        self.foot_lock = None   # the IK issue's foot-lock solver plugs in here (stage 11)
         self._callbacks = {"state": [], "footstep": []}
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         self.bufs = Buffers(1, self.skeleton.num_joints)
