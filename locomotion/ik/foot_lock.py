@@ -16,8 +16,10 @@ ground rather than sliding. Contacts come from the clip library's labels of the 
 most (the controller's `contacts`, switching at the middle of a crossfade); a foot whose pose
 differs between the two clips of a blend is held where it landed and released smoothly.
 
-    lock = FootLock.from_library(library)            # legs, knee axes, resting heights
-    ctrl.foot_lock = lock                            # lock(bufs, contacts, dt) each step
+    ctrl.foot_lock = FootLock.for_controller(library, ctrl.bank)   # warmed up, reads ahead
+    # each step the controller calls lock(bufs, contacts, dt); --no-footlock skips it
+(not attached by default yet: near full extension the knees still pop past the controller's
+acceleration bound, see tests/test_foot_lock.py)
 """
 import numpy as np
 
@@ -44,7 +46,8 @@ class FootLock:
     `lock(bufs, contacts, dt)`, or `run(rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt)`."""
 
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
-                 max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE, drop_halflife=DROP_HALFLIFE, soften=0.97):
+                 max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
+                 drop_halflife=DROP_HALFLIFE, soften=0.97):
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
@@ -70,7 +73,8 @@ class FootLock:
         self.body_stop = _subtree_stop(parents, self.body)
         self.radius, self.max_drop = radius * self.height, max_drop * self.height
         self.max_lag = max_lag * self.height
-        self.halflife, self.drop_halflife, self.soften = float(halflife), float(drop_halflife), float(soften)
+        self.halflife, self.drop_halflife = float(halflife), float(drop_halflife)
+        self.soften = float(soften)
         self.num_characters = N = int(num_characters)
         self.contact = np.zeros((N, 2), np.bool_)
         self._bufs = None
@@ -135,8 +139,8 @@ class FootLock:
 
     def reset(self):
         """Forget every lock (a character placed somewhere new)."""
-        for a in (self.phase, self.phase_time, self.lag, self.corr, self.corr_vel, self.drop,
-                  self.drop_vel, self.primed, self.was_contact, self.prev_weight):
+        for a in (self.phase, self.phase_time, self.lag, self.pin_point, self.corr, self.corr_vel,
+                  self.drop, self.drop_vel, self.primed, self.was_contact, self.prev_weight):
             a.fill(0)
         self.to_contact.fill(np.inf)
 
@@ -165,7 +169,8 @@ class FootLock:
                            ("rot_ws", rot_ws, 4), ("pos_ws", pos_ws, 3)):
             if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous
                     and a.shape == (N, J, w) and a.flags.writeable):
-                raise ValueError(f"{name} must be a writeable C-contiguous float64 ({N}, {J}, {w}) array")
+                raise ValueError(f"{name} must be a writeable C-contiguous float64 "
+                                 f"({N}, {J}, {w}) array")
 
     def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
@@ -176,8 +181,9 @@ class FootLock:
             if not (np.isfinite(dt) and dt > 0):
                 raise ValueError(f"dt must be > 0, got {dt!r}")
             c = np.asarray(contacts, np.bool_)
-            if c.shape not in ((2,), (self.num_characters, 2)) or (c.ndim == 1 and self.num_characters != 1):
-                raise ValueError(f"contacts must be ({self.num_characters}, 2) bool, got shape {c.shape}")
+            N = self.num_characters
+            if c.shape not in ((2,), (N, 2)) or (c.ndim == 1 and N != 1):
+                raise ValueError(f"contacts must be ({N}, 2) bool, got shape {c.shape}")
         if self.num_characters == 1 and len(contacts) == 2 and np.ndim(contacts[0]) == 0:
             self.contact[0, 0], self.contact[0, 1] = contacts[0], contacts[1]
         else:
@@ -188,7 +194,8 @@ class FootLock:
                          self.target, self.pole, self.foot_goal, self.foot_weight, self.contact,
                          self.to_contact, self.parents,
                          self.leg_joints, self.toes, self.knee_axes, self.rest,
-                         self.body, self.body_stop, self.radius, self.max_lag, self.max_drop, self.soften,
+                         self.body, self.body_stop, self.radius, self.max_lag, self.max_drop,
+                         self.soften,
                          self.halflife, self.drop_halflife, float(dt))
         return self.locked
 
