@@ -135,10 +135,45 @@ def ccd_figures(clip, quick):
     return out
 
 
+def footlock_figures(quick):
+    """Foot locking inside the controller (built-in clips, transition-stress script): the
+    stage-11 call per character per step, to-contact look-ahead + lock + drop + two-bone legs,
+    Python call included; and the skate it leaves against --no-footlock."""
+    from ..analysis import skate as SK
+    from ..control import simulate as sim
+    from ..control.controller import Controller
+    from ..control.scripts import transition_stress_script
+    from ..library import ClipLibrary
+    from .foot_lock import FootLock
+    lib = ClipLibrary.builtin()
+    seconds = 10.0 if quick else 30.0
+    duration, events = sim.parse_script(transition_stress_script(seconds, 0))
+    out = {}
+    for on in (False, True):
+        ctrl = Controller(lib, footlock=on)
+        lock = ctrl.foot_lock = FootLock.for_controller(lib, ctrl.bank)
+        ns = []
+
+        def timed(bufs, contacts, dt, lock=lock, ns=ns):
+            t0 = time.perf_counter_ns()
+            lock(bufs, contacts, dt)
+            ns.append(time.perf_counter_ns() - t0)
+        ctrl.foot_lock = timed
+        tr = sim.run(ctrl, duration, events)
+        report = SK.trace_report(tr, SK.library_ground(lib))
+        out["on" if on else "off"] = {"skate_cm_s": report["skate"]["mean"],
+                                      "contact_cm_s": report["in_contact"]["mean"]}
+        if on:
+            out["us_per_character_step"] = {"median": float(np.median(ns)) / 1e3,
+                                            "p99": float(np.percentile(ns, 99)) / 1e3}
+    return out
+
+
 def run(quick):
     label, clip = _walk()
     legs = legs_figures(clip, quick)
     ccd = ccd_figures(clip, quick)
+    fl = footlock_figures(quick)
     lines = [f"ik: {clip.skeleton.num_joints}-joint skeleton from {label}, float64, one thread",
              "two legs per character per frame (two-bone x2 + corrections + FK of both leg ranges):",
              f"  1 character, LegIK.run(check=False), Python call included: median "
@@ -157,4 +192,11 @@ def run(quick):
         lines.append(f"  {'':<22} batch {f['us_per_solve']:5.2f} us/solve, {f['us_per_sweep']:4.2f} us/sweep; "
                      f"1 character incl. Python call {f['one_character_solve_us_median']:5.2f} us "
                      f"({f['path_joints']} path joints)")
-    return {"skeleton": label, "legs": legs, "ccd": ccd}, lines
+    lines += ["foot locking in the controller (built-in clips, transition-stress script):",
+              f"  stage 11 per character per step, Python call included: median "
+              f"{fl['us_per_character_step']['median']:.2f} us, p99 "
+              f"{fl['us_per_character_step']['p99']:.2f} us   [target < 20 us]",
+              f"  skate {fl['on']['skate_cm_s']:.1f} cm/s (--no-footlock {fl['off']['skate_cm_s']:.1f}); "
+              f"in reported contact {fl['on']['contact_cm_s']:.1f} cm/s "
+              f"(--no-footlock {fl['off']['contact_cm_s']:.1f})"]
+    return {"skeleton": label, "legs": legs, "ccd": ccd, "footlock": fl}, lines
