@@ -280,3 +280,19 @@ def test_velocity_space_for_strafes_builtin(builtin):
         d = (run["root"][idx[-1]] - run["root"][idx[0]]) / ((idx[-1] - idx[0]) / 60)
         assert abs(run["yaw"]).max() < 0.05  # facing stays +Z, so world x = left, z = forward
         assert np.hypot(d[0] - target[0], d[2] - target[1]) <= 0.05 * np.hypot(*target), (target, d, w)
+
+
+def test_one_frame_clip_holds_its_posture(builtin):
+    """A single-frame clip (an empty span) in a blend holds its only posture: no division by
+    its zero duration, a finite pose, and at weight 1 for it exactly that frame's posture."""
+    from locomotion.library import make_clip
+    idle = builtin["idle"]
+    still = make_clip("still", idle.file, idle.clip.frames(0, 1))
+    bs = BlendSet.from_library([builtin["walk"], still])
+    s = bs.new_state(1, [0.5, 0.5])
+    for _ in range(30):
+        bs.step(s, [0.5, 0.5], 1.0 / 60.0)
+    assert s.times[0, 1] == 0.0 and np.isfinite(s.rot).all() and np.isfinite(s.pos).all()
+    bs.step(s, [0.0, 1.0], 1.0 / 60.0)
+    b = bs.body_root
+    np.testing.assert_allclose(s.rot[0, b + 1:], still.clip.rotations[0, b + 1:], atol=1e-12)

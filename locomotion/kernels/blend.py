@@ -183,7 +183,10 @@ def clip_times_into(out_t, out_wrap, phase, knot_u, knot_t, synced, span_begin, 
                 t = knot_t[k, i] + s * (knot_t[k, i + 1] - knot_t[k, i])
             else:
                 t = out_t[n, k] + dt
-            t -= math.floor((t - begin) / length) * length
+            if length > 0.0:
+                t -= math.floor((t - begin) / length) * length
+            else:  # a one-frame clip (empty span) holds its only posture
+                t = begin
             out_wrap[n, k] = t < out_t[n, k]
             out_t[n, k] = t
 
