@@ -43,6 +43,7 @@ from ..errors import LocomotionError
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
 BAND_SPEEDS = 33        # speeds at which the reachable turn band is tabulated
+MARKS = ("begin", "blend_end", "blend_begin", "end")   # a clip's blend windows (annotation)
 
 
 def code_of(k):
@@ -137,7 +138,8 @@ class BlendSource:
 
     def _phase_tables(self, bank):
         """Per member: phase of its R and L lifts (unwrapped against the first), segment
-        durations, and the phase at which the clip state would begin (the walk's blend begin)."""
+        durations, and its blend windows' marks (begin, blend_end, blend_begin, end) in phase,
+        so transitions and queued clips meet the blend where they would meet that clip."""
         bset = self.set
         self.period = float(bset.knot_u[-1])
         self.seg_duration = np.diff(np.asarray(bset.knot_t), axis=1)       # (K, M) s
@@ -150,16 +152,20 @@ class BlendSource:
             ref, M = lifts[np.argmax(known)], self.period
             lifts[known] = ref + np.mod(lifts[known] - ref + 0.5 * M, M) - 0.5 * M
         self.lifts, self.has_lifts = np.nan_to_num(lifts), known
-        first = int(np.argmax(np.asarray(bset.synced)))
-        c = bset.cycles[first]
-        start = bank.infos[self.members[first]].blend["begin"]
-        self.begin_phase = float(np.mod(phase_of(c, start), self.period)) if c.knots is not None else 0.0
+        synced = np.asarray(bset.synced)
+        self.marks = np.zeros((len(bset.names), len(MARKS)))
+        for j, c in enumerate(bset.cycles):
+            if c.knots is not None:
+                blend = bank.infos[self.members[j]].blend
+                self.marks[j] = np.mod(phase_of(c, [blend[m] for m in MARKS]), self.period)
+        self.marks[~synced] = self.marks[int(np.argmax(synced))]
 
     def _turn_band(self):
         """Per tabulated speed, the turn rates (min, max) the blend produces while keeping
         that speed (within 1%), found by bisection outwards from straight."""
         self.band_speed = np.linspace(self.low, self.high, BAND_SPEEDS)
         self.band = np.zeros((BAND_SPEEDS, 2))
+        self._band = [(0.0, 0.0)] * BAND_SPEEDS
         if "turn_rate" not in self.axes:
             return
         sp = self.space
@@ -174,6 +180,7 @@ class BlendSource:
                     m = 0.5 * (a + b)
                     a, b = (m, b) if self._keeps_speed(v, m) else (a, m)
                 self.band[r, side] = a
+        self._band = [tuple(map(float, row)) for row in self.band]
 
     def _keeps_speed(self, speed, turn):
         target = [speed if a == "speed" else turn for a in self.axes]
@@ -181,51 +188,64 @@ class BlendSource:
         return abs(got[self.axes.index("speed")] - speed) <= 0.01 * speed if "speed" in self.axes else True
 
     def turn_band(self, speed):
-        """(min, max) turn rate reachable at a speed (interpolated in the table)."""
-        return (float(np.interp(speed, self.band_speed, self.band[:, 0])),
-                float(np.interp(speed, self.band_speed, self.band[:, 1])))
+        """(min, max) turn rate reachable at a speed (interpolated in the table; plain floats,
+        it runs every step)."""
+        f = (speed - self.low) / (self.high - self.low) * (BAND_SPEEDS - 1)
+        k = min(max(int(f), 0), BAND_SPEEDS - 2)
+        a = min(max(f - k, 0.0), 1.0)
+        lo0, hi0 = self._band[k]
+        lo1, hi1 = self._band[k + 1]
+        return lo0 + a * (lo1 - lo0), hi0 + a * (hi1 - hi0)
 
     def _warm_up(self):
-        """Every kernel once (compile or load the cache) so none compiles mid-frame."""
-        self.set.warm_up()
-        self.space.weights(np.clip(np.zeros(len(self.axes)), self.space.low, self.space.high))
+        """Every kernel once, with the argument types of the calls per step (numba compiles
+        writable and read-only arrays separately), so none compiles mid-frame."""
+        self._solve(0, self.low, 0.0)
+        self._advance(self.ahead, 1.0 / 60.0)
+        self._pose(self.ahead)
 
     # ---------------------------------------------------------------- per step
     def prepare(self, i, speed, turn_rate):
         """About to enter: start the speed spring at the character's speed (clamped to the
         members' range) and solve the weights there from scratch."""
-        self.speed[i], self.speed_rate[i] = min(max(speed, self.low), self.high), 0.0
-        self.turn[i], self.turn_rate[i] = turn_rate, 0.0
-        self._solve(i, self.speed[i], turn_rate)
+        v = min(max(speed, self.low), self.high)
+        lo, hi = self.turn_band(v)
+        self.speed[i], self.speed_rate[i] = v, 0.0
+        self.turn[i], self.turn_rate[i] = min(max(turn_rate, lo), hi), 0.0
+        self._solve(i, v, self.turn[i])
 
-    def enter(self, i, phase, dt):
-        """Start playing at a phase: clip times from it, the posture, and a first root step."""
+    def enter(self, i, phase):
+        """Start playing at a phase: clip times from it and the posture. (Its root step comes
+        with its first step: a source is only held, end-pose, after it has played.)"""
         st = self.state
         st.phase[i] = phase
-        self.set.advance(st, self.weights, 0.0)     # clip times at the phase, nothing moves
+        self._advance(st, 0.0)                      # clip times at the phase, nothing moves
         self.pose(i)
-        self.peek(i, dt, held=False)
-        self.delta[i] = self.ahead_delta[i]
+
+    def desired_speed(self, magnitude, run):
+        """The input's speed (module doc), clamped to what the blend can do."""
+        target = magnitude * (self.run_speed if run else self.walk_speed)
+        return min(max(target, self.low), self.high)
 
     def drive(self, i, magnitude, run, turn_rate, dt):
         """Follow the desired speed and turn rate over the step and solve this step's weights
         (at the springs' mid-step values)."""
-        target = magnitude * (self.run_speed if run else self.walk_speed)
-        target = min(max(target, self.low), self.high)
+        target = self.desired_speed(magnitude, run)
         h = self.spec.halflife
         v, dv = float(self.speed[i]), float(self.speed_rate[i])
         u, du = float(self.turn[i]), float(self.turn_rate[i])
-        lo, hi = self.turn_band(v)
+        mid_v = follow(v, dv, target, h, 0.5 * dt)[0]
+        lo, hi = self.turn_band(mid_v)
         turn_rate = min(max(turn_rate, lo), hi)
-        mid_v, mid_u = follow(v, dv, target, h, 0.5 * dt)[0], follow(u, du, turn_rate, h, 0.5 * dt)[0]
+        mid_u = min(max(follow(u, du, turn_rate, h, 0.5 * dt)[0], lo), hi)
         self.speed[i], self.speed_rate[i] = follow(v, dv, target, h, dt)
         self.turn[i], self.turn_rate[i] = follow(u, du, turn_rate, h, dt)
         self._solve(i, mid_v, mid_u)
 
     def _solve(self, i, speed, turn_rate):
-        lo, hi = self.turn_band(speed)
-        target = [speed if a == "speed" else min(max(turn_rate, lo), hi) for a in self.axes]
-        self.weights[i] = self.space.weights(target)
+        """Weights for a (speed, turn rate) inside the band (the caller clamps)."""
+        self.weights[i] = self.space.weights(
+            [speed if a == "speed" else turn_rate for a in self.axes])
 
     def step(self, i, dt, held):
         """Advance one step (a held source, end-pose blending, keeps its phase and last root
@@ -234,14 +254,14 @@ class BlendSource:
             return
         st = self.state
         st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
-        self.set.advance(st, self.weights, dt)
+        self._advance(st, dt)
         self.delta[i] = st.root_pos[i, 0], st.root_pos[i, 2], st.root_yaw[i]
 
     def pose(self, i):
         """The motion-root relative posture at the current phase into state.rot / pos."""
         st = self.state
         st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
-        self.set.pose(st, self.weights)
+        self._pose(st)
 
     def peek(self, i, dt, held):
         """The posture one step on (ahead.rot / pos) and the root step to it (ahead_delta),
@@ -253,10 +273,18 @@ class BlendSource:
             self.ahead_delta[i] = self.delta[i]
             return
         a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
-        self.set.advance(a, self.weights, dt)
+        self._advance(a, dt)
         self.ahead_delta[i] = a.root_pos[i, 0], a.root_pos[i, 2], a.root_yaw[i]
         a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
-        self.set.pose(a, self.weights)
+        self._pose(a)
+
+    # BlendSet.advance / pose validate the weights on every call (~6 us each); these come
+    # from the blend space (finite, in [0, 1], contiguous (n, K)), so go to the kernels' part
+    def _advance(self, state, dt):
+        self.set._advance(state, self.weights, dt)
+
+    def _pose(self, state):
+        self.set._pose(state, self.weights)
 
     # ---------------------------------------------------------------- what playback reads
     def seconds_per_unit(self, i):
@@ -294,6 +322,12 @@ class BlendSource:
         """Bank index of the member with the most weight."""
         return self.members[int(np.argmax(self.weights[i]))]
 
+    def blend_marks(self, i):
+        """{begin, blend_end, blend_begin, end} in phase: those of the synchronised member
+        with the most weight."""
+        w = self.weights[i] * np.asarray(self.set.synced)
+        return dict(zip(MARKS, self.marks[int(np.argmax(w))].tolist()))
+
     def label(self, i):
         """The members playing, e.g. "walk+run" (those above 0.1% weight)."""
         w = self.weights[i]
@@ -311,10 +345,10 @@ class BlendInfo:
         self.source, self.i, self.bank = source, i, bank
         self.index = source.code
         self.cycle = (0.0, source.period)
-        b = source.begin_phase
-        # marks: begins where the clip state would; its window closes where its stride wraps
-        self.blend = {"begin": b, "blend_end": b, "blend_begin": source.period,
-                      "end": source.period}
+
+    @property
+    def blend(self):
+        return self.source.blend_marks(self.i)
 
     @property
     def name(self):

@@ -55,6 +55,7 @@ STEERS = ("move", "facing")
 BLEND_PARAMS = ("speed", "turn_rate")
 BLEND_SYNCS = ("auto", "all", "downs")
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
+BLEND_PATH = pathlib.Path(__file__).with_name("blend_machine.json")   # walk/run as a blend space
 
 _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "none",
              "halflife": 0.08}

@@ -187,21 +187,23 @@ class Playback:
 
     def _enter(self, clip, t):
         if clip <= -2:
-            self.views[clip].source.enter(self.i, t, self.dt)
+            self.views[clip].source.enter(self.i, t)
 
     def advance_sources(self, inp, weight_mid):
         """Step the blend sources playing: weights from the input's speed and the steering's
         turn rate, phase into the slot times, root step added to the slots' delta."""
         b, i = self.b, self.i
         for src, s in self._playing():
-            held = b.slot_rate[i, s] == 0.0
+            held = bool(b.slot_rate[i, s] == 0.0)
             if not held:
                 src.drive(i, inp.magnitude, inp.run, float(b.heading_rate[i]), self.dt)
             src.step(i, self.dt, held)
             for k in (0, 1):
                 if b.slot_clip[i, k] == src.code:
                     b.slot_time[i, k] = src.state.phase[i]
-            b.delta[i] += self._source_share(src, weight_mid) * src.delta[i]
+            share = self._source_share(src, weight_mid)
+            d, out = src.delta[i], b.delta[i]
+            out[0], out[1], out[2] = out[0] + share * d[0], out[1] + share * d[1], out[2] + share * d[2]
 
     def pose_sources(self):
         """The blend sources' postures (this step's weights) into their slots."""
