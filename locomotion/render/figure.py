@@ -62,12 +62,13 @@ def _body_bones(parents, rest, names, hidden, height, unit):
         if length < 1e-3 * height:
             continue
         bones.append((p, c))
+        # radii of a lean adult: torso ~10 cm, thighs ~6 cm tapering to ~2.5 cm at the hands
         if c in trunk:
-            radius.append(0.03 * unit)
+            radius.append(0.055 * unit)
         elif c in neck:
-            radius.append(0.018 * unit)
+            radius.append(0.024 * unit)
         else:
-            radius.append(float(np.clip(0.13 * length, 0.011 * unit, 0.018 * unit)))
+            radius.append(float(np.clip(0.14 * length, 0.014 * unit, 0.032 * unit)))
     return bones, radius
 
 
@@ -126,7 +127,7 @@ class Figure:
             if c in hidden or p < 0 or np.any(parents == c):
                 continue
             head = "head" in names[c]
-            r = (0.04 if head else 0.011) * unit
+            r = (0.05 if head else 0.014) * unit
             if sites[c] > 1e-3 * height:
                 # an End Site marks the surface (top of the head): the capsule ends r short
                 length = max(sites[c] - r, 0.3 * sites[c])
@@ -141,7 +142,7 @@ class Figure:
         shade = np.array([1.18 if _is_left(names[j]) else 1.0 for j in owner])
         return cls(J, np.array(tips, np.int32).reshape(-1, 2), np.array(tip_length), bones,
                    np.array(radius), shade, np.array(shown, np.int32),
-                   np.full(len(shown), 0.018 * unit * 1.1))
+                   np.full(len(shown), 0.026 * unit))
 
     @property
     def num_points(self):
