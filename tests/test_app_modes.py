@@ -133,6 +133,19 @@ def test_help_and_debug_overlays_toggle_and_draw(app):
     assert (helped[centre].min(-1) > 220).sum() > (plain[centre].min(-1) > 220).sum() + 200
 
 
+def test_every_help_line_renders_in_the_hud_font(app):
+    """No glyph of the help text is the font's missing-glyph box (arrows, for one, are)."""
+    from locomotion.app.input import GLOBAL_HELP
+    from locomotion.app.modes import MODES
+    font = app.renderer.hud.font
+    draw = lambda text: pygame.image.tobytes(font.render(text, True, (255, 255, 255)), "RGBA")  # noqa: E731
+    missing = draw("\ue000")                      # a private-use code point: no font has it
+    assert draw("\u2190") == missing              # the check does catch a missing arrow
+    for line in GLOBAL_HELP + tuple(k for m in MODES for k in m.keys):
+        bad = [ch for ch in set(line) if ch != " " and draw(ch) == missing]
+        assert not bad, f"{line!r}: the HUD font has no glyph for {bad}"
+
+
 # ------------------------------------------------------------------------- locomotion
 def test_locomotion_keys_walk_run_and_turn_relative_to_the_camera(library):
     app = fresh(library, "locomotion")

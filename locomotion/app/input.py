@@ -18,12 +18,12 @@ FACING_KEYS = (pygame.K_LCTRL, pygame.K_RCTRL)
 ORBIT_PER_PIXEL = 0.008   # radians of camera yaw / pitch per pixel of right-drag
 ZOOM_PER_NOTCH = 0.9      # distance factor per wheel notch (towards the character)
 
+# keys that work in every mode (each mode lists its own in Mode.keys); key names in ASCII:
+# the HUD's default pygame font has no arrow glyphs
 GLOBAL_HELP = (
-    "WASD / arrows  move (relative to the camera)",
-    "Shift  run    Ctrl  keep facing (strafe, walk back)",
     "right-drag  orbit camera    wheel  zoom",
-    "M / middle mouse  next mode    H  help    F1  debug overlays",
-    "Esc  quit",
+    "M / middle mouse  next mode    Shift+M  previous mode",
+    "H  help    F1  debug overlays    Esc  quit",
 )
 
 

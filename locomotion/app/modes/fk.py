@@ -27,8 +27,8 @@ def rotate_in_world(pose, world_rot, parents, joint, axis_ws, angle):
 
 class ForwardKinematics(Mode):
     name = "fk"
-    keys = ("click a joint or ↑/↓  pick a joint",
-            "X / Y / Z  world rotation axis    hold ←/→  rotate about it",
+    keys = ("click a joint or Up/Down  pick a joint",
+            "X / Y / Z  world rotation axis    hold Left/Right  rotate about it",
             "left-drag  rotate the joint about the camera's axes    R  reset")
 
     def __init__(self, app):

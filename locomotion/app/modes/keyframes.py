@@ -15,7 +15,7 @@ GHOST_OFFSET = np.array([1.0, 0.0, 0.0])   # the ghost walks on the keyed figure
 
 class KeyframePlayback(Mode):
     name = "keyframes"
-    keys = ("←/→  previous / next clip    ↑/↓  more / fewer keys",
+    keys = ("Left/Right  previous / next clip    Up/Down  more / fewer keys",
             "K  linear / smooth (Catmull-Rom) interpolation",
             "G  ghost of the full clip    Space  pause")
 

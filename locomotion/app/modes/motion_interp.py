@@ -23,8 +23,8 @@ def available_pairs(library):
 
 class MotionInterpolation(Mode):
     name = "motion_interp"
-    keys = ("left-drag across the window or hold ←/→  the weight, while it plays",
-            "↑/↓  previous / next pair of clips    Space  pause    R  back to the origin")
+    keys = ("left-drag across the window or hold Left/Right  the weight, while it plays",
+            "Up/Down  previous / next pair of clips    Space  pause    R  back to the origin")
 
     def __init__(self, app):
         super().__init__(app)

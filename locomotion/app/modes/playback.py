@@ -9,7 +9,7 @@ from .base import Mode, Scene, WorldFK
 
 class Playback(Mode):
     name = "playback"
-    keys = ("←/→  previous / next clip    Space  pause / play",
+    keys = ("Left/Right  previous / next clip    Space  pause / play",
             ", / .  one frame back / forward    Home  restart",
             "left-drag  scrub (the window's width is the whole clip)")
 

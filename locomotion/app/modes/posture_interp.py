@@ -23,7 +23,7 @@ def posture_choices(library):
 
 class PostureInterpolation(Mode):
     name = "posture_interp"
-    keys = ("left-drag across the window or hold ←/→  the weight (A at 0, B at 1)",
+    keys = ("left-drag across the window or hold Left/Right  the weight (A at 0, B at 1)",
             "1 / 2  next posture A / B")
 
     def __init__(self, app):

@@ -16,7 +16,7 @@ LIST_TITLE = "next clip (click):"
 class Transition(Mode):
     name = "transition"
     keys = ("click  play a clip next (a listed name: that one; elsewhere: the highlighted one)",
-            "↑/↓  highlight    Enter  queue the highlighted clip    1-9  queue clip N",
+            "Up/Down  highlight    Enter  queue the highlighted clip    1-9  queue clip N",
             "T  transition mode (machine / overlap / endpose / inertialize)    R  reset")
 
     def __init__(self, app):
