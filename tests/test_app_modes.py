@@ -347,6 +347,21 @@ def test_ccd_base_toggle_root_keeps_the_hips_pinned_keeps_the_foot(app):
     press(app, pygame.K_r)
 
 
+def test_ccd_base_marker_shows_around_the_base_joint_in_both_base_modes(app):
+    app.switch("ccd")
+    m = app.mode
+    for _ in range(2):
+        run(app, 2 * STEP)
+        img = app.image().astype(int)
+        magenta = (img[..., 0] > 170) & (img[..., 2] > 170) & (img[..., 1] < 120)
+        ys, xs = np.nonzero(magenta)
+        base = project(app, m.positions(1.0)[m.base])[0]
+        assert len(xs) > 20, f"base mode {m.base_mode}: no magenta ring"
+        assert np.hypot(np.median(xs) - base[0], np.median(ys) - base[1]) < 15
+        press(app, pygame.K_b)
+    assert m.base_mode == 0
+
+
 # ------------------------------------------------------------------------- interpolation
 def test_posture_slider_moves_the_pose_from_a_to_b(app):
     app.switch("posture_interp")

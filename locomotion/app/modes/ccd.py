@@ -11,7 +11,10 @@ from .base import FRONT_VIEW_YAW, Mode, Scene, WorldFK, placed_pose
 
 BASE_MODES = ("root", "pinned foot")
 START_OFFSET = np.array([0.0, 0.15, 0.3])   # the first target: a reach up and forward
-BASE_COLOUR = (0.95, 0.55, 0.15)
+# the base joint is inside the body (hips) or on it (ankle), so a sphere there is hidden or
+# lost in the figure's orange: a magenta ring around it shows through
+BASE_COLOUR = (0.90, 0.25, 0.85)
+BASE_RING = 0.14
 
 
 def effectors(skeleton, feet):
@@ -111,7 +114,7 @@ class CCDIK(Mode):
 
         def markers(draw):
             draw.ik_targets(self.target)
-            draw.spheres(pos[self.base], BASE_COLOUR, 0.04)
+            draw.rings(pos[self.base], BASE_RING, BASE_COLOUR, thickness=0.008)
 
         debug = lambda draw: self.draw_debug(draw, pos)  # noqa: E731
         return Scene([self.body(pos)], self.ground_point(self.rest_world), None, markers, debug)
