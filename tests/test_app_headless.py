@@ -126,3 +126,36 @@ def test_run_demo_bad_arguments_are_one_line_errors_and_write_nothing(tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and where in err[0], err
     assert not any(tmp_path.rglob("*"))
+
+
+@pytest.mark.parametrize("duration, where", [(0.0, "duration"), (0.01, "duration"),
+                                             (86400.0, "duration")])
+def test_run_demo_scripts_of_no_frames_or_too_many_are_one_line_errors(tmp_path, monkeypatch,
+                                                                       capsys, duration, where):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.json").write_text(json.dumps({"duration": duration, "events": []}))
+    assert launch.main(["--headless", "--script", "s.json", "--out", "o.gif"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {where}: "), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]
+
+
+def test_run_demo_unwritable_outputs_are_one_line_errors_and_write_nothing(tmp_path, monkeypatch,
+                                                                           capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.json").write_text(json.dumps(SCRIPT))
+    (tmp_path / "o.png").mkdir()                 # where the contact sheet would go
+    for out, where in (("o.gif", "o.png"), ("no/o.gif", "no/o.gif")):
+        assert launch.main(["--headless", "--script", "s.json", "--out", out]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: {where}: "), err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["o.png", "s.json"]
+
+
+def test_a_contact_sheet_that_cannot_be_written_takes_the_gif_with_it(tmp_path):
+    frames = [np.full((24, 32, 3), 40 * k, np.uint8) for k in range(3)]
+    (tmp_path / "o.png").mkdir()
+    with pytest.raises(H.LocomotionError) as e:
+        H.write_outputs(frames, str(tmp_path / "o.gif"), 10)
+    assert e.value.where == str(tmp_path / "o.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.png"]

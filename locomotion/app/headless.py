@@ -17,6 +17,7 @@ from .demo import App
 DEFAULT_SIZE = (640, 360)
 DEFAULT_FPS = 30
 CONTACT_FRAMES = 12
+MAX_FRAME_BYTES = 2 << 30      # a run's frames, all held in memory: ~100 s of 640x360 at 30 fps
 TOUR_GIF = os.path.join("out", "demo_tour.gif")
 
 # walk away from the camera, turn left, run, run a curve, stop: the README's main job
@@ -61,14 +62,18 @@ def parse_size(text):
 
 
 def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None, samples=4,
-                  app=None, overlays=False):
+                  app=None, overlays=False, make_folder=False):
     """Renders a script (a path, or a parsed (duration, events) pair) into OUT.gif and a
     contact sheet OUT.png next to it; `overlays` shows the F1 debug overlays (root trail,
-    foot contacts, velocity and heading). Returns (gif path, png path, frames rendered)."""
+    foot contacts, velocity and heading); `make_folder` creates OUT's folder (once the input
+    is known good). Returns (gif path, png path, frames rendered). Bad input fails before
+    anything is rendered and leaves no file."""
     check_output(out, fps)
     duration, events = load_script(script) if isinstance(script, (str, os.PathLike)) else script
-    if not os.path.isdir(os.path.dirname(os.path.abspath(out))):
-        raise LocomotionError(out, "the output folder does not exist")
+    frame_count(duration, fps, app.size if app is not None else size)
+    if make_folder:
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    check_folder(out)
     own = app is None
     app = app or App.headless(size, library, "locomotion", samples)
     app.show_debug = overlays
@@ -77,10 +82,7 @@ def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None,
     finally:
         if own:
             app.release()
-    write_gif(frames, out, fps)
-    png = contact_sheet_path(out)
-    labels = [f"t = {(k + 1) / fps:.2f} s" for k in range(len(frames))]
-    write_contact_sheet(frames, png, CONTACT_FRAMES, labels=labels)
+    png = write_outputs(frames, out, fps)
     return out, png, len(frames)
 
 
@@ -89,6 +91,48 @@ def check_output(out, fps):
         raise LocomotionError("--out", f"{out}: only animated GIF output is supported (.gif)")
     if not (isinstance(fps, (int, float)) and 1 <= fps <= 120):
         raise LocomotionError("--fps", f"must be between 1 and 120, got {fps!r}")
+
+
+def check_folder(out):
+    """The outputs can be written, checked before any (slow) rendering."""
+    folder = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(folder):
+        raise LocomotionError(out, "the output folder does not exist")
+    if not os.access(folder, os.W_OK):
+        raise LocomotionError(out, "the output folder is not writable")
+    for path in (out, contact_sheet_path(out)):
+        if os.path.isdir(path):
+            raise LocomotionError(path, "is a folder")
+
+
+def frame_count(duration, fps, size):
+    """Frames of a duration at fps; at least one, and few enough to hold in memory (the GIF
+    is assembled from all of them at once)."""
+    n = int(round(duration * fps))
+    if n < 1:
+        raise LocomotionError("duration", f"{duration:g} s is less than one frame at {fps:g} fps")
+    if n * size[0] * size[1] * 3 > MAX_FRAME_BYTES:
+        raise LocomotionError("duration", f"{duration:g} s at {fps:g} fps is {n} frames of "
+                              f"{size[0]}x{size[1]}, more than {MAX_FRAME_BYTES >> 30} GB in "
+                              "memory: shorten the script or lower --fps or --size")
+    return n
+
+
+def write_outputs(frames, out, fps):
+    """The GIF, then its contact sheet; if the sheet cannot be written the GIF is removed
+    again, so a failed run leaves neither. Returns the sheet's path."""
+    png = contact_sheet_path(out)
+    labels = [f"t = {(k + 1) / fps:.2f} s" for k in range(len(frames))]
+    try:
+        write_gif(frames, out, fps)
+    except OSError as e:        # its filename is atomic_path's temporary name: name `out`
+        raise LocomotionError(out, f"cannot write: {e.strerror or e}") from None
+    try:
+        write_contact_sheet(frames, png, CONTACT_FRAMES, labels=labels)
+    except OSError as e:
+        os.remove(out)
+        raise LocomotionError(png, f"cannot write: {e.strerror or e}") from None
+    return png
 
 
 def script_frames(app, duration, events, fps):
@@ -102,7 +146,7 @@ def script_frames(app, duration, events, fps):
     app.accumulator, app.steps = 0.0, 0
     app.snap_camera()
     frames = []
-    for _ in range(int(round(duration * fps))):
+    for _ in range(frame_count(duration, fps, app.size)):
         app.tick(1.0 / fps)
         frames.append(app.image())
     return frames
@@ -111,6 +155,5 @@ def script_frames(app, duration, events, fps):
 def tour(out=TOUR_GIF, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
     """The default ~10 s tour (walk, turn, run, stop) rendered headless, with the debug
     overlays on so the root path and the planted feet show."""
-    check_output(out, fps)
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    return render_script(parse_script(TOUR), out, size, fps, library, overlays=True)
+    return render_script(parse_script(TOUR), out, size, fps, library, overlays=True,
+                         make_folder=True)

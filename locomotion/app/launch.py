@@ -49,7 +49,8 @@ def run_headless(args):
     fps = args.fps if args.fps is not None else H.DEFAULT_FPS
     library = _library(args)
     if args.script:
-        gif, png, n = H.render_script(args.script, args.out or H.TOUR_GIF, size, fps, library)
+        gif, png, n = H.render_script(args.script, args.out or H.TOUR_GIF, size, fps, library,
+                                      make_folder=args.out is None)
     else:
         gif, png, n = H.tour(args.out or H.TOUR_GIF, size, fps, library)
     print(f"wrote {gif} ({n} frames, {size[0]}x{size[1]}, {fps:g} fps)")
