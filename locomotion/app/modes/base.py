@@ -39,6 +39,7 @@ class Scene:
 class Mode:
     name = "mode"
     keys = ()            # help lines for this mode's own controls
+    view_yaw = None      # the camera yaw set on entering (None: the camera keeps its own)
 
     def __init__(self, app):
         self.app = app
@@ -50,7 +51,8 @@ class Mode:
 
     # -- the interface the App drives ------------------------------------------------------
     def enter(self):
-        pass
+        if self.view_yaw is not None:
+            self.app.camera.yaw = self.view_yaw
 
     def handle_event(self, event):
         """True when the event was used."""

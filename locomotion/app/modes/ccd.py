@@ -37,6 +37,7 @@ class CCDIK(Mode):
     keys = ("left-drag  move the IK target (in the plane facing the camera)",
             "Tab  next end effector    B  base: root / planted foot (pinned)",
             "R  target back to the start")
+    view_yaw = FRONT_VIEW_YAW
 
     def __init__(self, app):
         super().__init__(app)
@@ -74,9 +75,6 @@ class CCDIK(Mode):
         rot, pos = self.rest.rotations.copy(), self.rest.translations.copy()
         self.result = self.chain().solve(rot, pos, self.target, tol=1e-3, max_iter=20)
         self.publish(self._fk(rot, pos), dt=dt, jump=jump)
-
-    def enter(self):
-        self.app.camera.yaw = FRONT_VIEW_YAW
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN:

@@ -30,6 +30,7 @@ class ForwardKinematics(Mode):
     keys = ("click a joint or Up/Down  pick a joint",
             "X / Y / Z  world rotation axis    hold Left/Right  rotate about it",
             "left-drag  rotate the joint about the camera's axes    R  reset")
+    view_yaw = FRONT_VIEW_YAW
 
     def __init__(self, app):
         super().__init__(app)
@@ -52,9 +53,6 @@ class ForwardKinematics(Mode):
         self.world = self._fk(self.pose.rotations, self.pose.translations)
         self.world_rot = self._fk.rot[0].copy()
         self.publish(self.world, dt=dt, jump=jump)
-
-    def enter(self):
-        self.app.camera.yaw = FRONT_VIEW_YAW
 
     def rotate(self, axis_ws, angle):
         rotate_in_world(self.pose, self.world_rot, self.skeleton.parents, self.joint, axis_ws, angle)

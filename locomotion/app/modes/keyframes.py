@@ -18,6 +18,7 @@ class KeyframePlayback(Mode):
     keys = ("Left/Right  previous / next clip    Up/Down  more / fewer keys",
             "K  linear / smooth (Catmull-Rom) interpolation",
             "G  ghost of the full clip    Space  pause")
+    view_yaw = FRONT_VIEW_YAW   # from the front: the ghost shows beside the figure
 
     def __init__(self, app):
         super().__init__(app)
@@ -102,9 +103,6 @@ class KeyframePlayback(Mode):
         markers = lambda draw: draw.spheres(self.key_ground + (0, 0.02, 0), KEY_COLOUR, 0.03)  # noqa: E731
         debug = lambda draw: self.draw_debug(draw, pos)  # noqa: E731
         return Scene(bodies, self.ground_point(pos), None, markers, debug)
-
-    def enter(self):
-        self.app.camera.yaw = FRONT_VIEW_YAW   # from the front: the ghost shows beside the figure
 
     @property
     def state(self):

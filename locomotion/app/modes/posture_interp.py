@@ -25,6 +25,7 @@ class PostureInterpolation(Mode):
     name = "posture_interp"
     keys = ("left-drag across the window or hold Left/Right  the weight (A at 0, B at 1)",
             "1 / 2  next posture A / B")
+    view_yaw = FRONT_VIEW_YAW
 
     def __init__(self, app):
         super().__init__(app)
@@ -53,9 +54,6 @@ class PostureInterpolation(Mode):
     def _pose(self, dt=None, jump=False):
         self.pose = blend(self.pose_a, self.pose_b, self.slider.value)
         self.publish(self._fk(self.pose.rotations, self.pose.translations), dt=dt, jump=jump)
-
-    def enter(self):
-        self.app.camera.yaw = FRONT_VIEW_YAW
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN and event.key in (pygame.K_1, pygame.K_2):
