@@ -1,6 +1,7 @@
 """Keyboard and mouse mapping of the demo: which keys are held (from events, so injected
 events count exactly like real ones), camera-relative movement, the camera's mouse controls
-(right-drag orbits, the wheel zooms) and screen-to-world rays for picking and dragging.
+(right-drag orbits, the wheel zooms), left-drags as press / move / release, and
+screen-to-world rays for picking and dragging.
 
 Held keys are tracked from KEYDOWN/KEYUP rather than pygame.key.get_pressed(): the latter only
 reflects the OS keyboard, so posted events (tests, scripted runs) would not move anyone.
@@ -91,6 +92,25 @@ class InputState:
             camera.zoom(ZOOM_PER_NOTCH ** event.y)
             return True
         return event.type in (pygame.MOUSEBUTTONDOWN, pygame.MOUSEBUTTONUP) and event.button == 3
+
+
+class LeftDrag:
+    """A drag with the left mouse button: `phase(event)` is "press", "move" (motion while the
+    button is held) or "release" for the events of a drag, None for any other event."""
+
+    def __init__(self):
+        self.active = False
+
+    def phase(self, event):
+        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+            self.active = True
+            return "press"
+        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
+            self.active = False
+            return "release"
+        if event.type == pygame.MOUSEMOTION and self.active:
+            return "move"
+        return None
 
 
 def screen_ray(camera, size, pixel):

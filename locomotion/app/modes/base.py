@@ -19,6 +19,7 @@ from ... import quat
 from ...kernels.fk import fk_into
 from ...model.pose import Pose
 from ...render import Bodies
+from ..input import LeftDrag
 
 TRAIL_POINTS = 240        # root trail length: 4 s at 60 Hz
 FRONT_VIEW_YAW = np.pi - 0.5   # camera in front of a +Z-facing character, a little to its right
@@ -170,20 +171,13 @@ class Slider:
 
     def __init__(self, value=0.5, rate=0.5):
         self.value, self.rate = float(value), float(rate)
-        self.dragging = False
+        self.drag = LeftDrag()
 
     def handle_event(self, event, width):
-        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
-            self.dragging = True
+        phase = self.drag.phase(event)
+        if phase in ("press", "move"):
             self._set_from(event.pos, width)
-            return True
-        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
-            self.dragging = False
-            return True
-        if event.type == pygame.MOUSEMOTION and self.dragging:
-            self._set_from(event.pos, width)
-            return True
-        return False
+        return phase is not None
 
     def _set_from(self, pos, width):
         self.value = float(np.clip(pos[0] / max(width - 1, 1), 0.0, 1.0))

@@ -6,7 +6,7 @@ import numpy as np
 import pygame
 
 from ...ik.ccd import CCDChain
-from ..input import drag_on_view_plane
+from ..input import LeftDrag, drag_on_view_plane
 from .base import FRONT_VIEW_YAW, Mode, Scene, WorldFK, placed_pose
 
 BASE_MODES = ("root", "pinned foot")
@@ -48,7 +48,7 @@ class CCDIK(Mode):
         self._chains = {}
         self._fk = WorldFK(self.skeleton)
         self.rest_world = self._fk(self.rest.rotations, self.rest.translations)
-        self.dragging = False
+        self.drag = LeftDrag()
         self.reset_target()
 
     @property
@@ -89,17 +89,10 @@ class CCDIK(Mode):
             else:
                 return False
             return True
-        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
-            self.dragging = True
+        phase = self.drag.phase(event)
+        if phase in ("press", "move"):
             self.drag_to(event.pos)
-            return True
-        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
-            self.dragging = False
-            return True
-        if event.type == pygame.MOUSEMOTION and self.dragging:
-            self.drag_to(event.pos)
-            return True
-        return False
+        return phase is not None
 
     def drag_to(self, pixel):
         self.target = drag_on_view_plane(self.app.view, self.app.size, pixel, self.target)

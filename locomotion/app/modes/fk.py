@@ -5,6 +5,7 @@ import numpy as np
 import pygame
 
 from ... import quat
+from ..input import LeftDrag
 from .base import FRONT_VIEW_YAW, Mode, Scene, WorldFK, placed_pose
 
 AXES = {pygame.K_x: 0, pygame.K_y: 1, pygame.K_z: 2}
@@ -40,7 +41,7 @@ class ForwardKinematics(Mode):
         arm = [j for j in self.pickable if "arm" in names[j].lower() and "fore" not in names[j].lower()]
         self.joint = arm[0] if arm else self.pickable[len(self.pickable) // 2]
         self.axis = 0
-        self._drag = False
+        self.drag = LeftDrag()
         self._fk = WorldFK(self.skeleton)
         self.reset()
 
@@ -80,19 +81,14 @@ class ForwardKinematics(Mode):
             else:
                 return False
             return True
-        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+        phase = self.drag.phase(event)
+        if phase == "press":
             self.pick_at(event.pos)
-            self._drag = True
-            return True
-        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
-            self._drag = False
-            return True
-        if event.type == pygame.MOUSEMOTION and self._drag:
-            self.drag(event.rel if hasattr(event, "rel") else (0, 0))
-            return True
-        return False
+        elif phase == "move":
+            self.turn_by_drag(event.rel if hasattr(event, "rel") else (0, 0))
+        return phase is not None
 
-    def drag(self, rel):
+    def turn_by_drag(self, rel):
         """Horizontal drag turns about the camera's up axis, vertical about its right axis."""
         cam = self.app.view
         view = cam.view()

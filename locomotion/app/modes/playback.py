@@ -4,6 +4,7 @@ import numpy as np
 import pygame
 
 from ...model.pose import Pose
+from ..input import LeftDrag
 from .base import Mode, Scene, WorldFK
 
 
@@ -19,7 +20,8 @@ class Playback(Mode):
         walk = app.library.roles.get("walk")
         self.index = self.names.index(walk) if walk in self.names else 0
         self.time, self.paused = 0.0, False
-        self._drag = None  # (mouse x, clip time) when the scrub began
+        self.scrub = LeftDrag()
+        self._scrub_from = (0, 0.0)  # (mouse x, clip time) when the scrub began
         self._fk = WorldFK(self.skeleton)
         self._pose(jump=True)
 
@@ -68,20 +70,16 @@ class Playback(Mode):
             else:
                 return False
             return True
-        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
-            self._drag = (event.pos[0], self.time)
-            return True
-        if event.type == pygame.MOUSEBUTTONUP and event.button == 1:
-            self._drag = None
-            return True
-        if event.type == pygame.MOUSEMOTION and self._drag is not None:
-            x0, t0 = self._drag
+        phase = self.scrub.phase(event)
+        if phase == "press":
+            self._scrub_from = (event.pos[0], self.time)
+        elif phase == "move":
+            x0, t0 = self._scrub_from
             self.seek(t0 + (event.pos[0] - x0) / self.app.size[0] * self.duration)
-            return True
-        return False
+        return phase is not None
 
     def update(self, dt):
-        if self.paused or self._drag is not None:
+        if self.paused or self.scrub.active:
             return
         self.time += dt
         if self.time > self.duration:       # loop: start over where the clip starts
