@@ -1,7 +1,8 @@
 """What every demo mode shares: the Mode interface the App drives, the Scene a mode hands the
 renderer, render interpolation of joint positions between fixed steps, the debug overlays
-(root trail, foot contacts, velocity and heading arrows), and small helpers (postures placed
-at the origin, a weight slider driven by keys or a left-drag).
+(root trail, foot contacts, velocity and heading arrows), the looping clip clock of the two
+playback modes (ClipPlayer), and small helpers (postures placed at the origin, a weight
+slider driven by keys or a left-drag).
 
 A mode is driven by the App in this order: `enter()` when it becomes active,
 `handle_event(e)` for each pygame event the App does not consume itself, `update(dt)` once per
@@ -133,6 +134,58 @@ class Mode:
         draw.velocity(ground, self.velocity)
         if heading is not None:
             draw.heading(ground, heading)
+
+
+class ClipPlayer(Mode):
+    """A mode that plays one library clip at a time on a looping clock: `names` (the
+    library's clips; the walk shows first), `index`, `time`, `paused`. A subclass poses the
+    clip at `time` in `_pose(dt, jump)`, publishing the world joint positions."""
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.names = list(app.library.clips)
+        walk = app.library.roles.get("walk")
+        self.index = self.names.index(walk) if walk in self.names else 0
+        self.time, self.paused = 0.0, False
+
+    @property
+    def library_clip(self):
+        return self.app.library.clips[self.names[self.index]]
+
+    @property
+    def clip(self):
+        return self.library_clip.clip
+
+    @property
+    def duration(self):
+        return (self.clip.num_frames - 1) * self.clip.frame_time
+
+    def next_clip(self, step):
+        """The clip `step` places on in the list (wrapping round), from its start."""
+        self.index = (self.index + step) % len(self.names)
+        self.time = 0.0
+
+    def _pose(self, dt=None, jump=False):
+        raise NotImplementedError
+
+    def update(self, dt):
+        if self.paused:
+            return
+        self.time += dt
+        if self.time > self.duration:       # loop: start over where the clip starts
+            self.time = 0.0
+            self.reset_motion()
+            self._pose(jump=True)
+            return
+        self._pose(dt)
+
+    @property
+    def state(self):
+        return "paused" if self.paused else "playing"
+
+    @property
+    def clips(self):
+        return [(self.names[self.index], 1.0)]
 
 
 def placed_pose(library_clip, t, heading=0.0, at=(0.0, 0.0, 0.0)):

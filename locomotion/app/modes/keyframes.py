@@ -6,14 +6,14 @@ import pygame
 
 from ...model.keyframes import Keyframes
 from ...model.pose import Pose
-from .base import FRONT_VIEW_YAW, Mode, Scene, WorldFK, ghost_colour
+from .base import FRONT_VIEW_YAW, ClipPlayer, Scene, WorldFK, ghost_colour
 
 SPACINGS = (0.1, 0.2, 0.3, 0.5, 0.8, 1.2)
 KEY_COLOUR = (0.95, 0.75, 0.20)
 GHOST_OFFSET = np.array([1.0, 0.0, 0.0])   # the ghost walks on the keyed figure's left
 
 
-class KeyframePlayback(Mode):
+class KeyframePlayback(ClipPlayer):
     name = "keyframes"
     keys = ("Left/Right  previous / next clip    Up/Down  more / fewer keys",
             "K  linear / smooth (Catmull-Rom) interpolation",
@@ -22,18 +22,10 @@ class KeyframePlayback(Mode):
 
     def __init__(self, app):
         super().__init__(app)
-        self.names = list(app.library.clips)
-        walk = app.library.roles.get("walk")
-        self.index = self.names.index(walk) if walk in self.names else 0
-        self.spacing_index, self.smooth, self.ghost, self.paused = 2, False, True, False
-        self.time = 0.0
+        self.spacing_index, self.smooth, self.ghost = 2, False, True
         self._fk = WorldFK(self.skeleton)
         self._ghost_fk = WorldFK(self.skeleton)
         self.build()
-
-    @property
-    def clip(self):
-        return self.app.library.clips[self.names[self.index]].clip
 
     @property
     def spacing(self):
@@ -41,9 +33,8 @@ class KeyframePlayback(Mode):
 
     def key_times(self):
         """Keys every `spacing` seconds from 0, the clip's last frame always a key."""
-        end = (self.clip.num_frames - 1) * self.clip.frame_time
-        times = np.arange(0.0, end - 1e-6, self.spacing)
-        return np.append(times, end)
+        times = np.arange(0.0, self.duration - 1e-6, self.spacing)
+        return np.append(times, self.duration)
 
     def build(self):
         times = self.key_times()
@@ -51,7 +42,7 @@ class KeyframePlayback(Mode):
                                               smooth=self.smooth)
         self.key_ground = np.array([self._fk(self.keyframes.rotations[k], self.keyframes.translations[k])
                                     [self.app.body_root] for k in range(len(times))]) * (1, 0, 1)
-        self.time = min(self.time, self.keyframes.duration)
+        self.time = min(self.time, self.duration)
         self.reset_motion()
         self._pose(jump=True)
 
@@ -66,8 +57,7 @@ class KeyframePlayback(Mode):
             return False
         k = event.key
         if k in (pygame.K_LEFT, pygame.K_RIGHT):
-            self.index = (self.index + (1 if k == pygame.K_RIGHT else -1)) % len(self.names)
-            self.time = 0.0
+            self.next_clip(1 if k == pygame.K_RIGHT else -1)
         elif k in (pygame.K_UP, pygame.K_DOWN):
             step = -1 if k == pygame.K_UP else 1      # up: more keys (a shorter spacing)
             self.spacing_index = int(np.clip(self.spacing_index + step, 0, len(SPACINGS) - 1))
@@ -84,17 +74,6 @@ class KeyframePlayback(Mode):
         self.build()
         return True
 
-    def update(self, dt):
-        if self.paused:
-            return
-        self.time += dt
-        if self.time > self.keyframes.duration:
-            self.time = 0.0
-            self.reset_motion()
-            self._pose(jump=True)
-            return
-        self._pose(dt)
-
     def scene(self, alpha):
         pos = self.positions(alpha)
         bodies = [self.body(pos)]
@@ -104,19 +83,11 @@ class KeyframePlayback(Mode):
         debug = lambda draw: self.draw_debug(draw, pos)  # noqa: E731
         return Scene(bodies, self.ground_point(pos), None, markers, debug)
 
-    @property
-    def state(self):
-        return "paused" if self.paused else "playing"
-
-    @property
-    def clips(self):
-        return [(self.names[self.index], 1.0)]
-
     def current_key(self):
         return int(np.searchsorted(self.keyframes.times, self.time, side="right")) - 1
 
     def hud_lines(self):
         return [f"{self.keyframes.num_keys} keys every {self.spacing:.1f} s   "
                 f"{'smooth (Catmull-Rom)' if self.smooth else 'linear'}   key {self.current_key()}",
-                f"t {self.time:.2f} / {self.keyframes.duration:.2f} s"
+                f"t {self.time:.2f} / {self.duration:.2f} s"
                 + ("   ghost: full clip" if self.ghost else "")]

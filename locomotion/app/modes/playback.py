@@ -5,10 +5,10 @@ import pygame
 
 from ...model.pose import Pose
 from ..input import LeftDrag
-from .base import Mode, Scene, WorldFK
+from .base import ClipPlayer, Scene, WorldFK
 
 
-class Playback(Mode):
+class Playback(ClipPlayer):
     name = "playback"
     keys = ("Left/Right  previous / next clip    Space  pause / play",
             ", / .  one frame back / forward    Home  restart",
@@ -16,26 +16,10 @@ class Playback(Mode):
 
     def __init__(self, app):
         super().__init__(app)
-        self.names = list(app.library.clips)
-        walk = app.library.roles.get("walk")
-        self.index = self.names.index(walk) if walk in self.names else 0
-        self.time, self.paused = 0.0, False
         self.scrub = LeftDrag()
         self._scrub_from = (0, 0.0)  # (mouse x, clip time) when the scrub began
         self._fk = WorldFK(self.skeleton)
         self._pose(jump=True)
-
-    @property
-    def library_clip(self):
-        return self.app.library.clips[self.names[self.index]]
-
-    @property
-    def clip(self):
-        return self.library_clip.clip
-
-    @property
-    def duration(self):
-        return (self.clip.num_frames - 1) * self.clip.frame_time
 
     @property
     def frame(self):
@@ -46,8 +30,7 @@ class Playback(Mode):
         self.publish(self._fk(pose.rotations, pose.translations), dt=dt, jump=jump)
 
     def pick(self, step):
-        self.index = (self.index + step) % len(self.names)
-        self.time = 0.0
+        self.next_clip(step)
         self.reset_motion()
         self._pose(jump=True)
 
@@ -79,15 +62,8 @@ class Playback(Mode):
         return phase is not None
 
     def update(self, dt):
-        if self.paused or self.scrub.active:
-            return
-        self.time += dt
-        if self.time > self.duration:       # loop: start over where the clip starts
-            self.time = 0.0
-            self.reset_motion()
-            self._pose(jump=True)
-            return
-        self._pose(dt)
+        if not self.scrub.active:           # while scrubbing the mouse sets the time
+            super().update(dt)
 
     def _heading(self):
         lc = self.library_clip
@@ -102,14 +78,6 @@ class Playback(Mode):
 
     def contact_flags(self):
         return self.library_clip.ann.contacts[min(self.frame, self.clip.num_frames - 1)]
-
-    @property
-    def state(self):
-        return "paused" if self.paused else "playing"
-
-    @property
-    def clips(self):
-        return [(self.names[self.index], 1.0)]
 
     def hud_lines(self):
         lc = self.library_clip
