@@ -1,7 +1,7 @@
 """What every demo mode shares: the Mode interface the App drives, the Scene a mode hands the
 renderer, render interpolation of joint positions between fixed steps, the debug overlays
 (root trail, foot contacts, velocity and heading arrows), the looping clip clock of the two
-playback modes (ClipPlayer), and small helpers (postures placed at the origin, a weight
+playback modes (ClipPlayer), a Controller's character (ControllerMode), and small helpers (postures placed at the origin, a weight
 slider driven by keys or a left-drag).
 
 A mode is driven by the App in this order: `enter()` when it becomes active,
@@ -186,6 +186,39 @@ class ClipPlayer(Mode):
     @property
     def clips(self):
         return [(self.names[self.index], 1.0)]
+
+
+class ControllerMode(Mode):
+    """A mode whose character is a locomotion Controller's (`self.controller`, made by the
+    subclass): each step publishes its pose, frames show its render pose between steps, and
+    the HUD its state and active clips."""
+
+    def publish_step(self, dt=None, jump=False):
+        c = self.controller
+        self.publish(c.pose.positions, c.root_position, dt, jump)
+
+    def restart(self):
+        """The controller starts over at the origin."""
+        self.controller.reset()
+        self.reset_motion()
+        self.publish_step(jump=True)
+
+    def scene(self, alpha):
+        c = self.controller
+        pos = c.render_pose(alpha).positions
+        debug = lambda draw: self.draw_debug(draw, pos, c.heading)  # noqa: E731
+        return Scene([self.body(pos)], self.ground_point(pos), c.heading, None, debug)
+
+    def contact_flags(self):
+        return self.controller.contacts
+
+    @property
+    def state(self):
+        return self.controller.state
+
+    @property
+    def clips(self):
+        return [(name, w) for name, _, w in self.controller.active_clips]
 
 
 def placed_pose(library_clip, t, heading=0.0, at=(0.0, 0.0, 0.0)):

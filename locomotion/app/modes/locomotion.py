@@ -6,10 +6,10 @@ import pygame
 
 from ...control.controller import Controller, Input
 from ..input import move_direction
-from .base import Mode, Scene
+from .base import ControllerMode
 
 
-class Locomotion(Mode):
+class Locomotion(ControllerMode):
     name = "locomotion"
     keys = ("WASD / arrows  move relative to the camera    Shift  run",
             "Ctrl (held)  keep the facing: strafe / walk back",
@@ -22,7 +22,7 @@ class Locomotion(Mode):
         self.source = None
         self._facing = None
         self.input = Input()
-        self.publish(self.controller.pose.positions, self.controller.root_position)
+        self.publish_step()
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN and event.key == pygame.K_r:
@@ -31,11 +31,9 @@ class Locomotion(Mode):
         return False
 
     def restart(self):
-        """The controller starts over at the origin."""
-        self.controller.reset()
+        """The controller starts over at the origin, standing."""
         self.input = Input()
-        self.reset_motion()
-        self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+        super().restart()
 
     def keyboard_input(self):
         state = self.app.input
@@ -51,25 +49,7 @@ class Locomotion(Mode):
         c = self.controller
         self.input = self.source(c, c.time) if self.source is not None else self.keyboard_input()
         c.step(self.input)
-        self.publish(c.pose.positions, c.root_position, dt)
-
-    def scene(self, alpha):
-        c = self.controller
-        pos = c.render_pose(alpha).positions
-        focus = self.ground_point(pos)
-        debug = lambda draw: self.draw_debug(draw, pos, c.heading)  # noqa: E731
-        return Scene([self.body(pos)], focus, c.heading, None, debug)
-
-    def contact_flags(self):
-        return self.controller.contacts
-
-    @property
-    def state(self):
-        return self.controller.state
-
-    @property
-    def clips(self):
-        return [(name, w) for name, _, w in self.controller.active_clips]
+        self.publish_step(dt)
 
     def hud_lines(self):
         c = self.controller

@@ -7,13 +7,13 @@ import pygame
 
 from ...control.controller import QUEUE_STATE, Controller, Input
 from ...control.machine import MODES as TRANSITION_MODES
-from .base import Mode, Scene
+from .base import ControllerMode
 
 MODES = (None,) + tuple(TRANSITION_MODES)   # None: each transition's own settings
 LIST_TITLE = "next clip (click):"
 
 
-class Transition(Mode):
+class Transition(ControllerMode):
     name = "transition"
     keys = ("click  play a clip next (a listed name: that one; elsewhere: the highlighted one)",
             "Up/Down  highlight    Enter  queue the highlighted clip    1-9  queue clip N",
@@ -26,7 +26,7 @@ class Transition(Mode):
         self.mode_index = 0
         self._controllers = {}
         self.controller = self._controller()
-        self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+        self.publish_step(jump=True)
 
     def _controller(self):
         mode = MODES[self.mode_index]
@@ -44,7 +44,7 @@ class Transition(Mode):
         self.mode_index = (self.mode_index + 1) % len(MODES)
         self.controller = self._controller()
         self.controller.reset(old.root_position, old.heading)
-        self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+        self.publish_step(jump=True)
 
     def queue(self, index):
         self.controller.queue(self.names[index])
@@ -70,9 +70,7 @@ class Transition(Mode):
             elif k == pygame.K_t:
                 self.cycle_mode()
             elif k == pygame.K_r:
-                self.controller.reset()
-                self.reset_motion()
-                self.publish(self.controller.pose.positions, self.controller.root_position, jump=True)
+                self.restart()
             else:
                 return False
             return True
@@ -88,26 +86,8 @@ class Transition(Mode):
         return False
 
     def update(self, dt):
-        c = self.controller
-        c.step(Input())
-        self.publish(c.pose.positions, c.root_position, dt)
-
-    def scene(self, alpha):
-        c = self.controller
-        pos = c.render_pose(alpha).positions
-        debug = lambda draw: self.draw_debug(draw, pos, c.heading)  # noqa: E731
-        return Scene([self.body(pos)], self.ground_point(pos), c.heading, None, debug)
-
-    def contact_flags(self):
-        return self.controller.contacts
-
-    @property
-    def state(self):
-        return self.controller.state
-
-    @property
-    def clips(self):
-        return [(name, w) for name, _, w in self.controller.active_clips]
+        self.controller.step(Input())
+        self.publish_step(dt)
 
     def panel_lines(self):
         return [LIST_TITLE] + [f"{'>' if i == self.highlight else ' '} {i + 1}. {n}"
