@@ -39,11 +39,14 @@ class Timing:
         self.fps = self.update_ms = self.render_ms = 0.0
 
     def note(self, frame_s, update_s, render_s):
-        ema = lambda old, new: new if old == 0.0 else old + self.k * (new - old)  # noqa: E731
         if frame_s > 0:
-            self.fps = ema(self.fps, 1.0 / frame_s)
-        self.update_ms = ema(self.update_ms, 1000.0 * update_s)
-        self.render_ms = ema(self.render_ms, 1000.0 * render_s)
+            self.fps = self._ema(self.fps, 1.0 / frame_s)
+        self.update_ms = self._ema(self.update_ms, 1000.0 * update_s)
+        self.render_ms = self._ema(self.render_ms, 1000.0 * render_s)
+
+    def _ema(self, old, new):
+        """Exponential moving average; the first figure is taken as it is."""
+        return new if old == 0.0 else old + self.k * (new - old)
 
 
 class App:
@@ -191,7 +194,8 @@ class App:
                  f"state: {m.state}", f"clips: {clips}"]
         if self.timing is not None:
             t = self.timing
-            lines.append(f"{t.fps:.0f} fps   update {t.update_ms:.2f} ms   render {t.render_ms:.2f} ms")
+            lines.append(f"{t.fps:.0f} fps   update {t.update_ms:.2f} ms   "
+                         f"render {t.render_ms:.2f} ms")
         else:
             lines.append(f"offscreen {self.size[0]}x{self.size[1]}   t = {self.time:.2f} s")
         return lines

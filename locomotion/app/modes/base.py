@@ -1,8 +1,8 @@
 """What every demo mode shares: the Mode interface the App drives, the Scene a mode hands the
 renderer, render interpolation of joint positions between fixed steps, the debug overlays
 (root trail, foot contacts, velocity and heading arrows), the looping clip clock of the two
-playback modes (ClipPlayer), a Controller's character (ControllerMode), and small helpers (postures placed at the origin, a weight
-slider driven by keys or a left-drag).
+playback modes (ClipPlayer), a Controller's character (ControllerMode), and small helpers
+(postures placed at the origin, a weight slider driven by keys or a left-drag).
 
 A mode is driven by the App in this order: `enter()` when it becomes active,
 `handle_event(e)` for each pygame event the App does not consume itself, `update(dt)` once per

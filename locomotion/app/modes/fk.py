@@ -38,7 +38,8 @@ class ForwardKinematics(Mode):
         self.source = app.library.by_role("idle") or next(iter(app.library))
         self.pickable = [int(j) for j in self.figure.spheres]
         names = self.skeleton.names
-        arm = [j for j in self.pickable if "arm" in names[j].lower() and "fore" not in names[j].lower()]
+        arm = [j for j in self.pickable
+               if "arm" in names[j].lower() and "fore" not in names[j].lower()]
         self.joint = arm[0] if arm else self.pickable[len(self.pickable) // 2]
         self.axis = 0
         self.drag = LeftDrag()
@@ -56,7 +57,8 @@ class ForwardKinematics(Mode):
         self.publish(self.world, dt=dt, jump=jump)
 
     def rotate(self, axis_ws, angle):
-        rotate_in_world(self.pose, self.world_rot, self.skeleton.parents, self.joint, axis_ws, angle)
+        rotate_in_world(self.pose, self.world_rot, self.skeleton.parents, self.joint, axis_ws,
+                        angle)
         self._pose(jump=True)
 
     def pick_at(self, pixel):

@@ -40,8 +40,9 @@ class KeyframePlayback(ClipPlayer):
         times = self.key_times()
         self.keyframes = Keyframes.from_poses([(t, Pose.from_clip(self.clip, t)) for t in times],
                                               smooth=self.smooth)
-        self.key_ground = np.array([self._fk(self.keyframes.rotations[k], self.keyframes.translations[k])
-                                    [self.app.body_root] for k in range(len(times))]) * (1, 0, 1)
+        kf, hips = self.keyframes, self.app.body_root
+        self.key_ground = np.array([self._fk(kf.rotations[k], kf.translations[k])[hips]
+                                    for k in range(len(times))]) * (1, 0, 1)
         self.time = min(self.time, self.duration)
         self.reset_motion()
         self._pose(jump=True)
@@ -79,7 +80,8 @@ class KeyframePlayback(ClipPlayer):
         bodies = [self.body(pos)]
         if self.ghost:
             bodies.append(self.body(self.ghost_positions, ghost_colour(0)))
-        markers = lambda draw: draw.spheres(self.key_ground + (0, 0.02, 0), KEY_COLOUR, 0.03)  # noqa: E731
+        keys = self.key_ground + (0, 0.02, 0)
+        markers = lambda draw: draw.spheres(keys, KEY_COLOUR, 0.03)  # noqa: E731
         debug = lambda draw: self.draw_debug(draw, pos)  # noqa: E731
         return Scene(bodies, self.ground_point(pos), None, markers, debug)
 

@@ -60,7 +60,8 @@ class MotionInterpolation(Mode):
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN:
             if event.key in (pygame.K_UP, pygame.K_DOWN):
-                self.pair = (self.pair + (1 if event.key == pygame.K_DOWN else -1)) % len(self.pairs)
+                step = 1 if event.key == pygame.K_DOWN else -1
+                self.pair = (self.pair + step) % len(self.pairs)
                 self.start(self.blend.root_pos[0].copy(), float(self.blend.root_yaw[0]))
             elif event.key == pygame.K_SPACE:
                 self.paused = not self.paused

@@ -62,7 +62,8 @@ class Transition(ControllerMode):
         if event.type == pygame.KEYDOWN:
             k = event.key
             if k in (pygame.K_UP, pygame.K_DOWN):
-                self.highlight = (self.highlight + (1 if k == pygame.K_DOWN else -1)) % len(self.names)
+                step = 1 if k == pygame.K_DOWN else -1
+                self.highlight = (self.highlight + step) % len(self.names)
             elif k in (pygame.K_RETURN, pygame.K_KP_ENTER):
                 self.queue(self.highlight)
             elif pygame.K_1 <= k <= pygame.K_9 and k - pygame.K_1 < len(self.names):
