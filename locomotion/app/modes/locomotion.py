@@ -55,6 +55,12 @@ class Locomotion(ControllerMode):
         c = self.controller
         speed = float(np.hypot(self.velocity[0], self.velocity[2]))
         x, _, z = c.root_position
-        return [f"speed {speed:.2f} m/s   heading {np.degrees(c.heading):.0f} deg",
-                f"position ({x:.2f}, {z:.2f}) m   move ({self.input.move[0]:.2f}, "
-                f"{self.input.move[1]:.2f}){'  run' if self.input.run else ''}"]
+        mx, mz = self.input.move
+        return [f"speed {speed:.2f} m/s   heading {_fixed(np.degrees(c.heading), 0)} deg",
+                f"position ({_fixed(x)}, {_fixed(z)}) m   move ({_fixed(mx)}, {_fixed(mz)})"
+                + ("  run" if self.input.run else "")]
+
+
+def _fixed(x, digits=2):
+    """x to `digits` decimals, with no "-0.00" for a value that rounds to zero from below."""
+    return f"{round(float(x), digits) + 0.0:.{digits}f}"
