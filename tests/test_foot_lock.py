@@ -8,6 +8,7 @@ from locomotion.analysis import skate as SK
 from locomotion.control import simulate as sim
 from locomotion.control.scripts import transition_stress_script
 from locomotion.ik.foot_lock import FootLock
+from locomotion.kernels import foot_lock as K
 from locomotion.kernels.fk import fk_into
 
 from control_metrics import accelerations, source_acceleration, transition_frames
@@ -19,7 +20,6 @@ SCRIPT_S = 24.0
 def _run(library, footlock, seconds=SCRIPT_S, seed=0):
     duration, events = sim.parse_script(transition_stress_script(seconds, seed))
     ctrl = Controller(library, hz=HZ, footlock=footlock)
-    ctrl.foot_lock = FootLock.for_controller(library, ctrl.bank)   # not attached by default yet
     return sim.run(ctrl, duration, events), ctrl
 
 
@@ -38,14 +38,8 @@ def _skate(lib, trace):
     return SK.trace_skate(trace, SK.library_ground(lib)).mean
 
 
-def _xfail_mocap(name, request, why):
-    if name == "mocap":
-        request.applymarker(pytest.mark.xfail(strict=True, reason=why))
-
-
-def test_skate_on_the_stress_script(runs, request):
-    name, lib, _, on, off = runs
-    _xfail_mocap(name, request, "mocap: ~28 cm/s with locking vs ~36 off (issue 5 asks <= 15)")
+def test_skate_on_the_stress_script(runs):
+    _, lib, _, on, off = runs
     s_on, s_off = _skate(lib, on), _skate(lib, off)
     assert s_on <= 0.15
     assert s_on <= 0.5 * s_off
@@ -63,8 +57,6 @@ def test_skate_is_lower_with_locking(runs):
     assert _skate(lib, on) < 0.85 * _skate(lib, off)
 
 
-@pytest.mark.xfail(strict=True, reason="feet move ~9 (built-in) / ~13 (mocap) cm/s while the "
-                   "controller reports contact: releases past reach/radius and push-off rise")
 def test_reported_contact_is_still(runs):
     assert SK.trace_contact_speed(runs[3]).mean < 0.01
 
@@ -74,8 +66,6 @@ def test_reported_contact_is_much_stiller_with_locking(runs):
     assert SK.trace_contact_speed(on).mean < 0.5 * SK.trace_contact_speed(off).mean
 
 
-@pytest.mark.xfail(strict=True, reason="knee accelerations up to ~350 (built-in, source max "
-                   "173) / ~400 (mocap, source ~140) m/s^2 where a leg nears full extension")
 def test_no_new_pops(runs):
     name, lib, ctrl, on, _ = runs
     during = transition_frames(on, HZ)[1:-1]
@@ -120,7 +110,7 @@ def test_locked_pin_point_holds_horizontally():
     lib = ClipLibrary.builtin()
     duration, events = sim.parse_script(transition_stress_script(8.0, 1))
     ctrl = Controller(lib, hz=HZ)
-    ctrl.foot_lock = lock = FootLock.for_controller(lib, ctrl.bank)
+    lock = ctrl.foot_lock
     held, prev = [], None
     k_event, inp = 0, None
     for k in range(int(duration * HZ)):
@@ -169,44 +159,61 @@ def _posed(rot, pos, parents):
     return R, X
 
 
+def _slide(lock, rot0, pos0, joint, offsets, contacts):
+    """Run the job over the stance with `joint`'s local translation moved by offsets[k] (z)
+    at step k; the ankles' output positions (T, 2, 3) and the animated ones."""
+    out, anim = [], []
+    ankles = lock.leg_joints[:, 2]
+    for dz, c in zip(offsets, contacts):
+        rot, pos = rot0.copy(), pos0.copy()
+        pos[0, joint, 2] += dz
+        R, X = _posed(rot, pos, lock.parents)
+        anim.append(X[0, ankles].copy())
+        lock.run(rot, pos, R, X, c, 1 / HZ)
+        out.append(X[0, ankles].copy())
+    return np.array(out), np.array(anim), (rot, pos, R, X)
+
+
 def test_pelvis_drops_when_a_planted_leg_would_overstretch(stance):
     lib, rot0, pos0 = stance
     lock = FootLock.from_library(lib)
-    ankles = lock.leg_joints[:, 2]
-    rot, pos = rot0.copy(), pos0.copy()
-    R, X = _posed(rot, pos, lock.parents)
-    lock.run(rot, pos, R, X, (True, True), 1 / HZ)
-    planted = X[0, ankles].copy()
-    for k in range(1, 60):   # the animation slides the body 18 cm forward over a second
-        rot, pos = rot0.copy(), pos0.copy()
-        pos[0, lock.body, 2] += 0.003 * k
-        R, X = _posed(rot, pos, lock.parents)
-        lock.run(rot, pos, R, X, (True, True), 1 / HZ)
+    # still for 1/6 s (the feet land and lock), then the animation slides the body 9 cm
+    # forward over a second
+    offsets = [0.0] * 10 + [0.0015 * k for k in range(1, 61)]
+    path, _, (rot, pos, R, X) = _slide(lock, rot0, pos0, lock.body, offsets, [(True, True)] * 70)
     assert lock.locked.all()
     assert 0.01 < lock.drop[0] <= lock.max_drop
-    assert np.abs(X[0, ankles] - planted)[:, [0, 2]].max() < 0.005
+    assert np.abs(path[10:] - path[10])[..., [0, 2]].max() < 0.005
     R2, X2 = _posed(rot, pos, lock.parents)   # local and world outputs agree
     assert np.abs(X2 - X).max() < 1e-9
 
 
-def test_released_foot_returns_to_the_animation_smoothly(stance):
+def test_landing_comes_to_rest_and_release_returns_smoothly(stance):
     lib, rot0, pos0 = stance
     lock = FootLock.from_library(lib)
-    ankle = lock.leg_joints[0, 2]
-    path, anim = [], []
-    for k in range(40):   # animation slides forward 1 cm per step; contact ends at step 15
-        rot, pos = rot0.copy(), pos0.copy()
-        pos[0, 0, 2] += 0.01 * k
-        R, X = _posed(rot, pos, lock.parents)
-        anim.append(X[0, ankle].copy())
-        lock.run(rot, pos, R, X, (k < 15, True), 1 / HZ)
-        path.append(X[0, ankle].copy())
-    path, anim = np.array(path), np.array(anim)
-    assert np.ptp(path[:15, [0, 2]], axis=0).max() < 1e-6          # held while in contact
-    assert np.linalg.norm(path[-1] - anim[-1]) < 0.02             # back on the animation
+    # the animation slides forward 1 cm per step; the left contact starts at step 5 and
+    # ends at step 22
+    offsets = [0.01 * k for k in range(70)]
+    contacts = [(5 <= k < 22, True) for k in range(70)]
+    locked = []
+    orig = lock.run
+
+    def run(*a, **kw):
+        out = orig(*a, **kw)
+        locked.append(bool(out[0, 0]))
+        return out
+    lock.run = run
+    path, anim, _ = _slide(lock, rot0, pos0, 0, offsets, contacts)
+    path, anim, locked = path[:, 0], anim[:, 0], np.array(locked)
+    assert not locked[:5].any() and locked[5 + round(K.LAND_S * HZ)]   # lands, then locks
+    held = np.nonzero(locked)[0]
+    assert np.ptp(path[held][:, [0, 2]], axis=0).max() < 1e-6      # still while locked
+    assert not locked[22:].any()                                     # released at the end
+    assert np.linalg.norm(path[-1] - anim[-1]) < 0.02               # back on the animation
     step = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    assert step.max() < 0.03                                       # no jump on release
-    assert np.abs(np.diff(step)).max() < 0.01                       # nor a kick in speed
+    assert step.max() < 0.04                                         # no jump
+    assert np.abs(np.diff(step)).max() < 0.01                        # nor a kick in speed
+    assert path[22:, 1].max() > anim[22:, 1].max() + 0.01           # it steps, not slides
 
 
 def test_validation(stance):

@@ -23,10 +23,12 @@ A state of the machine may be a blend space (control/blend_state.py): the input'
 and run flag set a desired speed, the steering's turn rate a desired turn rate, and the state
 plays the BlendSet whose weights give them, re-solved every step.
 
-Foot locking (the IK issue) plugs into stage 11: set `ctrl.foot_lock` to a callable
-`foot_lock(bufs, contacts, dt)` that corrects `bufs.local_rot` (N, J, 4) after FK and refreshes
-`bufs.world_rot` / `bufs.world_pos` (e.g. `fk_range_into` over the legs). `footlock=False`
-(the CLI's --no-footlock) skips it. Until one is set the stage does nothing.
+Foot locking runs in stage 11 by default: `ctrl.foot_lock` is a `FootLock` (ik/foot_lock.py;
+None when the library's clips give no legs), or any callable `foot_lock(bufs, contacts, dt)`
+that corrects `bufs.local_rot` (N, J, 4) after FK and refreshes `bufs.world_rot` /
+`bufs.world_pos`. `footlock=False` (the CLI's --no-footlock) skips it. While it runs,
+`contacts` (and footsteps) are the feet it holds locked, which do stand still; otherwise they
+are the contact labels of the clip shown most.
 """
 import math
 from dataclasses import dataclass
@@ -34,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
+from ..ik.foot_lock import FootLock
 from ..kernels import pipeline as P
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
@@ -95,7 +98,7 @@ class Controller:
         self.machine = machine.with_mode(transition) if transition else machine
         self.hz, self.dt = float(hz), 1.0 / float(hz)
         self.footlock = bool(footlock)
-        self.foot_lock = None   # the IK issue's foot-lock solver plugs in here (stage 11)
+        self.foot_lock = FootLock.for_controller(library, self.bank)   # stage 11, warmed up
         self._callbacks = {"state": [], "footstep": []}
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         self.bufs = Buffers(1, self.skeleton.num_joints)
@@ -315,7 +318,7 @@ class Controller:
         np.copyto(b.last_delta, b.delta)
         self.steps += 1
         self.time = self.steps * self.dt
-        before, self.contacts = self.contacts, self._contacts()
+        before, self.contacts = self.contacts, self._reported_contacts()
         for side, foot in enumerate(("left", "right")):
             if self.contacts[side] and not before[side] and self._callbacks["footstep"]:
                 pos = b.world_pos[0, self.bank.feet[side]].copy()
@@ -323,6 +326,13 @@ class Controller:
                     cb(foot, pos, self.time)
 
     # ---------------------------------------------------------------- helpers
+    def _reported_contacts(self):
+        """The feet foot locking holds locked when it runs, else the labels (`_contacts`)."""
+        locked = getattr(self.foot_lock, "locked", None) if self.footlock else None
+        if locked is None:
+            return self._contacts()
+        return bool(locked[0, 0]), bool(locked[0, 1])
+
     def _contacts(self):
         p = self.play
         s = p.dominant()

@@ -31,9 +31,10 @@ from .two_bone import _subtree_stop, legs_of
 __all__ = ["FootLock"]
 
 RADIUS = 0.2           # unlock when the correction passes this x the character's height
-MAX_LAG = 0.015        # lifting / landing hold the foot back at most this x the height
-MAX_DROP = 0.06        # the pelvis goes down at most this x the character's height
+MAX_LAG = 0.08         # a landing that holds the foot back more than this x the height fails
+MAX_DROP = 0.03        # the pelvis goes down at most this x the character's height
 HALFLIFE = 0.08        # s, an unlocked foot's correction halves this fast (and faster)
+STEP_MAX = 0.06        # a released foot catching up steps at most this x the height high
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 
 
@@ -47,7 +48,7 @@ class FootLock:
 
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
-                 drop_halflife=DROP_HALFLIFE, soften=0.97):
+                 drop_halflife=DROP_HALFLIFE, soften=0.97, near=K.NEAR, step_max=STEP_MAX):
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
@@ -72,7 +73,8 @@ class FootLock:
         self.body = body_root(skeleton)
         self.body_stop = _subtree_stop(parents, self.body)
         self.radius, self.max_drop = radius * self.height, max_drop * self.height
-        self.max_lag = max_lag * self.height
+        self.max_lag, self.near = max_lag * self.height, near * self.height
+        self.step_max = step_max * self.height
         self.halflife, self.drop_halflife = float(halflife), float(drop_halflife)
         self.soften = float(soften)
         self.num_characters = N = int(num_characters)
@@ -84,12 +86,15 @@ class FootLock:
     def _alloc(self, N):
         self.phase = np.zeros((N, 2), np.uint8)
         self.phase_time = np.zeros((N, 2))
+        self.keep = np.zeros((N, 2))
+        self.keep_from = np.zeros((N, 2))
         self.lag = np.zeros((N, 2))
         self.pin_point = np.zeros((N, 2), np.int64)
         self.corr = np.zeros((N, 2, 3))
         self.corr_vel = np.zeros((N, 2, 3))
         self.prev_anim = np.zeros((N, 2, 2, 3))
         self.was_contact = np.zeros((N, 2), np.bool_)
+        self.fresh = np.zeros((N, 2), np.bool_)
         self.drop = np.zeros(N)
         self.drop_vel = np.zeros(N)
         self.primed = np.zeros(N, np.uint8)
@@ -139,8 +144,9 @@ class FootLock:
 
     def reset(self):
         """Forget every lock (a character placed somewhere new)."""
-        for a in (self.phase, self.phase_time, self.lag, self.pin_point, self.corr, self.corr_vel,
-                  self.drop, self.drop_vel, self.primed, self.was_contact, self.prev_weight):
+        for a in (self.phase, self.phase_time, self.keep, self.keep_from, self.lag,
+                  self.pin_point, self.corr, self.corr_vel, self.drop, self.drop_vel,
+                  self.primed, self.was_contact, self.fresh, self.prev_weight):
             a.fill(0)
         self.to_contact.fill(np.inf)
 
@@ -188,15 +194,15 @@ class FootLock:
             self.contact[0, 0], self.contact[0, 1] = contacts[0], contacts[1]
         else:
             np.copyto(self.contact, contacts)
-        K.foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time,
-                         self.lag, self.pin_point, self.corr, self.corr_vel, self.prev_anim,
-                         self.was_contact, self.drop, self.drop_vel, self.primed, self.reached,
-                         self.target, self.pole, self.foot_goal, self.foot_weight, self.contact,
-                         self.to_contact, self.parents,
-                         self.leg_joints, self.toes, self.knee_axes, self.rest,
-                         self.body, self.body_stop, self.radius, self.max_lag, self.max_drop,
-                         self.soften,
-                         self.halflife, self.drop_halflife, float(dt))
+        K.foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
+                         self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
+                         self.prev_anim, self.was_contact, self.fresh, self.drop,
+                         self.drop_vel, self.primed, self.reached, self.target, self.pole,
+                         self.foot_goal, self.foot_weight, self.contact, self.to_contact,
+                         self.parents, self.leg_joints, self.toes, self.knee_axes, self.rest,
+                         self.body, self.body_stop, self.radius, self.max_lag, self.near,
+                         self.step_max, self.max_drop, self.soften, self.halflife, self.drop_halflife,
+                         float(dt))
         return self.locked
 
     @property

@@ -2,24 +2,28 @@
 
 `foot_lock_into` corrects N posed characters in place, after FK, in one call per step. Per
 foot it keeps a correction `corr`, a world offset added to the whole animated foot (which
-keeps its animated rotation, so only the hip and knee bend to carry it). Phases:
-- LOCKED (a contact is on): the foot's *pin point* holds still. The pin point is whichever of
-  ankle and toe is nearer the floor (the heel after a strike, the ball through the roll, and
-  under a body turning on the spot the foot turns about it, pivoting instead of sliding);
-  it passes from one to the other without a jump, since the held point is where it was;
-- LIFTING (the contact ended, for LIFT_S): the foot rises as animated, but its horizontal
-  motion fades in from rest (a smoothstep of the time since lift-off), so a lifting foot
-  does not scrape along the floor;
-- SWING: the correction decays to zero on a critically damped spring that starts with the
-  correction's own velocity (inertialization: no jump in position or velocity);
-- landing (SWING within LEAD_S of a contact start, which the contact labels of the clips
-  playing tell in advance): the horizontal motion fades out, so the foot arrives at rest and
-  is pinned where it stops; it comes down as animated.
-A lock starts at a contact start (or later in the same contact, once an earlier release has
-decayed); it breaks when the contact ends, when the correction passes `radius`, or when the
-leg, with the pelvis dropped as far as it may, cannot reach the pinned foot. The pelvis (the
-body root) moves down, on a spring, as far as the planted legs need to stay within their
-animated extension (or the IK's exact zone); feet never go below their resting heights.
+keeps its animated rotation, so only the hip and knee bend to carry it), and a *hold share*
+`keep` in [0, 1]: each step the share `keep` of the pin point's animated horizontal motion is
+taken away (held), and the correction itself decays on a critically damped spring for the
+rest of the step (inertialization: no jump in position or velocity). Vertically the foot
+always follows the animation (its correction decays), so a heel settling or a toe pushing
+off moves as recorded and the ground keeps it up. The *pin point* is the ankle or the toe:
+the toe once it is down with the heel (flat or rolling onto the ball), the ankle while the
+heel alone is down (a heel strike); the held point passes from one to the other without a
+jump, since the point taken over is held where it is. Phases and their `keep`:
+- SWING (0): the correction decays to zero;
+- LANDING: a contact starts (its label is on, or the labels of the clips playing tell it
+  starts within LAND_S) while the foot is near the floor: `keep` rises to 1 along a
+  smoothstep over LAND_S, so the foot comes to rest, then LOCKED;
+- LOCKED (1): the pin point holds still horizontally; this is the controller's contact;
+- LIFTING: the contact ended or the lock broke: `keep` falls to 0 over LIFT_S, so the foot
+  leaves from rest, then SWING.
+A lock breaks when its contact ends, when the correction passes `radius`, when a landing
+held back more than `max_lag`, or when the leg cannot reach the pinned foot with the pelvis
+dropped as far as it may. After a break a lock restarts only at a new contact, or once the
+released correction has decayed. The pelvis (the body root) moves down, on a spring, as far
+as the holding legs need to stay within their animated extension (or the IK's exact zone);
+feet never go below their resting heights.
 """
 import math
 
@@ -29,13 +33,21 @@ from .ik import legs_ik_into
 from .pipeline import spring_decay
 from .quat import q_rotate
 
-SWING, LOCKED, LIFTING = 0, 1, 2
+SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
 ANKLE, TOE = 0, 1
-LIFT_S = 0.08         # after lift-off the horizontal motion fades in over this time
-LEAD_S = 0.05         # before touch-down the horizontal motion fades out over this time
+LAND_S = 0.1          # a landing foot's horizontal motion fades out over this time
+LIFT_S = 0.15         # a lifting foot's horizontal motion fades in within this time
+LEAD_S = 0.0        # a landing starts this long before its contact (labels read ahead)
+NEAR = 0.04           # a foot lands only with a point within this x the height of its rest
 RELOCK_M = 0.005      # a released correction this small is back on the animation: may re-lock
-PIN_SWITCH_M = 0.005  # the pin passes to the other point once that one is this much lower
-REACH_SLACK = 0.02    # unlock a leg whose target lies this x its length beyond full reach
+TOE_DOWN_M = 0.005    # the toe takes the pin once it is at most this much higher than the heel
+HEEL_DOWN_M = 0.015   # the heel takes it back once it is this much lower than the toe
+GROUND_EPS_M = 0.002  # the lower of ankle and toe is a smooth minimum over this width
+POLE_HINGE = 0.05     # the hinge's bending direction adds this x the thigh to the pole
+STEP_RISE = 0.25      # a foot catching up rises this x the distance left (a step) ...
+STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
+DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
+REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
 
 
 @njit(cache=True, inline="always")
@@ -87,95 +99,91 @@ def time_to_contact_into(out, slot_clip, slot_time, slot_rate, weight, prev_weig
 # ---------------------------------------------------------------- one foot
 @njit(cache=True, inline="always")
 def _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe):
-    """ANKLE or TOE: the point nearer the floor (over its resting height); the current one
-    is kept unless the other is lower by PIN_SWITCH_M, so a flat foot does not flicker."""
+    """ANKLE or TOE by the heights over their rests: the toe once it is down with the heel,
+    the heel while it alone is down (hysteresis, so a flat foot does not flicker)."""
     ha = pos_ws[n, ankle, 1] - rest[leg, 0]
     ht = pos_ws[n, toe, 1] - rest[leg, 1]
     if pin_point[n, leg] == ANKLE:
-        return TOE if ht < ha - PIN_SWITCH_M else ANKLE
-    return ANKLE if ha < ht - PIN_SWITCH_M else TOE
+        return TOE if ht < ha + TOE_DOWN_M else ANKLE
+    return ANKLE if ha < ht - HEEL_DOWN_M else TOE
 
 
 @njit(cache=True, inline="always")
-def _hold(corr, corr_vel, lag, prev_anim, pos_ws, n, leg, k, j, keep, count, budget, dt):
-    """Take the share `keep` of the pin point's animated motion this step away, in the first
-    `count` of the components x, z, y (3: all, 2: horizontal only). The length taken is added
-    to lag[n, leg] and capped so the sum stays within `budget` (metres)."""
-    size = 0.0
-    for c in range(count):
-        comp = (0, 2, 1)[c]
-        d = keep * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
-        size += d * d
-    size = math.sqrt(size)
-    scale = 1.0
-    if lag[n, leg] + size > budget and size > 0.0:
-        scale = max(0.0, budget - lag[n, leg]) / size
-    lag[n, leg] += scale * size
-    for c in range(count):
-        comp = (0, 2, 1)[c]
-        d = scale * keep * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
-        corr_vel[n, leg, comp] = -d / dt
-        corr[n, leg, comp] -= d
+def _keep(phase, phase_time, keep_from, keep_prev, height, lift_m):
+    """The hold share of a phase at its time. A lifting foot is let go as it rises off the
+    floor (its lower point `height` over its rest reaching lift_m), within LIFT_S at the
+    latest, and never taken back: the foot leaves the floor before it catches up."""
+    if phase == LOCKED:
+        return 1.0
+    if phase == LANDING:
+        return keep_from + (1.0 - keep_from) * _smooth(phase_time / LAND_S)
+    if phase == LIFTING:
+        gone = max(_smooth(phase_time / LIFT_S), _smooth(height / lift_m))
+        return min(keep_prev, keep_from * (1.0 - gone))
+    return 0.0
 
 
 @njit(cache=True, inline="always")
-def _settle(corr, corr_vel, prev_anim, pos_ws, n, leg, k, j, cap, dt):
-    """Vertically, a pinned foot does not sink on with the animation (a heel labelled down
-    while it still lands), up to `cap` metres over the animated height, but rises with it
-    (a toe pushing off stays where the straight leg can reach)."""
-    d = pos_ws[n, j, 1] - prev_anim[n, leg, k, 1]
-    held = 0.0
-    if d < 0.0 and corr[n, leg, 1] < cap:
-        held = max(d, corr[n, leg, 1] - cap)
-    corr[n, leg, 1] -= held
-    corr_vel[n, leg, 1] = -held / dt
+def _enter(phase, phase_time, keep_from, keep, n, leg, new):
+    phase[n, leg], phase_time[n, leg], keep_from[n, leg] = new, 0.0, keep[n, leg]
 
 
 @njit(cache=True, inline="always")
-def _spring(corr, corr_vel, n, leg, first, last, halflife, dt):
-    """Decay components [first, last) of (x, z, y) of the correction on the spring."""
-    for c in range(first, last):
-        comp = (0, 2, 1)[c]
-        corr[n, leg, comp], corr_vel[n, leg, comp] = spring_decay(
-            corr[n, leg, comp], corr_vel[n, leg, comp], halflife, dt)
+def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh, soon,
+             near, radius, max_lag):
+    """The phase changes of one foot at the start of a step."""
+    p = phase[n, leg]
+    h2 = corr[n, leg, 0] ** 2 + corr[n, leg, 2] ** 2
+    if p == LOCKED and (not contact or h2 > radius * radius):
+        _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
+    elif p == LANDING and (not (contact or soon) or lag[n, leg] > max_lag):
+        _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
+    elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact:
+        _enter(phase, phase_time, keep_from, keep, n, leg, LOCKED)
+    elif (p == SWING or p == LIFTING) and (contact or soon) and near:
+        size2 = h2 + corr[n, leg, 1] ** 2
+        if fresh or size2 < RELOCK_M * RELOCK_M:
+            _enter(phase, phase_time, keep_from, keep, n, leg, LANDING)
+            lag[n, leg] = 0.0
+    elif p == LIFTING and (phase_time[n, leg] >= LIFT_S - 1e-9 or keep[n, leg] <= 0.0):
+        _enter(phase, phase_time, keep_from, keep, n, leg, SWING)
 
 
 @njit(cache=True, inline="always")
-def _lock_foot(phase, phase_time, lag, pin_point, corr, corr_vel, prev_anim, was_contact,
-               pos_ws, rest, n, leg, ankle, toe, contact, to_contact, radius, max_lag,
-               halflife, dt):
-    """Advance one foot's phase and correction by one step (before any IK)."""
-    if phase[n, leg] == LOCKED and not contact:
-        phase[n, leg], phase_time[n, leg], lag[n, leg] = LIFTING, 0.0, 0.0
+def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
+               fresh, pos_ws, rest, n, leg, ankle, toe, contact, to_contact, radius, max_lag,
+               near_m, first, halflife, dt):
+    """Advance one foot's phase and correction by one step (before any IK). On the first
+    step (`first`: nothing moved before) a foot in contact starts locked."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
     j = ankle if k == ANKLE else toe
     pin_point[n, leg] = k
-    if phase[n, leg] == LOCKED:
-        cx, cz = corr[n, leg, 0], corr[n, leg, 2]
-        _hold(corr, corr_vel, lag, prev_anim, pos_ws, n, leg, k, j, 1.0, 2, math.inf, dt)
-        _settle(corr, corr_vel, prev_anim, pos_ws, n, leg, k, j, max_lag, dt)
-        if corr[n, leg, 0] ** 2 + corr[n, leg, 2] ** 2 > radius * radius:
-            phase[n, leg] = SWING   # drifted too far: released from the radius, moving on
-            corr[n, leg, 0], corr[n, leg, 2] = cx, cz
-    elif phase[n, leg] == LIFTING:
-        phase_time[n, leg] += dt
-        _hold(corr, corr_vel, lag, prev_anim, pos_ws, n, leg, k, j,
-              1.0 - _smooth(phase_time[n, leg] / LIFT_S), 2, max_lag, dt)
-        _spring(corr, corr_vel, n, leg, 2, 3, halflife, dt)
-        if phase_time[n, leg] >= LIFT_S:
-            phase[n, leg] = SWING
-    elif to_contact < math.inf and not contact:   # landing: come to rest horizontally
-        _hold(corr, corr_vel, lag, prev_anim, pos_ws, n, leg, k, j,
-              1.0 - _smooth(to_contact / LEAD_S), 2, max_lag, dt)
-        _spring(corr, corr_vel, n, leg, 2, 3, halflife, dt)
-    else:
-        _spring(corr, corr_vel, n, leg, 0, 3, halflife, dt)
-        lag[n, leg] = 0.0
-    if phase[n, leg] != LOCKED and contact:
-        size2 = corr[n, leg, 0] ** 2 + corr[n, leg, 1] ** 2 + corr[n, leg, 2] ** 2
-        if not was_contact[n, leg] or size2 < RELOCK_M * RELOCK_M:
-            phase[n, leg] = LOCKED
-    was_contact[n, leg] = contact
+    height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
+    near = height <= near_m
+    _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
+             to_contact <= LEAD_S, near, radius, max_lag)
+    if first and contact and near:
+        phase[n, leg], phase_time[n, leg], keep_from[n, leg] = LOCKED, 0.0, 1.0
+    if phase[n, leg] == LANDING or phase[n, leg] == LOCKED:
+        fresh[n, leg] = False   # this contact has had its lock
+    phase_time[n, leg] += dt
+    s = _keep(phase[n, leg], phase_time[n, leg], keep_from[n, leg], keep[n, leg], height, near_m)
+    keep[n, leg] = s
+    held = 0.0
+    for comp in (0, 2, 1):
+        # vertically a foot is held only while locked: it lands and lifts as animated
+        share = s if comp != 1 else (1.0 if phase[n, leg] == LOCKED else 0.0)
+        # the released part decays over the share of the step not held
+        x, v = spring_decay(corr[n, leg, comp], corr_vel[n, leg, comp], halflife,
+                            (1.0 - share) * dt)
+        d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
+        x -= d
+        v = (1.0 - share) * v - d / dt   # the rate of the correction: decay and hold
+        if comp != 1:
+            held += d * d
+        corr[n, leg, comp], corr_vel[n, leg, comp] = x, v
+    if phase[n, leg] == LANDING:
+        lag[n, leg] += math.sqrt(held)
     for c in range(3):
         prev_anim[n, leg, 0, c] = pos_ws[n, ankle, c]
         prev_anim[n, leg, 1, c] = pos_ws[n, toe, c]
@@ -221,76 +229,142 @@ def _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, stop, parents, drop):
 
 
 @njit(cache=True, inline="always")
-def _targets(phase, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls, n, legs,
-             rest, soften):
-    """Ankle targets and foot rotation goals of one character; the pelvis drop its locked
-    legs ask for (each may reach as far as its animated extension or the exact zone)."""
+def _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften):
+    """How far a holding leg may reach: its animated extension, or the IK's exact zone."""
+    return max(soften * _length(pos_ls, n, knee, ankle), _dist(pos_ws, n, hip, ankle))
+
+
+@njit(cache=True, inline="always")
+def _step_rise(corr, keep, n, leg, step_max):
+    """How far a released foot that is catching up with the animation is lifted: a step,
+    STEP_RISE of the horizontal distance left (beyond a few cm, smoothly), at most step_max,
+    fading in as the hold lets go; it comes down where the animation has it."""
+    c = math.sqrt(corr[n, leg, 0] ** 2 + corr[n, leg, 2] ** 2 + STEP_FREE_M * STEP_FREE_M)
+    return (1.0 - keep[n, leg]) * min(STEP_RISE * (c - STEP_FREE_M), step_max)
+
+
+@njit(cache=True, inline="always")
+def _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls, n, legs,
+             soften, step_max):
+    """Ankle targets and foot rotation goals of one character; the pelvis drop its holding
+    legs ask for (each by its hold share)."""
     goal = 0.0
     for leg in range(legs.shape[0]):
         hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
         for c in range(3):
             target[n, leg, c] = pos_ws[n, ankle, c] + corr[n, leg, c]
+        target[n, leg, 1] += _step_rise(corr, keep, n, leg, step_max)
         for c in range(4):
             foot_goal[n, leg, c] = rot_ws[n, ankle, c]
         foot_weight[n, leg] = 1.0
-        if phase[n, leg] == LOCKED:
-            reach = max(soften * _length(pos_ls, n, knee, ankle), _dist(pos_ws, n, hip, ankle))
-            goal = max(goal, _leg_need(pos_ws, target, n, leg, hip, reach))
+        if keep[n, leg] > 0.0:
+            reach = _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften)
+            goal = max(goal, keep[n, leg] * _leg_need(pos_ws, target, n, leg, hip, reach))
     return goal
 
 
 @njit(cache=True, inline="always")
-def _ground(phase, corr, target, pos_ws, n, legs, toes, rest, drop):
-    """Feet that are not pinned go down with the pelvis (as animated relative to it); then
-    every foot, moved as a whole, keeps its ankle and toe above their resting heights. Runs
-    after the drop, so pos_ws holds the dropped pose."""
+def _settled(h, down):
+    """Height over its rest of a foot point at animated height h over it, taken `down` metres
+    lower (with the pelvis) but not below its rest: h - down far above the floor, easing onto
+    it smoothly (h^2 / (h + down)), so a straight leg coming down onto the floor bends
+    gradually instead of at once."""
+    if h <= 0.0:
+        return 0.0
+    return h * h / (h + down) if down > 0.0 else h
+
+
+@njit(cache=True, inline="always")
+def _ground(keep, target, pos_ws, n, legs, toes, rest, drop):
+    """Feet go down with the pelvis (as animated relative to it) by the share not held (a
+    held foot stays on the floor) and, moved as a whole, never below their rests: the lower
+    of ankle and toe (a smooth minimum) settles onto the floor (`_settled`). Runs after the
+    drop, so pos_ws holds the dropped pose; target y holds the animated height."""
     for leg in range(legs.shape[0]):
-        if phase[n, leg] != LOCKED:
-            target[n, leg, 1] -= drop
-        toe_y = target[n, leg, 1] + pos_ws[n, toes[leg], 1] - pos_ws[n, legs[leg, 2], 1]
-        target[n, leg, 1] += max(0.0, rest[leg, 0] - target[n, leg, 1], rest[leg, 1] - toe_y)
+        ha = target[n, leg, 1] - rest[leg, 0]
+        ht = ha + pos_ws[n, toes[leg], 1] - pos_ws[n, legs[leg, 2], 1] + rest[leg, 0] - rest[leg, 1]
+        h = 0.5 * (ha + ht - math.sqrt((ha - ht) ** 2 + GROUND_EPS_M * GROUND_EPS_M))
+        target[n, leg, 1] += _settled(h, (1.0 - keep[n, leg]) * drop) - h
+
+
+@njit(cache=True, inline="always")
+def _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n, legs,
+                         soften):
+    """A locked leg that, with the pelvis down, cannot reach its pin within the IK's exact
+    zone lets go (smoothly: it starts lifting)."""
+    for leg in range(legs.shape[0]):
+        hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
+        reach = (1.0 + REACH_SLACK) * _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften)
+        if phase[n, leg] == LOCKED and _leg_need(pos_ws, target, n, leg, hip, reach) > 0.0:
+            _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
+
+
+@njit(cache=True, inline="always")
+def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
+    """Where the knee should point: its animated offset from the hip-ankle line, plus a
+    little of the way its hinge bends it (hip->ankle x hinge axis), which alone decides for a
+    straight or hyper-extended animated leg, whose offset is tiny and may point backwards."""
+    h = q_rotate(rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3],
+                 knee_axis[leg, 0], knee_axis[leg, 1], knee_axis[leg, 2])
+    ax = pos_ws[n, ankle, 0] - pos_ws[n, hip, 0]
+    ay = pos_ws[n, ankle, 1] - pos_ws[n, hip, 1]
+    az = pos_ws[n, ankle, 2] - pos_ws[n, hip, 2]
+    fx, fy, fz = ay * h[2] - az * h[1], az * h[0] - ax * h[2], ax * h[1] - ay * h[0]
+    f = math.sqrt(fx * fx + fy * fy + fz * fz)
+    s = POLE_HINGE * _dist(pos_ws, n, hip, knee) / f if f > 1e-12 else 0.0
+    pole[n, leg, 0] = 2.0 * pos_ws[n, knee, 0] - pos_ws[n, hip, 0] - pos_ws[n, ankle, 0] + s * fx
+    pole[n, leg, 1] = 2.0 * pos_ws[n, knee, 1] - pos_ws[n, hip, 1] - pos_ws[n, ankle, 1] + s * fy
+    pole[n, leg, 2] = 2.0 * pos_ws[n, knee, 2] - pos_ws[n, hip, 2] - pos_ws[n, ankle, 2] + s * fz
 
 
 @njit(cache=True)
-def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, lag, pin_point, corr,
-                   corr_vel, prev_anim, was_contact, drop, drop_vel, primed, out_reached,
-                   target, pole, foot_goal, foot_weight, contact, to_contact, parents, legs,
-                   toes, knee_axis, rest, body, body_stop, radius, max_lag, max_drop, soften,
-                   halflife, drop_halflife, dt):
+def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                   pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                   primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                   to_contact, parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
-    State (N, L, ...): phase (SWING/LOCKED/LIFTING), phase_time, lag (metres held back while
-    lifting / landing, at most max_lag), pin_point (ANKLE/TOE),
-    corr/corr_vel (3), prev_anim (2, 3) last animated ankle/toe, was_contact; per character
-    drop/drop_vel (N,), primed (N,) (0: first step, no motion yet). Scratch (the IK job's
-    inputs): out_reached, target, pole, foot_goal, foot_weight. Inputs: contact (N, L) bool
-    this step, to_contact (N, L) s until a contact starts (inf: not soon); legs (L, 4) int32
-    (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2) lowest ankle / toe
-    heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, max_drop in
-    metres; halflife (released correction) and drop_halflife in seconds."""
+    State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
+    this step), keep_from (at the phase's start), lag (metres held back by a landing),
+    pin_point (ANKLE/TOE), corr/corr_vel (3), prev_anim (2, 3) last animated ankle/toe,
+    was_contact (a contact on or soon, last step), fresh (a contact started and has had no
+    lock yet); per character drop/drop_vel (N,), primed (N,) (0: first step, no motion yet).
+    Scratch (the IK job's inputs): out_reached, target, pole, foot_goal, foot_weight.
+    Inputs: contact (N, L) bool this step, to_contact (N, L) s until a contact starts (inf:
+    not soon); legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest
+    (L, 2) lowest ankle / toe heights; body the body root joint, [body, body_stop) its
+    subtree. radius, max_lag, near_m, max_drop in metres; halflife (released correction) and
+    drop_halflife in seconds."""
     for n in range(rot_ls.shape[0]):
         for leg in range(legs.shape[0]):
+            ankle, toe = legs[leg, 2], toes[leg]
             if not primed[n]:
                 for c in range(3):
-                    prev_anim[n, leg, 0, c] = pos_ws[n, legs[leg, 2], c]
-                    prev_anim[n, leg, 1, c] = pos_ws[n, toes[leg], c]
-            _lock_foot(phase, phase_time, lag, pin_point, corr, corr_vel, prev_anim, was_contact,
-                       pos_ws, rest, n, leg, legs[leg, 2], toes[leg], contact[n, leg],
-                       to_contact[n, leg], radius, max_lag, halflife, dt)
+                    prev_anim[n, leg, 0, c] = pos_ws[n, ankle, c]
+                    prev_anim[n, leg, 1, c] = pos_ws[n, toe, c]
+            coming = contact[n, leg] or to_contact[n, leg] <= LEAD_S
+            if coming and not was_contact[n, leg]:
+                fresh[n, leg] = True
+            was_contact[n, leg] = coming
+            _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
+                       prev_anim, fresh, pos_ws, rest, n, leg, ankle, toe, contact[n, leg],
+                       to_contact[n, leg], radius, max_lag, near_m, not primed[n], halflife, dt)
         primed[n] = 1
-        goal = min(_targets(phase, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
-                            n, legs, rest, soften), max_drop)
-        x, drop_vel[n] = spring_decay(drop[n] - goal, drop_vel[n], drop_halflife, dt)
-        drop[n] = max(0.0, goal + x)
+        goal = min(_targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
+                            n, legs, soften, step_max), max_drop)
+        x, v = spring_decay(drop[n] - goal, drop_vel[n], drop_halflife, dt)
+        # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
+        step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
+        drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
+        drop[n] = max(0.0, drop[n] + step)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
-        _ground(phase, corr, target, pos_ws, n, legs, toes, rest, drop[n])
+        _ground(keep, target, pos_ws, n, legs, toes, rest, drop[n])
+        _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n,
+                             legs, soften)
         for leg in range(legs.shape[0]):
-            hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
-            if phase[n, leg] == LOCKED and _leg_need(pos_ws, target, n, leg, hip, (
-                    1.0 + REACH_SLACK) * _length(pos_ls, n, knee, ankle)) > 0.0:
-                phase[n, leg] = SWING   # beyond reach even with the pelvis down: let it go
-            for c in range(3):
-                pole[n, leg, c] = 2.0 * pos_ws[n, knee, c] - pos_ws[n, hip, c] - pos_ws[n, ankle, c]
+            _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
+                  legs[leg, 2])
     legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
                  foot_goal, foot_weight, legs, knee_axis, soften)
