@@ -12,7 +12,10 @@ Geometry of one leg, all world space:
   1 - exp (ozz's soften: value and slope continuous), so the knee straightens smoothly and
   never snaps. The soft start is `soften` x full reach, or the leg's current extension if that
   is farther, so a target where the ankle already is (an animated straight leg too) comes
-  out unchanged; `reached` is True where the ankle lands on the target (to 1 nm);
+  out unchanged; `reached` is True where the ankle lands on the target (to 1 nm). LegIK's
+  `min_rest` keeps the soft zone at least that share of full reach wide (the start no farther
+  than 1 - min_rest): near straight, a narrower zone turns the knee ever faster for the same
+  target motion, so a nearly straight animated leg then bends a little even untouched;
 - optionally the foot (the ankle joint) gets a world rotation goal, e.g. its animated
   rotation or `sole_flat_rotation(...)`, blended in by a weight.
 
@@ -170,16 +173,20 @@ class LegIK:
       foot_goal (N, L, 4)   ankle joint world rotations to reach with ...
       foot_weight (N, L)    ... this weight (0 = the foot keeps its local rotation)
     `run` updates rot_ls (hip, knee, ankle joints) and the legs' rows of rot_ws/pos_ws, and
-    returns `reached` (N, L) bool (False in the soft zone and beyond reach)."""
+    returns `reached` (N, L) bool (False in the soft zone and beyond reach). min_rest: the
+    soft zone's least width as a share of full reach (see the module doc)."""
     skeleton: object
     legs: tuple
     num_characters: int = 1
     soften: float = 0.97
+    min_rest: float = 0.0
     target: np.ndarray = field(init=False)
 
     def __post_init__(self):
         if not 0.0 < self.soften <= 1.0:
             raise ValueError(f"soften must be in (0, 1], got {self.soften}")
+        if not 0.0 <= self.min_rest < 1.0 - self.soften + 1e-12:
+            raise ValueError(f"min_rest must be in [0, 1 - soften], got {self.min_rest}")
         self.legs = tuple(self.legs)
         spans = sorted((leg.hip, leg.stop) for leg in self.legs)
         if any(b[0] < a[1] for a, b in zip(spans, spans[1:])):
@@ -211,7 +218,7 @@ class LegIK:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
         K.legs_ik_into(rot_ls, rot_ws, pos_ws, self.reached, pos_ls, self.parents, self.target,
                        self.pole, self.foot_goal, self.foot_weight, self.leg_joints,
-                       self.knee_axes, self.soften)
+                       self.knee_axes, self.soften, self.min_rest)
         return self.reached
 
     def pole_from_pose(self, pos_ws):

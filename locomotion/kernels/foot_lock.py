@@ -47,6 +47,7 @@ POLE_HINGE = 0.05     # the hinge's bending direction adds this x the thigh to t
 STEP_RISE = 0.25      # a foot catching up rises this x the distance left (a step) ...
 STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
+MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
 
 
@@ -230,8 +231,10 @@ def _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, stop, parents, drop):
 
 @njit(cache=True, inline="always")
 def _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften):
-    """How far a holding leg may reach: its animated extension, or the IK's exact zone."""
-    return max(soften * _length(pos_ls, n, knee, ankle), _dist(pos_ws, n, hip, ankle))
+    """How far a holding leg may reach: the IK's exact zone (its animated extension, or
+    soften x its length if more, but at most 1 - MIN_REST x its length)."""
+    length = _length(pos_ls, n, knee, ankle)
+    return min((1.0 - MIN_REST) * length, max(soften * length, _dist(pos_ws, n, hip, ankle)))
 
 
 @njit(cache=True, inline="always")
@@ -367,4 +370,4 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
     legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
-                 foot_goal, foot_weight, legs, knee_axis, soften)
+                 foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST)

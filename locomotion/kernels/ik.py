@@ -301,7 +301,7 @@ def _soften(d, d_min, d_max, start):
 
 
 @njit(cache=True, inline="always")
-def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften):
+def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
     """World-space hip rotation, knee flexion change and reached flag for one leg.
 
     The knee turns only about its hinge (knee_axis in the knee's frame, positive = flexion),
@@ -321,9 +321,11 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften):
     d_max = math.sqrt(max(base + 2.0 * r, 0.0))
     # the soft zone starts at soften * full reach, or at the leg's current extension if that
     # is farther: a target where the (animated) ankle already is comes out exact, so turning
-    # IK on over an animation cannot pop; a target past the soft start only straightens it
+    # IK on over an animation cannot pop; a target past the soft start only straightens it.
+    # It keeps at least min_rest x full reach, though: a zone narrower than that would turn
+    # the knee ever faster for the same target motion as the leg nears straight
     ext = _axpy(1.0, thigh, shin)
-    start = min(d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
+    start = min((1.0 - min_rest) * d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
     span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)), d_max, start)
     phi = 0.0
     if r > EPS:
@@ -385,7 +387,7 @@ def two_bone_into(out_hip_delta, out_knee_delta, out_foot_delta, out_reached,
             (knee_pos[i, 0], knee_pos[i, 1], knee_pos[i, 2]),
             (ankle_pos[i, 0], ankle_pos[i, 1], ankle_pos[i, 2]), kr,
             (target[i, 0], target[i, 1], target[i, 2]), (pole[i, 0], pole[i, 1], pole[i, 2]),
-            axis, soften)
+            axis, soften, 0.0)
         out_hip_delta[i, 0], out_hip_delta[i, 1], out_hip_delta[i, 2], out_hip_delta[i, 3] = \
             _qn(_qm(_qc(hr), _qm(hip_q, hr)))
         out_knee_delta[i, 0], out_knee_delta[i, 1], out_knee_delta[i, 2], out_knee_delta[i, 3] = \
@@ -404,13 +406,15 @@ def _post_mul(rot_ls, n, j, d):
 
 @njit(cache=True)
 def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
-                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften):
+                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften, min_rest):
     """Two-bone IK on L legs of N posed characters, applied in place (the foot-lock path).
 
     rot_ws/pos_ws (N, J, 4/3) must be the FK of rot_ls/pos_ls on entry and are again on exit
     (each leg's joint range [hip, stop) is recomputed). legs (L, 4) int32 rows
     (hip, knee, ankle, stop), the range covering the leg's subtree; knee_axis (L, 3).
-    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L)."""
+    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L).
+    The soft zone starts at soften x full reach or the leg's extension, but no farther than
+    (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
     for n in range(rot_ls.shape[0]):
         for leg in range(legs.shape[0]):
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
@@ -422,7 +426,7 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
                 (pos_ws[n, ankle, 0], pos_ws[n, ankle, 1], pos_ws[n, ankle, 2]),
                 (rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3]),
                 (target[n, leg, 0], target[n, leg, 1], target[n, leg, 2]),
-                (pole[n, leg, 0], pole[n, leg, 1], pole[n, leg, 2]), axis, soften)
+                (pole[n, leg, 0], pole[n, leg, 1], pole[n, leg, 2]), axis, soften, min_rest)
             fd = _foot_delta(hip_q, knee_q,
                              (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
                              (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
