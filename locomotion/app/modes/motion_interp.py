@@ -89,7 +89,9 @@ class MotionInterpolation(Mode):
 
     @property
     def state(self):
-        return "paused" if self.paused else f"phase {float(self.blend.phase[0]):.2f}"
+        # the blend's phase counts key-time segments (0 .. knot_u[-1]): shown as cycle fraction
+        cycle = float(self.blend.phase[0]) / float(self.set.knot_u[-1])
+        return "paused" if self.paused else f"phase {cycle:.2f} of the cycle"
 
     @property
     def clips(self):
