@@ -114,14 +114,16 @@ def test_write_refused_through_a_link_into_shared(capsys, tmp_path, walk_file):
     assert not list(tmp_path.glob("*.clip.json"))
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="needs a non-root POSIX user")
+@pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
 def test_write_refused_in_a_read_only_folder(capsys, user_walk):
+    # a folder without write bits is refused even for root, who could write there anyway
     os.chmod(user_walk.parent, 0o555)
     try:
         code, _, err = _run(capsys, "annotate", user_walk, "--write")
     finally:
         os.chmod(user_walk.parent, 0o755)
     assert code == 2 and "read-only" in err
+    assert not list(user_walk.parent.glob("*.clip.json"))
 
 
 def test_plot_draws_feet_contacts_and_marks(capsys, tmp_path, run_file):
