@@ -35,6 +35,8 @@ MAX_LAG = 0.08         # a landing that holds the foot back more than this x the
 MAX_DROP = 0.03        # the pelvis goes down at most this x the character's height
 HALFLIFE = 0.08        # s, an unlocked foot's correction halves this fast (and faster)
 STEP_MAX = 0.06        # a released foot catching up steps at most this x the height high
+PIVOT = 1.0            # share of the steering's yaw correction turned about the held feet
+PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 
 
@@ -48,7 +50,8 @@ class FootLock:
 
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
-                 drop_halflife=DROP_HALFLIFE, soften=0.97, near=K.NEAR, step_max=STEP_MAX):
+                 drop_halflife=DROP_HALFLIFE, soften=0.97, near=K.NEAR, step_max=STEP_MAX,
+                 pivot=PIVOT, pivot_halflife=PIVOT_HALFLIFE):
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
@@ -75,6 +78,7 @@ class FootLock:
         self.radius, self.max_drop = radius * self.height, max_drop * self.height
         self.max_lag, self.near = max_lag * self.height, near * self.height
         self.step_max = step_max * self.height
+        self.pivot, self.pivot_halflife = float(pivot), float(pivot_halflife)
         self.halflife, self.drop_halflife = float(halflife), float(drop_halflife)
         self.soften = float(soften)
         self.num_characters = N = int(num_characters)
@@ -97,6 +101,8 @@ class FootLock:
         self.fresh = np.zeros((N, 2), np.bool_)
         self.drop = np.zeros(N)
         self.drop_vel = np.zeros(N)
+        self.body_off = np.zeros((N, 2))
+        self.body_off_vel = np.zeros((N, 2))
         self.primed = np.zeros(N, np.uint8)
         self.to_contact = np.full((N, 2), np.inf)
         self.prev_weight = np.zeros(N)
@@ -146,6 +152,7 @@ class FootLock:
         """Forget every lock (a character placed somewhere new)."""
         for a in (self.phase, self.phase_time, self.keep, self.keep_from, self.lag,
                   self.pin_point, self.corr, self.corr_vel, self.drop, self.drop_vel,
+                  self.body_off, self.body_off_vel,
                   self.primed, self.was_contact, self.fresh, self.prev_weight):
             a.fill(0)
         self.to_contact.fill(np.inf)
@@ -166,6 +173,11 @@ class FootLock:
                                    b.weight, self.prev_weight, self._labels, k.clip_start,
                                    k.clip_frames, k.clip_dt, k.clip_wrap, K.LEAD_S, float(dt))
             np.copyto(self.prev_weight, b.weight)
+        if self.pivot > 0.0:
+            K.pivot_body_into(bufs.local_pos, bufs.world_pos, self.body_off, self.body_off_vel,
+                              bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
+                              self.keep, self.pin_point, self.leg_joints, self.toes, self.pivot,
+                              self.pivot_halflife, float(dt))
         self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
                  check=False)
 

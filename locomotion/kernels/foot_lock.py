@@ -30,7 +30,7 @@ import math
 from numba import njit
 
 from .ik import legs_ik_into
-from .pipeline import spring_decay
+from .pipeline import h_rotate, spring_decay
 from .quat import q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -371,3 +371,44 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                   legs[leg, 2])
     legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
                  foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST)
+
+
+
+@njit(cache=True)
+def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                    delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
+    """Let the steering's root-yaw correction turn the body about the feet it holds rather
+    than about the motion root, as a ground offset of the whole pose (N, 2: x, z) that then
+    decays on a spring (`halflife` s): the motion root keeps its path, the body pivots on
+    its planted feet while it turns and drifts back onto the root afterwards.
+
+    The correction is heading_step - the clips' own yaw step (delta[:, 2]; NaN: none); the
+    held feet are last step's (keep (N, L), pin_point) at their last world positions
+    (prev_world_pos); share scales the pivot (0: off). local_pos joint 0 (the root joint) and
+    world_pos (N, J, 3) of the connected pose after FK move by the offset in place."""
+    for n in range(root_pos.shape[0]):
+        c = heading_step[n] - delta[n, 2]
+        w, px, pz = 0.0, 0.0, 0.0
+        for leg in range(legs.shape[0]):
+            j = legs[leg, 2] if pin_point[n, leg] == ANKLE else toes[leg]
+            w += keep[n, leg]
+            px += keep[n, leg] * prev_world_pos[n, j, 0]
+            pz += keep[n, leg] * prev_world_pos[n, j, 2]
+        if w > 0.0 and abs(c) > 0.0:   # also skips a NaN correction
+            # the correction turned the body about the root (plus the offset): turn it back
+            # about the held point, so that point stays where it was
+            dx = px / w - root_pos[n, 0] - body_off[n, 0]
+            dz = pz / w - root_pos[n, 2] - body_off[n, 1]
+            rx, rz = h_rotate(c, dx, dz)
+            k = share * min(w, 1.0)
+            body_off[n, 0] += k * (dx - rx)
+            body_off[n, 1] += k * (dz - rz)
+        for i in range(2):
+            body_off[n, i], body_off_vel[n, i] = spring_decay(body_off[n, i], body_off_vel[n, i],
+                                                              halflife, dt)
+        ox, oz = body_off[n, 0], body_off[n, 1]
+        local_pos[n, 0, 0] += ox
+        local_pos[n, 0, 2] += oz
+        for j in range(world_pos.shape[1]):
+            world_pos[n, j, 0] += ox
+            world_pos[n, j, 2] += oz
