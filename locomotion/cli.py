@@ -47,10 +47,10 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def guarded(run):
+    """Call run() -> exit code; any user-facing failure becomes one stderr line and exit 2."""
     try:
-        args = build_parser().parse_args(argv)
-        return args._run(args) or 0
+        return run() or 0
     except LocomotionError as e:
         print(f"error: {e.where}: {e.what}", file=sys.stderr)
     except OSError as e:
@@ -58,3 +58,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("error: interrupted: stopped by the user", file=sys.stderr)
     return 2
+
+
+def main(argv=None):
+    def run():
+        args = build_parser().parse_args(argv)
+        return args._run(args)
+    return guarded(run)

@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 
+from ..cli import guarded
 from ..errors import LocomotionError
 
 
@@ -74,15 +75,9 @@ def run_window(args):
 
 
 def main(argv=None):
-    try:
+    def run():
         args = build_parser().parse_args(argv)
         if args.headless or args.script or not display_available():
             return run_headless(args)
         return run_window(args)
-    except LocomotionError as e:
-        print(f"error: {e.where}: {e.what}", file=sys.stderr)
-    except OSError as e:
-        print(f"error: {e.filename or 'io'}: {e.strerror or e}", file=sys.stderr)
-    except KeyboardInterrupt:
-        print("error: interrupted: stopped by the user", file=sys.stderr)
-    return 2
+    return guarded(run)

@@ -116,9 +116,10 @@ def write_contact_sheet(frames, path, n=12, columns=None, max_width=1920, labels
         x, y = gap + (k % cols) * (tw + gap), gap + (k // cols) * (th + gap)
         sheet.paste(Image.fromarray(frames[i]).resize((tw, th), Image.Resampling.LANCZOS), (x, y))
         text = str(labels[i]) if labels is not None else f"frame {i}"
-        ty = y + th - 15  # bottom-left, away from a HUD in the top corners
-        draw.rectangle([x, ty, x + 7 * len(text) + 6, ty + 15], fill=(0, 0, 0))
-        draw.text((x + 3, ty + 2), text, fill=(255, 255, 255))
+        ty = y + th - 15  # bottom-right: the demo's HUD uses the other corners
+        tx = x + tw - (7 * len(text) + 6)
+        draw.rectangle([tx, ty, x + tw, ty + 15], fill=(0, 0, 0))
+        draw.text((tx + 3, ty + 2), text, fill=(255, 255, 255))
     with atomic_path(path, suffix=".png") as tmp:
         sheet.save(tmp, format="PNG")
     return idx
