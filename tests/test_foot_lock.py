@@ -1,14 +1,17 @@
-"""Issue 5 foot locking: the controller's stage 11 on the transition-stress script (built-in
-clips and mocap), and the FootLock job on hand-made poses (pin, pelvis drop, validation)."""
+"""Issue 5 foot locking: the controller's stage 11 (on by default) on the transition-stress
+script (built-in clips and mocap), and the FootLock job on hand-made poses (landing, pin,
+release, pelvis drop, pivot under a turning body, validation)."""
 import numpy as np
 import pytest
 
-from locomotion import ClipLibrary, Controller
+from locomotion import ClipLibrary, Controller, quat
+from locomotion.analysis import motion_quality as MQ
 from locomotion.analysis import skate as SK
 from locomotion.control import simulate as sim
 from locomotion.control.scripts import transition_stress_script
 from locomotion.ik.foot_lock import FootLock
 from locomotion.kernels import foot_lock as K
+from locomotion.control.playback import Buffers
 from locomotion.kernels.fk import fk_into
 
 from control_metrics import accelerations, source_acceleration, transition_frames
@@ -96,6 +99,21 @@ def test_knees_never_hyperextend_or_flip(runs):
     # wherever the animation bends a knee forward, the corrected knee bends forward too
     flipped = (bend_on > np.radians(5)) & ~ahead_on & (bend_off > np.radians(5)) & ahead_off
     assert flipped.sum() == 0
+    # and by the motion-quality measure: never bent backward, no pole flip between frames
+    report = MQ.knees(on["joints"], [(g.hip, g.knee, g.ankle) for g in ctrl.foot_lock.legs],
+                      on["root_yaw"]).report()
+    assert report["ok"] and report["backward_frames"] == 0, report
+
+
+def test_reported_contacts_are_the_locked_feet(runs):
+    _, lib, _, on, off = runs
+    # with locking on, a foot reported down is a locked one: held within 1 mm per step
+    for f, (ankle, toe) in enumerate(SK.trace_feet(on)):
+        both = on["contacts"][1:, f] & on["contacts"][:-1, f]
+        step = np.linalg.norm(np.diff(on["joints"][:, [ankle, toe]], axis=0), axis=-1).min(-1)
+        assert both.sum() > 200 and np.percentile(step[both], 95) < 1e-3
+    # with it off the controller reports the clips' labels, which slide
+    assert SK.trace_contact_speed(off).mean > 0.05
 
 
 def test_feet_stay_above_their_resting_heights(runs):
@@ -216,13 +234,43 @@ def test_landing_comes_to_rest_and_release_returns_smoothly(stance):
     assert path[22:, 1].max() > anim[22:, 1].max() + 0.01           # it steps, not slides
 
 
+def test_planted_feet_pivot_under_a_body_turning_on_the_spot(stance):
+    """The steering turns the body about its motion root at 180 deg/s (a root-yaw
+    correction) over the planted left foot: with the pivot the body turns about that foot,
+    whose correction (how far the animation carried it off) stays small; the motion root
+    does not move."""
+    lib, rot0, pos0 = stance
+    R0, X0 = _posed(rot0, pos0, lib.skeleton.parents)
+    root = X0[0, 0] * [1.0, 0.0, 1.0]
+    corr = {}
+    for pivot in (0.0, 1.0):
+        lock = FootLock.from_library(lib, pivot=pivot)
+        b = Buffers(1, lib.skeleton.num_joints)
+        b.root_pos[0] = root
+        rate = np.pi / HZ
+        for k in range(16):   # a quarter second: 45 degrees
+            turn = quat.from_yaw(k * rate)
+            b.local_rot[0] = rot0[0]
+            b.local_pos[0] = pos0[0]
+            b.local_rot[0, 0] = quat.mul(turn, rot0[0, 0])
+            b.local_pos[0, 0] = root + quat.rotate(turn, pos0[0, 0] - root)
+            b.heading_step[0], b.delta[0] = (rate if k else np.nan), 0.0
+            np.copyto(b.prev_world_pos, b.world_pos)
+            fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, lock.parents)
+            lock(b, (True, False), 1 / HZ)
+        assert lock.locked[0, 0] or pivot == 0.0
+        corr[pivot] = np.hypot(lock.corr[0, 0, 0], lock.corr[0, 0, 2])
+        assert np.array_equal(b.root_pos[0], root)
+    assert corr[1.0] < 0.5 * corr[0.0]
+
+
 def test_validation(stance):
     lib, rot, pos = stance
     lock = FootLock.from_library(lib)
     with pytest.raises(ValueError, match="two legs"):
         FootLock(lib.skeleton, lock.legs[:1], lock.toes[:1], lock.rest, 1.7)
     for bad in ({"height": 0.0}, {"radius": -1.0}, {"max_drop": -0.1}, {"soften": 0.0},
-                {"halflife": float("nan")}):
+                {"halflife": float("nan")}, {"pivot": 1.5}, {"step_max": -1.0}, {"near": 0.0}):
         kw = dict(height=1.7) | bad
         with pytest.raises(ValueError):
             FootLock(lib.skeleton, lock.legs, lock.toes, lock.rest, **kw)

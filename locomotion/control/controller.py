@@ -98,7 +98,7 @@ class Controller:
         self.machine = machine.with_mode(transition) if transition else machine
         self.hz, self.dt = float(hz), 1.0 / float(hz)
         self.footlock = bool(footlock)
-        self.foot_lock = FootLock.for_controller(library, self.bank)   # stage 11, warmed up
+        self.foot_lock = FootLock.for_controller(library)   # stage 11, warmed up
         self._callbacks = {"state": [], "footstep": []}
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         self.bufs = Buffers(1, self.skeleton.num_joints)

@@ -1,25 +1,28 @@
 """Foot locking: planted feet hold still through playback and transitions (the controller's
-stage 11), legs re-solved with two-bone IK, feet kept above the ground, pelvis lowered when
-the planted legs would over-stretch.
+stage 11, on by default), legs re-solved with two-bone IK, feet kept above the ground, the
+pelvis lowered when the planted legs would over-stretch.
 
 Per foot, a small state machine (`kernels.foot_lock`, one kernel call per step for N
-characters):
+characters) sets a hold share `keep` and a world offset of the whole foot:
 
-    unlocked --contact starts--> locked: the foot's slower point (ankle or toe) is pinned
-    locked --contact ends / drift past radius / leg beyond reach--> unlocked: the correction
-        that held the foot eases back to the animation on a critically damped spring that
-        starts at the correction's velocity (inertialization), so the foot leaves from rest
+    swing --contact label on, foot near the floor--> landing: the
+        foot's horizontal motion fades out over LAND_S, so it comes to rest -> locked
+    locked: the pin point (the toe once it is down, the heel while it alone is down) holds
+        still in 3-D; these are the feet the controller reports in contact
+    locked --label ends / past radius / beyond the IK's exact zone--> lifting: the hold
+        lets go as the foot rises off the floor (within LIFT_S), then the offset decays on a
+        critically damped spring from its own velocity (inertialization); a foot that has a
+        long way to catch up is lifted on the way (a step) instead of sliding
 
 While locked the foot keeps its animated rotation and pivots about its pin point, so a foot
-rolling heel to toe, or under a body turning on the spot, turns about the point that is on the
-ground rather than sliding. Contacts come from the clip library's labels of the clip shown
-most (the controller's `contacts`, switching at the middle of a crossfade); a foot whose pose
-differs between the two clips of a blend is held where it landed and released smoothly.
+rolling heel to toe turns about the point on the ground. When the steering turns the body
+faster than the clips do (its root-yaw correction), the body turns about the held feet (a
+ground offset of the pose that drifts back onto the motion root), so a planted foot pivots
+under a body turning on the spot instead of sliding. Contact labels are the clip library's,
+of the clip shown most (the controller passes them).
 
-    ctrl.foot_lock = FootLock.for_controller(library, ctrl.bank)   # warmed up, reads ahead
-    # each step the controller calls lock(bufs, contacts, dt); --no-footlock skips it
-(not attached by default yet: near full extension the knees still pop past the controller's
-acceleration bound, see tests/test_foot_lock.py)
+    lock = FootLock.for_controller(library)   # what Controller does; warmed up
+    lock(bufs, contacts, dt)                              # stage 11; --no-footlock skips it
 """
 import numpy as np
 
@@ -45,8 +48,11 @@ class FootLock:
 
     legs: two `Leg`s (left, right); toes: their toe joints; rest (L, 2): the ankle's and
     toe's lowest heights above the ground y = 0; height: the character's height (m), which
-    scales `radius` and `max_drop`. Call it after FK, as the controller's stage 11:
-    `lock(bufs, contacts, dt)`, or `run(rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt)`."""
+    scales radius, max_lag, max_drop, near (a foot lands only with a point this close to its
+    rest) and step_max; pivot in [0, 1] the share of the steering's yaw correction turned
+    about the held feet. Call it after FK, as the controller's stage 11:
+    `lock(bufs, contacts, dt)`, or `run(rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt)` (no
+    pivot: that needs the controller's buffers)."""
 
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
@@ -55,11 +61,16 @@ class FootLock:
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
-                        ("drop_halflife", drop_halflife), ("radius", radius)):
+                        ("drop_halflife", drop_halflife), ("radius", radius),
+                        ("max_lag", max_lag), ("near", near),
+                        ("pivot_halflife", pivot_halflife)):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v!r}")
-        if not (np.isfinite(max_drop) and max_drop >= 0):
-            raise ValueError(f"max_drop must be >= 0, got {max_drop!r}")
+        for name, v in (("max_drop", max_drop), ("step_max", step_max)):
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be >= 0, got {v!r}")
+        if not 0.0 <= pivot <= 1.0:
+            raise ValueError(f"pivot must be in [0, 1], got {pivot!r}")
         if not 0.0 < soften <= 1.0:
             raise ValueError(f"soften must be in (0, 1], got {soften}")
         parents = np.ascontiguousarray(skeleton.parents, dtype=np.int32)
@@ -84,7 +95,6 @@ class FootLock:
         self.num_characters = N = int(num_characters)
         self.contact = np.zeros((N, 2), np.bool_)
         self._bufs = None
-        self.bank = None
         self._alloc(N)
 
     def _alloc(self, N):
@@ -104,8 +114,6 @@ class FootLock:
         self.body_off = np.zeros((N, 2))
         self.body_off_vel = np.zeros((N, 2))
         self.primed = np.zeros(N, np.uint8)
-        self.to_contact = np.full((N, 2), np.inf)
-        self.prev_weight = np.zeros(N)
         self.reached = np.zeros((N, 2), np.bool_)
         self.target = np.zeros((N, 2, 3))
         self.pole = np.zeros((N, 2, 3))
@@ -113,10 +121,8 @@ class FootLock:
         self.foot_weight = np.zeros((N, 2))
 
     @classmethod
-    def from_library(cls, library, num_characters=1, bank=None, **kw):
-        """Legs, knee axes and resting foot heights from the library's walk (or first) clip.
-        With the controller's ClipBank, `__call__` also reads the contact labels ahead (the
-        clips playing, from the buffers) so feet come to rest before they touch down."""
+    def from_library(cls, library, num_characters=1, **kw):
+        """Legs, knee axes and resting foot heights from the library's walk (or first) clip."""
         lc = library.by_role("walk") or next(iter(library.clips.values()))
         sk = library.skeleton
         R, X = lc.clip.global_transforms()
@@ -124,55 +130,36 @@ class FootLock:
         legs = legs_of(sk, [a for a, _ in feet], R, X)
         rest = [rest_heights(X, a, t) for a, t in feet]
         height = lc.ann.body_height or lc.clip.height()
-        lock = cls(sk, legs, [t for _, t in feet], rest, height, num_characters, **kw)
-        if bank is not None:
-            lock.use_bank(bank)
-        return lock
+        return cls(sk, legs, [t for _, t in feet], rest, height, num_characters, **kw)
 
     @classmethod
-    def for_controller(cls, library, bank):
+    def for_controller(cls, library):
         """The controller's default job (warmed up), or None when the library's clips give no
         usable legs (no knee ever bends, no toe below an ankle): nothing to lock then."""
         try:
-            lock = cls.from_library(library, bank=bank)
+            lock = cls.from_library(library)
         except ValueError:
             return None
         lock.warm_up()
         return lock
-
-    def use_bank(self, bank):
-        """Read the contact labels' future from a ClipBank's clips (see `__call__`)."""
-        self.bank = bank
-        self._labels = np.ascontiguousarray(np.concatenate(
-            [np.asarray(info.contacts, np.bool_) for info in bank.infos]))
-        if len(self._labels) != int(bank.clip_frames.sum()):
-            raise ValueError("the bank's contact labels do not match its clips' frames")
 
     def reset(self):
         """Forget every lock (a character placed somewhere new)."""
         for a in (self.phase, self.phase_time, self.keep, self.keep_from, self.lag,
                   self.pin_point, self.corr, self.corr_vel, self.drop, self.drop_vel,
                   self.body_off, self.body_off_vel,
-                  self.primed, self.was_contact, self.fresh, self.prev_weight):
+                  self.primed, self.was_contact, self.fresh):
             a.fill(0)
-        self.to_contact.fill(np.inf)
 
     # ---------------------------------------------------------------- per step
     def __call__(self, bufs, contacts, dt):
-        """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place.
-        With a bank, the time to each foot's next contact comes from the labels of the clip
-        shown most at the slots' coming times (`to_contact`). New buffers (the controller was
-        reset) start with no lock."""
+        """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
+        body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
+        controller was reset) start with no lock."""
         if bufs is not self._bufs:
             self.check(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos)
             self.reset()
             self._bufs = bufs
-        if self.bank is not None:
-            b, k = bufs, self.bank
-            K.time_to_contact_into(self.to_contact, b.slot_clip, b.slot_time, b.slot_rate,
-                                   b.weight, self.prev_weight, self._labels, k.clip_start,
-                                   k.clip_frames, k.clip_dt, k.clip_wrap, K.LEAD_S, float(dt))
-            np.copyto(self.prev_weight, b.weight)
         if self.pivot > 0.0:
             K.pivot_body_into(bufs.local_pos, bufs.world_pos, self.body_off, self.body_off_vel,
                               bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
@@ -210,7 +197,7 @@ class FootLock:
                          self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
                          self.prev_anim, self.was_contact, self.fresh, self.drop,
                          self.drop_vel, self.primed, self.reached, self.target, self.pole,
-                         self.foot_goal, self.foot_weight, self.contact, self.to_contact,
+                         self.foot_goal, self.foot_weight, self.contact,
                          self.parents, self.leg_joints, self.toes, self.knee_axes, self.rest,
                          self.body, self.body_stop, self.radius, self.max_lag, self.near,
                          self.step_max, self.max_drop, self.soften, self.halflife, self.drop_halflife,
@@ -223,7 +210,7 @@ class FootLock:
         return self.phase == K.LOCKED
 
     def warm_up(self):
-        """Compile (or load numba's cache for) the kernel on a rest pose; state is reset."""
+        """Compile (or load numba's cache for) the kernels on a rest pose; state is reset."""
         J = self.parents.shape[0]
         N = self.num_characters
         rot = np.zeros((N, J, 4))
@@ -233,4 +220,7 @@ class FootLock:
         rw, pw = np.empty_like(rot), np.empty_like(pos)
         fk_into(rw, pw, rot, pos, self.parents)
         self.run(rot, pos, rw, pw, np.ones((N, 2), np.bool_), 1.0 / 60.0)
+        K.pivot_body_into(pos, pw, self.body_off, self.body_off_vel, np.zeros((N, 3)),
+                          np.zeros(N), np.zeros((N, 3)), pw.copy(), self.keep, self.pin_point,
+                          self.leg_joints, self.toes, self.pivot, self.pivot_halflife, 1 / 60)
         self.reset()

@@ -1,29 +1,33 @@
-"""Foot-lock kernels (numba): per-foot lock/unlock state machine, pelvis drop, ground, leg IK.
+"""Foot-lock kernels (numba): per-foot lock/unlock state machine, pelvis drop, ground, leg IK,
+and the body's pivot about its planted feet.
 
 `foot_lock_into` corrects N posed characters in place, after FK, in one call per step. Per
 foot it keeps a correction `corr`, a world offset added to the whole animated foot (which
 keeps its animated rotation, so only the hip and knee bend to carry it), and a *hold share*
 `keep` in [0, 1]: each step the share `keep` of the pin point's animated horizontal motion is
 taken away (held), and the correction itself decays on a critically damped spring for the
-rest of the step (inertialization: no jump in position or velocity). Vertically the foot
-always follows the animation (its correction decays), so a heel settling or a toe pushing
-off moves as recorded and the ground keeps it up. The *pin point* is the ankle or the toe:
-the toe once it is down with the heel (flat or rolling onto the ball), the ankle while the
-heel alone is down (a heel strike); the held point passes from one to the other without a
-jump, since the point taken over is held where it is. Phases and their `keep`:
+rest of the step (inertialization: no jump in position or velocity). Vertically a foot is
+held only while locked; otherwise it lands and lifts as animated (its vertical correction
+decays) and the floor keeps it up. The *pin point* is the ankle or the toe: the toe once it
+is down with the heel (flat or rolling onto the ball), the ankle while the heel alone is
+down (a heel strike); the held point passes from one to the other without a jump, since
+the point taken over is held where it is. Phases and their `keep`:
 - SWING (0): the correction decays to zero;
-- LANDING: a contact starts (its label is on, or the labels of the clips playing tell it
-  starts within LAND_S) while the foot is near the floor: `keep` rises to 1 along a
-  smoothstep over LAND_S, so the foot comes to rest, then LOCKED;
-- LOCKED (1): the pin point holds still horizontally; this is the controller's contact;
-- LIFTING: the contact ended or the lock broke: `keep` falls to 0 over LIFT_S, so the foot
-  leaves from rest, then SWING.
+- LANDING (3): a contact label is on while the foot is near the floor: `keep` rises to 1
+  along a smoothstep over LAND_S, so the foot comes to rest, then LOCKED;
+- LOCKED (1): the pin point holds still (all three axes): the controller's contact;
+- LIFTING (2): the contact ended or the lock broke: `keep` falls to 0 as the foot rises off
+  the floor, within LIFT_S at the latest, so it leaves from rest and catches up in the air;
+  then SWING. A foot with far to catch up is lifted on the way (`_step_rise`): it steps.
 A lock breaks when its contact ends, when the correction passes `radius`, when a landing
-held back more than `max_lag`, or when the leg cannot reach the pinned foot with the pelvis
-dropped as far as it may. After a break a lock restarts only at a new contact, or once the
-released correction has decayed. The pelvis (the body root) moves down, on a spring, as far
-as the holding legs need to stay within their animated extension (or the IK's exact zone);
-feet never go below their resting heights.
+held back more than `max_lag`, or when the leg cannot reach the pinned foot within the IK's
+exact zone with the pelvis dropped as far as it may. After a break a lock restarts only at
+a new contact, or once the released correction has decayed. The pelvis (the body root) moves
+down, on a rate-capped spring, as far as the holding legs need to stay within their exact
+zone; feet never go below their resting heights and settle onto the floor smoothly.
+
+`pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
+body about the held feet, as a decaying ground offset of the pose.
 """
 import math
 
@@ -37,7 +41,6 @@ SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
 ANKLE, TOE = 0, 1
 LAND_S = 0.1          # a landing foot's horizontal motion fades out over this time
 LIFT_S = 0.15         # a lifting foot's horizontal motion fades in within this time
-LEAD_S = 0.0        # a landing starts this long before its contact (labels read ahead)
 NEAR = 0.04           # a foot lands only with a point within this x the height of its rest
 RELOCK_M = 0.005      # a released correction this small is back on the animation: may re-lock
 TOE_DOWN_M = 0.005    # the toe takes the pin once it is at most this much higher than the heel
@@ -58,43 +61,6 @@ def _smooth(x):
     if x >= 1.0:
         return 1.0
     return x * x * (3.0 - 2.0 * x)
-
-
-# ---------------------------------------------------------------- the labels' known future
-@njit(cache=True, inline="always")
-def _label(contacts, clip_start, clip_frames, clip_dt, clip_wrap, clip, t, leg):
-    """The clip's contact label for `leg` at clip time t (seamless cycles wrap, else clamp)."""
-    b, e = clip_wrap[clip, 0], clip_wrap[clip, 1]
-    if e > b and t >= e:
-        t = b + (t - e) % (e - b)
-    duration = (clip_frames[clip] - 1) * clip_dt[clip]
-    f = int(round(min(max(t, 0.0), duration) / clip_dt[clip]))
-    return contacts[clip_start[clip] + f, leg]
-
-
-@njit(cache=True)
-def time_to_contact_into(out, slot_clip, slot_time, slot_rate, weight, prev_weight, contacts,
-                         clip_start, clip_frames, clip_dt, clip_wrap, lead, dt):
-    """Seconds (N, L) until each foot's label (of the clip shown most, its weight extrapolated
-    from the last step) turns on, probed every dt up to `lead`; inf if not within it."""
-    for n in range(out.shape[0]):
-        rate_w = (weight[n] - prev_weight[n]) / dt
-        for leg in range(out.shape[1]):
-            out[n, leg] = math.inf
-        k = 1
-        while k * dt <= lead + 1e-9:
-            tau = k * dt
-            s = 0
-            if slot_clip[n, 1] != -1 and min(1.0, max(0.0, weight[n] + rate_w * tau)) >= 0.5:
-                s = 1
-            c = slot_clip[n, s]
-            if c >= 0:
-                t = slot_time[n, s] + slot_rate[n, s] * tau
-                for leg in range(out.shape[1]):
-                    if out[n, leg] == math.inf and _label(contacts, clip_start, clip_frames,
-                                                          clip_dt, clip_wrap, c, t, leg):
-                        out[n, leg] = tau
-            k += 1
 
 
 # ---------------------------------------------------------------- one foot
@@ -130,18 +96,18 @@ def _enter(phase, phase_time, keep_from, keep, n, leg, new):
 
 
 @njit(cache=True, inline="always")
-def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh, soon,
-             near, radius, max_lag):
+def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh, near,
+             radius, max_lag):
     """The phase changes of one foot at the start of a step."""
     p = phase[n, leg]
     h2 = corr[n, leg, 0] ** 2 + corr[n, leg, 2] ** 2
     if p == LOCKED and (not contact or h2 > radius * radius):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
-    elif p == LANDING and (not (contact or soon) or lag[n, leg] > max_lag):
+    elif p == LANDING and (not contact or lag[n, leg] > max_lag):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
     elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact:
         _enter(phase, phase_time, keep_from, keep, n, leg, LOCKED)
-    elif (p == SWING or p == LIFTING) and (contact or soon) and near:
+    elif (p == SWING or p == LIFTING) and contact and near:
         size2 = h2 + corr[n, leg, 1] ** 2
         if fresh or size2 < RELOCK_M * RELOCK_M:
             _enter(phase, phase_time, keep_from, keep, n, leg, LANDING)
@@ -152,8 +118,8 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
 
 @njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
-               fresh, pos_ws, rest, n, leg, ankle, toe, contact, to_contact, radius, max_lag,
-               near_m, first, halflife, dt):
+               fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
+               first, halflife, dt):
     """Advance one foot's phase and correction by one step (before any IK). On the first
     step (`first`: nothing moved before) a foot in contact starts locked."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
@@ -162,7 +128,7 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
     near = height <= near_m
     _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
-             to_contact <= LEAD_S, near, radius, max_lag)
+             near, radius, max_lag)
     if first and contact and near:
         phase[n, leg], phase_time[n, leg], keep_from[n, leg] = LOCKED, 0.0, 1.0
     if phase[n, leg] == LANDING or phase[n, leg] == LOCKED:
@@ -324,21 +290,20 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
 def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
-                   to_contact, parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                   parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
     State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
     this step), keep_from (at the phase's start), lag (metres held back by a landing),
     pin_point (ANKLE/TOE), corr/corr_vel (3), prev_anim (2, 3) last animated ankle/toe,
-    was_contact (a contact on or soon, last step), fresh (a contact started and has had no
-    lock yet); per character drop/drop_vel (N,), primed (N,) (0: first step, no motion yet).
-    Scratch (the IK job's inputs): out_reached, target, pole, foot_goal, foot_weight.
-    Inputs: contact (N, L) bool this step, to_contact (N, L) s until a contact starts (inf:
-    not soon); legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest
-    (L, 2) lowest ankle / toe heights; body the body root joint, [body, body_stop) its
-    subtree. radius, max_lag, near_m, max_drop in metres; halflife (released correction) and
-    drop_halflife in seconds."""
+    was_contact (last step's label), fresh (a contact started and has had no lock yet); per
+    character drop/drop_vel (N,), primed (N,) (0: first step, no motion yet, so feet in
+    contact start locked). Scratch (the IK job's inputs): out_reached, target, pole,
+    foot_goal, foot_weight. Inputs: contact (N, L) bool labels this step; legs (L, 4) int32
+    (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2) lowest ankle / toe
+    heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
+    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s."""
     for n in range(rot_ls.shape[0]):
         for leg in range(legs.shape[0]):
             ankle, toe = legs[leg, 2], toes[leg]
@@ -346,13 +311,12 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                 for c in range(3):
                     prev_anim[n, leg, 0, c] = pos_ws[n, ankle, c]
                     prev_anim[n, leg, 1, c] = pos_ws[n, toe, c]
-            coming = contact[n, leg] or to_contact[n, leg] <= LEAD_S
-            if coming and not was_contact[n, leg]:
+            if contact[n, leg] and not was_contact[n, leg]:
                 fresh[n, leg] = True
-            was_contact[n, leg] = coming
+            was_contact[n, leg] = contact[n, leg]
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, rest, n, leg, ankle, toe, contact[n, leg],
-                       to_contact[n, leg], radius, max_lag, near_m, not primed[n], halflife, dt)
+                       radius, max_lag, near_m, not primed[n], halflife, dt)
         primed[n] = 1
         goal = min(_targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
                             n, legs, soften, step_max), max_drop)
