@@ -19,12 +19,14 @@ the point taken over is held where it is. Phases and their `keep`:
 - LIFTING (2): the contact ended or the lock broke: `keep` falls to 0 as the foot rises off
   the floor, within LIFT_S at the latest, so it leaves from rest and catches up in the air;
   then SWING. A foot with far to catch up is lifted on the way (`_step_rise`): it steps.
-A lock breaks when its contact ends, when the correction passes `radius`, when a landing
-held back more than `max_lag`, or when the leg cannot reach the pinned foot within the IK's
-exact zone with the pelvis dropped as far as it may. After a break a lock restarts only at
-a new contact, or once the released correction has decayed. The pelvis (the body root) moves
-down, on a rate-capped spring, as far as the holding legs need to stay within their exact
-zone; feet never go below their resting heights and settle onto the floor smoothly.
+A lock breaks when its contact ends, when the animated foot is off the floor (its lower
+point more than `near_m` over its rest: the label lags a lift-off), when the correction
+passes `radius`, when a landing held back more than `max_lag`, or when the leg cannot reach
+the pinned foot within the IK's exact zone with the pelvis dropped as far as it may. After
+a break a lock restarts only at a new contact, or once the released correction has decayed.
+The pelvis (the body root) moves down, on a rate-capped spring, as far as the holding legs
+need to stay within their exact zone; feet never go below their resting heights and settle
+onto the floor smoothly.
 
 `pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
 body about the held feet, as a decaying ground offset of the pose.
@@ -85,7 +87,9 @@ def _keep(phase, phase_time, keep_from, keep_prev, height, lift_m):
     if phase == LANDING:
         return keep_from + (1.0 - keep_from) * _smooth(phase_time / LAND_S)
     if phase == LIFTING:
-        gone = max(_smooth(phase_time / LIFT_S), _smooth(height / lift_m))
+        # the height lets go no faster than over a third of LIFT_S (no jump)
+        gone = max(_smooth(phase_time / LIFT_S),
+                   min(_smooth(height / lift_m), _smooth(3.0 * phase_time / LIFT_S)))
         return min(keep_prev, keep_from * (1.0 - gone))
     return 0.0
 
@@ -101,7 +105,7 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
     """The phase changes of one foot at the start of a step."""
     p = phase[n, leg]
     h2 = corr[n, leg, 0] ** 2 + corr[n, leg, 2] ** 2
-    if p == LOCKED and (not contact or h2 > radius * radius):
+    if p == LOCKED and (not contact or not near or h2 > radius * radius):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
     elif p == LANDING and (not contact or lag[n, leg] > max_lag):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
@@ -270,9 +274,10 @@ def _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos
 
 @njit(cache=True, inline="always")
 def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
-    """Where the knee should point: its animated offset from the hip-ankle line, plus a
-    little of the way its hinge bends it (hip->ankle x hinge axis), which alone decides for a
-    straight or hyper-extended animated leg, whose offset is tiny and may point backwards."""
+    """Where the knee should point: its animated offset from the hip-ankle line, its part
+    along the way the hinge bends the knee (hip->ankle x hinge axis) kept >= 0, plus a little
+    of that way: a straight or hyper-extended animated leg, whose offset is tiny or points
+    backwards, bends its knee forward, and no knee is ever turned to point backwards."""
     h = q_rotate(rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3],
                  knee_axis[leg, 0], knee_axis[leg, 1], knee_axis[leg, 2])
     ax = pos_ws[n, ankle, 0] - pos_ws[n, hip, 0]
@@ -280,10 +285,16 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
     az = pos_ws[n, ankle, 2] - pos_ws[n, hip, 2]
     fx, fy, fz = ay * h[2] - az * h[1], az * h[0] - ax * h[2], ax * h[1] - ay * h[0]
     f = math.sqrt(fx * fx + fy * fy + fz * fz)
-    s = POLE_HINGE * _dist(pos_ws, n, hip, knee) / f if f > 1e-12 else 0.0
-    pole[n, leg, 0] = 2.0 * pos_ws[n, knee, 0] - pos_ws[n, hip, 0] - pos_ws[n, ankle, 0] + s * fx
-    pole[n, leg, 1] = 2.0 * pos_ws[n, knee, 1] - pos_ws[n, hip, 1] - pos_ws[n, ankle, 1] + s * fy
-    pole[n, leg, 2] = 2.0 * pos_ws[n, knee, 2] - pos_ws[n, hip, 2] - pos_ws[n, ankle, 2] + s * fz
+    if f > 1e-12:
+        fx, fy, fz = fx / f, fy / f, fz / f
+    ox = 2.0 * pos_ws[n, knee, 0] - pos_ws[n, hip, 0] - pos_ws[n, ankle, 0]
+    oy = 2.0 * pos_ws[n, knee, 1] - pos_ws[n, hip, 1] - pos_ws[n, ankle, 1]
+    oz = 2.0 * pos_ws[n, knee, 2] - pos_ws[n, hip, 2] - pos_ws[n, ankle, 2]
+    ahead = ox * fx + oy * fy + oz * fz
+    s = max(ahead, 0.0) - ahead + POLE_HINGE * _dist(pos_ws, n, hip, knee)
+    pole[n, leg, 0] = ox + s * fx
+    pole[n, leg, 1] = oy + s * fy
+    pole[n, leg, 2] = oz + s * fz
 
 
 @njit(cache=True)
