@@ -55,6 +55,25 @@ def test_no_footlock_flag_skips_the_stage(runs):
     assert np.array_equal(sim.run(ctrl, duration, events)["joints"], off["joints"])
 
 
+def test_simulate_locks_feet_unless_told_not_to(tmp_path):
+    """`python -m locomotion simulate` runs foot locking by default; --no-footlock turns it
+    off (the trace's contacts are then the clips' labels, and its feet slide)."""
+    import json
+
+    from locomotion.cli import main
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps(transition_stress_script(6.0, 2)))
+    traces = {}
+    for flags in ((), ("--no-footlock",)):
+        out = tmp_path / f"t{len(flags)}.npz"
+        assert main(["simulate", "--script", str(script), "--out", str(out), *flags]) == 0
+        traces[flags] = dict(np.load(out))
+    on, off = traces[()], traces[("--no-footlock",)]
+    assert SK.trace_contact_speed(on).mean < 0.01 < SK.trace_contact_speed(off).mean
+    ground = SK.library_ground(ClipLibrary.builtin())
+    assert SK.trace_skate(on, ground).mean < 0.5 * SK.trace_skate(off, ground).mean
+
+
 def test_skate_is_lower_with_locking(runs):
     _, lib, _, on, off = runs
     assert _skate(lib, on) < 0.85 * _skate(lib, off)
