@@ -40,12 +40,6 @@ def connect(prev_end, next_begin):
     return compose(prev_end, inverse(next_begin))
 
 
-def horizontal_part(position, rotation, forward=(0.0, 0.0, 1.0)):
-    """(x, z, yaw) of a 3-D placement: ground position and heading of `forward` about +Y."""
-    yaw = float(quat.yaw(np.asarray(rotation, float), np.asarray(forward, float)))
-    return (float(position[0]), float(position[2]), yaw)
-
-
 def apply(m, points):
     """Points (..., 3) mapped through a horizontal transform (y is kept)."""
     p = np.asarray(points, float)
