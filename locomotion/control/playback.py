@@ -333,8 +333,7 @@ class Playback:
                 self._enter(clip, entry)
                 if settings.mode == "endpose":
                     b.slot_rate[i, 0] = 0.0
-                self.fade = Fade(duration, settings.curve, late, 0.0, settings.halflife,
-                                 loop_fade)
+                self.fade = Fade(duration, settings.curve, late, 0.0, loop_fade)
                 b.weight[i] = self.fade.weight()
         # whatever the switch changed at once (a held pose's stopped limbs, a late start's
         # first weight, a dropped slot) is absorbed by an offset that decays: no pop, no kink
@@ -352,8 +351,7 @@ class Playback:
                 arr[i] = arr[i, ::-1].copy()
             self.last_times = self.last_times[::-1].copy()
             self.fade = Fade(float(settings.duration) if settings.duration != "window"
-                             else self.fade.duration, settings.curve, 0.0, 1.0 - w,
-                             settings.halflife)
+                             else self.fade.duration, settings.curve, 0.0, 1.0 - w)
             b.weight[i] = self.fade.weight()
             return True
         keep = self.dominant()

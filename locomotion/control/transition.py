@@ -33,7 +33,6 @@ class Fade:
     curve: str
     elapsed: float = 0.0
     w_start: float = 0.0
-    halflife: float = 0.08
     loop: bool = False     # a clip being connected to itself
 
     def weight(self, elapsed=None):
