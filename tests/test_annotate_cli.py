@@ -127,6 +127,7 @@ def test_write_refused_in_a_read_only_folder(capsys, user_walk):
 
 
 def test_plot_draws_feet_contacts_and_marks(capsys, tmp_path, run_file):
+    pytest.importorskip("matplotlib", reason="--plot needs the optional matplotlib")
     out = tmp_path / "run.png"
     code, text, _ = _run(capsys, "annotate", run_file, "--plot", out)
     assert code == 0 and "cycle" in text
