@@ -73,7 +73,7 @@ def _downs(contacts, frame_time):
     return np.sort(np.asarray(starts, float)) * frame_time
 
 
-def _phase_keys(ann, duration):
+def _phase_keys(ann):
     """(R lift, L lift, next R lift) of the cycle's stride (the first stride otherwise)."""
     keys = ann.key_times
     if len(keys) == 0:
@@ -132,7 +132,7 @@ class ClipBank:
         self.rel_pos = _frozen(np.concatenate(poss).reshape(-1, J, 3))
         self.traj = _frozen(np.concatenate(trajs).reshape(-1, 3))
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
-        self.feet = (ref.ann.feet["left"][0], ref.ann.feet["right"][0])
+        self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())
 
     @staticmethod
@@ -153,7 +153,7 @@ class ClipBank:
         direction = direction if speed > 0.2 else 0.0   # a shuffle on the spot has none
         blend = {k: min(max(float(v), 0.0), duration) for k, v in ann.blend.items()}
         info = ClipInfo(index, lc.name, lc.role, dt, F, (b, e), seamless, blend,
-                        _phase_keys(ann, duration), _frozen(_downs(ann.contacts, dt)),
+                        _phase_keys(ann), _frozen(_downs(ann.contacts, dt)),
                         _frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
         return info, rot, pos, root
 
