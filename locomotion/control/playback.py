@@ -354,12 +354,10 @@ class Playback:
                              else self.fade.duration, settings.curve, 0.0, 1.0 - w)
             b.weight[i] = self.fade.weight()
             return True
-        keep = self.dominant()
-        if keep == 1:
-            self.set_slot(0, int(b.slot_clip[i, 1]), b.slot_time[i, 1], bool(b.slot_loop[i, 1]),
-                          b.slot_rate[i, 1])
-            self.last_times[0] = self.last_times[1]
-        self.clear_slot1()
+        if self.dominant() == 1:
+            self._promote_slot1()
+        else:
+            self.clear_slot1()
         return False
 
     # ---------------------------------------------------------------- per step
@@ -374,8 +372,11 @@ class Playback:
 
     def finish_fade(self):
         """A completed fade leaves slot 1 alone in slot 0."""
-        if self.fade is None or not self.fade.done:
-            return
+        if self.fade is not None and self.fade.done:
+            self._promote_slot1()
+
+    def _promote_slot1(self):
+        """Slot 1's clip, time, loop and rate move into slot 0; slot 1 empties."""
         b, i = self.b, self.i
         self.set_slot(0, int(b.slot_clip[i, 1]), b.slot_time[i, 1], bool(b.slot_loop[i, 1]),
                       b.slot_rate[i, 1])
