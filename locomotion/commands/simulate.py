@@ -30,7 +30,6 @@ def run(args):
     library = ClipLibrary.load(args.clips) if args.clips else ClipLibrary.builtin()
     ctrl = Controller(library, hz=args.hz, machine=machine, transition=args.transition,
                       footlock=not args.no_footlock)
-    sim.check_queues(ctrl, events)
     trace = sim.run(ctrl, duration, events)
     sim.save(trace, args.out)
     T, J = trace["joints"].shape[:2]
