@@ -7,8 +7,9 @@ event holds until the next. Optional per event: "facing" (yaw, rad: strafe / wal
 Trace (`run` returns a dict, `save` writes it as .npz), per step after it ran:
 t (T,) s, root_pos (T, 3) m, root_yaw (T,) rad, joints (T, J, 3) world metres Y up,
 joint_names (J,), state (T,) str, clips (T,) str ("walk" or "walk>run" while blending),
-weights (T, 2) of the two slots, contacts (T, 2) bool (left, right), feet (2,) ankle joint
-indices (left, right), height () m.
+weights (T, 2) of the two slots, contacts (T, 2) bool (left, right): the feet foot locking
+holds locked (the clip's contact labels with --no-footlock; `Controller.contacts`), feet (2,)
+ankle joint indices (left, right), height () m.
 """
 import json
 import math

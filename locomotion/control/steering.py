@@ -64,7 +64,8 @@ def conditions(inp, heading, steering, clip_done):
 
 
 def desired_heading(inp, steer, heading, travel_direction, steering):
-    """The heading to turn towards, or None to follow the clips' own yaw."""
+    """The heading to turn towards: the held facing, the move direction less the clip's
+    travel direction, or (no input) the current heading: the turn winds down and holds."""
     if steer == "facing" and inp.facing is not None:
         return inp.facing
     if inp.magnitude > steering.deadzone:
