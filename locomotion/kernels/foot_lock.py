@@ -35,7 +35,7 @@ import math
 
 from numba import njit
 
-from .ik import legs_ik_into
+from .ik import _smooth, legs_ik_into
 from .pipeline import h_rotate, spring_decay
 from .quat import q_rotate
 
@@ -54,15 +54,6 @@ STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
-
-
-@njit(cache=True, inline="always")
-def _smooth(x):
-    if x <= 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    return x * x * (3.0 - 2.0 * x)
 
 
 # ---------------------------------------------------------------- one foot
