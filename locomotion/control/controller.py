@@ -71,9 +71,12 @@ class Input:
         object.__setattr__(self, "move", (x, z))
         object.__setattr__(self, "run", bool(self.run))
         if self.facing is not None:
-            f = float(self.facing)
+            try:
+                f = float(self.facing)
+            except (TypeError, ValueError):
+                f = math.nan
             if not math.isfinite(f):
-                raise LocomotionError("facing", "must be a finite yaw in radians")
+                raise LocomotionError("facing", f"must be a finite yaw in radians, got {self.facing!r}")
             object.__setattr__(self, "facing", f)
 
     @property
