@@ -35,3 +35,22 @@ def walk_file(mocap_dir):
 @pytest.fixture(scope="session")
 def run_file(mocap_dir):
     return mocap_dir / "dataset-2_run_normal_001.bvh"
+
+
+# Libraries are frozen after loading, so one instance per session serves every test.
+@pytest.fixture(scope="session")
+def builtin_library():
+    from locomotion.library import ClipLibrary
+    return ClipLibrary.builtin()
+
+
+@pytest.fixture(scope="session")
+def mocap_library(mocap_dir):
+    from locomotion.library import ClipLibrary
+    return ClipLibrary.load(mocap_dir)
+
+
+@pytest.fixture(scope="session")
+def library(builtin_library):
+    """The built-in library; modules that test both override this with a parametrised one."""
+    return builtin_library

@@ -14,16 +14,10 @@ from locomotion.app import launch
 from locomotion.app.demo import App
 from locomotion.control import simulate as sim
 from locomotion.control.controller import Controller
-from locomotion.library import ClipLibrary
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = {"duration": 1.5, "events": [{"t": 0.0, "move": [0.0, 1.0]},
                                       {"t": 0.8, "move": [1.0, 0.0], "run": True}]}
-
-
-@pytest.fixture(scope="module")
-def library():
-    return ClipLibrary.builtin()
 
 
 @pytest.fixture(scope="module")

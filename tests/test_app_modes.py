@@ -5,16 +5,10 @@ import pygame
 import pytest
 
 from locomotion.app.demo import App
-from locomotion.library import ClipLibrary
 
 SIZE = (480, 320)
 W, H = SIZE
 STEP = 1.0 / 60.0
-
-
-@pytest.fixture(scope="module")
-def library():
-    return ClipLibrary.builtin()
 
 
 @pytest.fixture(scope="module")

@@ -10,11 +10,6 @@ from locomotion.control.controller import MAX_STEPS_PER_UPDATE, WorldPose
 from locomotion.errors import LocomotionError
 
 
-@pytest.fixture(scope="module")
-def library():
-    return ClipLibrary.builtin()
-
-
 @pytest.fixture
 def ctrl(library):
     return Controller(library, hz=60)

@@ -6,7 +6,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from locomotion import ClipLibrary, Controller, Input
+from locomotion import Controller, Input
 from locomotion.control import simulate as sim
 from locomotion.io.bvh import body_root
 
@@ -22,9 +22,7 @@ MIXED = {"duration": 20, "events": [
 
 @pytest.fixture(scope="module", params=["builtin", "mocap"])
 def library(request):
-    if request.param == "builtin":
-        return ClipLibrary.builtin()
-    return ClipLibrary.load(request.getfixturevalue("mocap_dir"))
+    return request.getfixturevalue(f"{request.param}_library")
 
 
 def simulate(library, script, hz=60, mode=None):

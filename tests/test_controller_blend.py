@@ -32,9 +32,7 @@ MIXED = {"duration": 20, "events": [
 
 @pytest.fixture(scope="module", params=["builtin", "mocap"])
 def library(request):
-    if request.param == "builtin":
-        return ClipLibrary.builtin()
-    return ClipLibrary.load(request.getfixturevalue("mocap_dir"))
+    return request.getfixturevalue(f"{request.param}_library")
 
 
 def blend_controller(library, **kw):

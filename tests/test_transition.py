@@ -9,14 +9,8 @@ from locomotion.control.bank import ClipBank
 from locomotion.control.controller import Controller, Input
 from locomotion.control.machine import Machine
 from locomotion.kernels import pipeline as P
-from locomotion.library import ClipLibrary
 
 from control_metrics import accelerations, source_acceleration
-
-
-@pytest.fixture(scope="module")
-def library():
-    return ClipLibrary.builtin()
 
 
 @pytest.fixture(scope="module")
