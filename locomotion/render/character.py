@@ -42,22 +42,26 @@ vec3 sweep(out vec3 normal) {
 
 # Impostor quad: the corner in_offset.xy (0 or 1) of the rectangle bounding, after the
 # projection m, the 8 corners of the capsule's bounding box. A box corner behind the eye
-# (w near 0) makes the bounds the whole viewport, which is rare and always correct.
+# (w near 0) makes the bounds the whole viewport, which is rare and always correct; a box
+# wholly behind the eye (a root trail under the follow camera) is invisible and gets a
+# zero-area quad, else every such segment would ray-cast the whole screen.
 BOUNDS_GLSL = INSTANCE_GLSL + """
 vec2 impostor_corner(mat4 m) {
     mat3 f = segment_frame();
     float r = in_a.w;
     vec2 lo = vec2(1e9), hi = vec2(-1e9);
-    bool behind = false;
+    bool behind = false, ahead = false;
     for (int i = 0; i < 8; ++i) {
         vec3 p = ((i & 2) != 0 ? in_b.xyz + r * f[1] : in_a.xyz - r * f[1])
                + ((i & 1) != 0 ? r : -r) * f[0] + ((i & 4) != 0 ? r : -r) * f[2];
         vec4 c = m * vec4(p, 1.0);
         behind = behind || c.w < 1e-4;
+        ahead = ahead || c.w >= 1e-4;
         vec2 q = c.xy / max(c.w, 1e-4);
         lo = min(lo, q);
         hi = max(hi, q);
     }
+    if (!ahead) return vec2(2.0);
     if (behind) { lo = vec2(-1.0); hi = vec2(1.0); }
     return mix(max(lo, vec2(-1.0)), min(hi, vec2(1.0)), in_offset.xy);
 }
