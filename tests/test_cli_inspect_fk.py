@@ -51,7 +51,10 @@ def test_missing_file_unwritable_output_and_bad_arguments(tmp_path, capsys):
     missing = tmp_path / "nope.bvh"
     assert_one_error_line(*run_cli(capsys, "inspect", missing), f"error: {missing}: ")
     good = write(tmp_path, BASE, "good.bvh")
-    assert_one_error_line(*run_cli(capsys, "fk", good, "--out", tmp_path / "no" / "dir" / "p.npy"), "error: ")
+    # the error names the output the user gave, not atomic_path's temporary name
+    out = tmp_path / "no" / "dir" / "p.npy"
+    assert_one_error_line(*run_cli(capsys, "fk", good, "--out", out), f"error: {out}: ")
+    assert_one_error_line(*run_cli(capsys, "fk", good, "--out", tmp_path), f"error: {tmp_path}: ")
     assert_one_error_line(*run_cli(capsys, "fk", good), "error: arguments: ")  # --out is required
     assert_one_error_line(*run_cli(capsys, "inspect"), "error: arguments: ")
     assert_one_error_line(*run_cli(capsys, "nosuchcommand"), "error: arguments: ")
