@@ -6,16 +6,20 @@ from locomotion.kernels.fk import fk_into
 from locomotion.kernels.sample import sample_into
 
 
-def clip_world(clip, hz):
-    """World joint positions (T, J, 3) of a clip sampled at hz (its own interpolation)."""
-    dt = 1.0 / hz
-    times = np.arange(int(clip.duration * hz) + 1) * dt
+def clip_world_transforms(clip, hz):
+    """World joint rotations (T, J, 4) and positions (T, J, 3) of a clip sampled at hz."""
+    times = np.arange(int(clip.duration * hz) + 1) / hz
     J = clip.skeleton.num_joints
     rot, pos = np.zeros((len(times), J, 4)), np.zeros((len(times), J, 3))
     sample_into(rot, pos, clip.rotations, clip.translations, times, clip.frame_time, False)
     wr, wp = np.zeros_like(rot), np.zeros_like(pos)
     fk_into(wr, wp, rot, pos, clip.skeleton.parents)
-    return wp
+    return wr, wp
+
+
+def clip_world(clip, hz):
+    """World joint positions (T, J, 3) of a clip sampled at hz (its own interpolation)."""
+    return clip_world_transforms(clip, hz)[1]
 
 
 def accelerations(pos, dt):

@@ -10,8 +10,8 @@ from locomotion import Controller, Input
 from locomotion.control import simulate as sim
 from locomotion.io.bvh import body_root
 
-from control_metrics import (accelerations, clip_world, first_time, source_acceleration,
-                             speeds, transition_frames, yaw_error)
+from control_metrics import (accelerations, clip_world, clip_world_transforms, first_time,
+                             source_acceleration, speeds, transition_frames, yaw_error)
 
 MIXED = {"duration": 20, "events": [
     {"t": 0, "move": [0, 0]}, {"t": 1, "move": [0, 1]}, {"t": 4, "move": [1, 0]},
@@ -100,23 +100,11 @@ def test_loops_and_connections_keep_height_tilt_and_a_straight_line(library):
     dy, turn = _hips_motion(tr["joints"][k:], np.array(rot)[k:], hips, 1 / 60)
     walk = ctrl.library.clips[ctrl.bank.roles["walk"]].clip
     src_pos = clip_world(walk, 60)
-    src_rot = _clip_world_rot(walk, 60)
+    src_rot = clip_world_transforms(walk, 60)[0]
     sdy, sturn = _hips_motion(src_pos, src_rot, hips, 1 / 60)
     assert dy.max() <= 1.5 * sdy.max() + 1e-6
     assert turn.max() <= 1.5 * sturn.max() + 1e-6
     assert tr["joints"][k:, :, 1].min() > -0.05        # never sinks through the floor
-
-
-def _clip_world_rot(clip, hz):
-    from locomotion.kernels.fk import fk_into
-    from locomotion.kernels.sample import sample_into
-    times = np.arange(int(clip.duration * hz) + 1) / hz
-    J = clip.skeleton.num_joints
-    r, p = np.zeros((len(times), J, 4)), np.zeros((len(times), J, 3))
-    sample_into(r, p, clip.rotations, clip.translations, times, clip.frame_time, False)
-    wr, wp = np.zeros_like(r), np.zeros_like(p)
-    fk_into(wr, wp, r, p, clip.skeleton.parents)
-    return wr
 
 
 def test_same_script_twice_is_bit_identical(library):

@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 
 from locomotion.control.bank import ClipBank
-from locomotion.control.playback import Buffers
+from locomotion.control.playback import Buffers, step_batch
 from locomotion.kernels import pipeline as P
-from locomotion.kernels.fk import fk_into
 from locomotion.library import ClipLibrary
 
 
@@ -36,18 +35,7 @@ def _setup(bank, n, seed):
 
 def _steps(bank, b, steps, dt=1 / 60):
     for _ in range(steps):
-        P.root_motion_into(b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
-                           b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
-                           bank.clip_dt, bank.clip_wrap, dt)
-        P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
-                              b.heading_step, b.halflife, dt)
-        P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
-                            bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
-        P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip, b.weight)
-        P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
-                                 b.off_pos_vel, b.blend_rot, b.blend_pos, b.halflife, dt)
-        P.connect_into(b.local_rot, b.local_pos, b.rel_rot, b.rel_pos, b.root_pos, b.root_yaw)
-        fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, bank.skeleton.parents)
+        step_batch(bank, b, dt)
 
 
 def _one(b, i):

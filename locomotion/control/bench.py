@@ -74,10 +74,8 @@ def _stage_us(library, seconds):
 
 def _batch_us(library, n, repeats):
     """Pipeline kernels over n characters at spread-out clips and times, us per character."""
-    from ..kernels import pipeline as P
-    from ..kernels.fk import fk_into
     from .bank import ClipBank
-    from .playback import Buffers
+    from .playback import Buffers, step_batch
     bank = ClipBank(library)
     b = Buffers(n, bank.skeleton.num_joints)
     rng = np.random.default_rng(0)
@@ -90,18 +88,7 @@ def _batch_us(library, n, repeats):
     dt = 1.0 / 60.0
 
     def pipeline():
-        P.root_motion_into(b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
-                           b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
-                           bank.clip_dt, bank.clip_wrap, dt)
-        P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
-                              b.heading_step, b.halflife, dt)
-        P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
-                            bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
-        P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip, b.weight)
-        P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
-                                 b.off_pos_vel, b.blend_rot, b.blend_pos, b.halflife, dt)
-        P.connect_into(b.local_rot, b.local_pos, b.rel_rot, b.rel_pos, b.root_pos, b.root_yaw)
-        fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, bank.skeleton.parents)
+        step_batch(bank, b, dt)
 
     pipeline()
     samples = []

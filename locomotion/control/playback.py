@@ -55,6 +55,27 @@ class Buffers:
         self.prev_world_rot, self.prev_world_pos = _identity((n, J)), np.zeros((n, J, 3))
 
 
+def step_batch(bank, b, dt):
+    """One step of the pose pipeline for every character of `b` with its slots as they are
+    (no state machine): root motion, root integration, sample, blend, inertialize, connect,
+    FK. The controller runs the same kernels stage by stage; this is the whole chain at once,
+    as a crowd or a benchmark drives it."""
+    from ..kernels import pipeline as P
+    from ..kernels.fk import fk_into
+    P.root_motion_into(b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
+                       b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
+                       bank.clip_dt, bank.clip_wrap, dt)
+    P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
+                          b.heading_step, b.halflife, dt)
+    P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
+                        bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
+    P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip, b.weight)
+    P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
+                             b.off_pos_vel, b.blend_rot, b.blend_pos, b.halflife, dt)
+    P.connect_into(b.local_rot, b.local_pos, b.rel_rot, b.rel_pos, b.root_pos, b.root_yaw)
+    fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, bank.skeleton.parents)
+
+
 def _identity(lead):
     q = np.zeros(lead + (4,))
     q[..., 0] = 1.0
