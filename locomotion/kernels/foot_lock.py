@@ -36,7 +36,7 @@ import math
 from numba import njit
 
 from .ik import _smooth, legs_ik_into
-from .pipeline import h_rotate, spring_decay
+from .spring import h_rotate, spring_decay
 from .quat import q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3

@@ -22,8 +22,7 @@ Data layouts
   written into the slot by the caller), slot_time (N, 2) seconds,
   slot_rate (N, 2) (0 holds the posture: end-pose blending), slot_loop (N, 2) uint8.
   The slot-1 weight is `weight` (N,); slot 0 gets 1 - weight.
-- A *horizontal transform* is (x, z, yaw): a rotation about +Y followed by a ground
-  translation. Heading convention: facing = (sin yaw, 0, cos yaw).
+- A *horizontal transform* is (x, z, yaw), see kernels/spring.py.
 """
 import math
 
@@ -31,27 +30,7 @@ from numba import njit
 
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
 from .sample import frame_and_alpha
-
-
-# ---------------------------------------------------------------- horizontal transforms
-@njit(cache=True, inline="always")
-def h_rotate(yaw, x, z):
-    """Rotate a ground vector by yaw about +Y (yaw 0 maps +Z to +Z, yaw pi/2 maps +Z to +X)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return c * x + s * z, -s * x + c * z
-
-
-@njit(cache=True, inline="always")
-def h_compose(ax, az, ayaw, bx, bz, byaw):
-    """a . b: apply b in a's frame."""
-    rx, rz = h_rotate(ayaw, bx, bz)
-    return ax + rx, az + rz, ayaw + byaw
-
-
-@njit(cache=True, inline="always")
-def h_inverse(x, z, yaw):
-    rx, rz = h_rotate(-yaw, x, z)
-    return -rx, -rz, -yaw
+from .spring import h_compose, h_inverse, h_rotate, spring_decay
 
 
 @njit(cache=True, inline="always")
@@ -114,15 +93,6 @@ def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_
             w = 1.0 if slot_clip[n, 1] == -1 else (weight[n] if s == 1 else 1.0 - weight[n])
             acc_x, acc_z, acc_y = acc_x + w * dx, acc_z + w * dz, acc_y + w * dy
         out_delta[n, 0], out_delta[n, 1], out_delta[n, 2] = acc_x, acc_z, acc_y
-
-
-@njit(cache=True, inline="always")
-def spring_decay(x, v, halflife, dt):
-    """Critically damped spring towards 0, exact for any dt (Holden's decay_spring_damper_exact)."""
-    y = 2.0 * 0.69314718056 / max(halflife, 1e-5)  # damping / 2, damping = 4 ln2 / halflife
-    j1 = v + x * y
-    e = math.exp(-y * dt)
-    return e * (x + j1 * dt), e * (v - j1 * y * dt)
 
 
 # ---------------------------------------------------------------- stage: integrate the root
