@@ -330,6 +330,9 @@ def dumps(clip):
     for j, chans in enumerate(layout):
         rot = [c for c in chans if c in ROTATION]
         euler = np.degrees(quat.to_euler(clip.rotations[:, j], "".join(c[0] for c in rot)))
+        # -180 and 180 are one angle: write 180, so the text does not hang on the last bit
+        # of a libm's atan2 at the wrap
+        euler = np.where(euler < -180.0 + 5e-9, euler + 360.0, euler)
         for c in chans:
             cols.append(clip.translations[:, j, POSITION.index(c)] if c in POSITION
                         else euler[:, rot.index(c)])
