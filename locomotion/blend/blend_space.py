@@ -163,8 +163,14 @@ class BlendSpace:
         x = np.clip(t if guess is None else np.asarray(guess, np.float64).reshape(t.shape),
                     self.low, self.high)
         w = np.empty((t.shape[0], len(self.names)))
-        r = self.rbf
-        blend_space_into(w, x, t, self.low, self.high, r.centre, r.scale, r._z, r.linear,
-                         r.radial, r.width, *self.cycles, self._columns, self.iterations)
+        self.solve_into(w, x, t)
         self.query = x[0] if single else x
         return w[0] if single else w
+
+    def solve_into(self, out_w, x, targets):
+        """The kernel behind `weights`, with no state kept: out_w (N, K) for targets (N, k),
+        x (N, k) the starting queries (inside [low, high]), overwritten with the solutions."""
+        r = self.rbf
+        blend_space_into(out_w, x, targets, self.low, self.high, r.centre, r.scale, r._z,
+                         r.linear, r.radial, r.width, *self.cycles, self._columns,
+                         self.iterations)

@@ -3,7 +3,10 @@ follow the desired speed, and optionally the turn rate, every step, so the speed
 continuously instead of switching clips.
 
 A state {"blend_space": {"clips": [...], "params": [...]}} (machine.BlendSpec) becomes one
-BlendSource per controller. Its BlendSet and BlendSpace are built once; every member clip is
+BlendSource per library (ClipStore.sources), shared by every character: its BlendSet,
+BlendSpace and tables are built once, and each crowd keeps its characters' playback of it in
+a SourceRows (phase, clip times, posture, springs, last root step; weights live in the
+crowd's src_w). Every method works on a set of rows at once; every member clip is
 first re-expressed against the bank's motion root (the smoothed ground path the clip states
 play on) at the clip's own height, so the blend at weight 1 is the clip state's posture and a
 transition between the two compares like with like. Members the library lacks are dropped,
@@ -28,10 +31,9 @@ In the pipeline a source occupies a slot like a clip: slot_clip holds its code (
 an empty slot), slot_time its phase (BlendSet's shared stride phase, in knot units), and each
 step its motion-root relative posture and root step (the blend's per-step root motion, in the
 character frame) enter the slots' crossfade, the inertialization and the root integration as
-a clip's do. `BlendInfo` is what playback reads of one character's source (a ClipInfo's
-fields, times in phase units, with `units` / `seconds` to convert).
+a clip's do. The playback kernels read a source through `member_table` (kernels/playback.py
+F_* columns), `seg_duration` and `period`, with the character's weights.
 """
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -40,10 +42,11 @@ from ..blend.blend_space import AXES, blend_features
 from ..blend.cycles import phase_of
 from ..blend.interp import BlendSet
 from ..errors import LocomotionError
+from ..kernels import playback as KP
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
 BAND_SPEEDS = 33        # speeds at which the reachable turn band is tabulated
-MARKS = ("begin", "blend_end", "blend_begin", "end")   # a clip's blend windows (annotation)
+MARKS = KP.MARKS   # a clip's blend windows (annotation)
 
 
 def code_of(k):
@@ -51,22 +54,12 @@ def code_of(k):
     return -2 - k
 
 
-def follow(value, rate, target, halflife, dt):
-    """(value, rate) after dt of a critically damped spring pulling value onto target (exact
-    for any dt, as steering.heading_step)."""
-    y = 2.0 * math.log(2.0) / halflife
-    j0 = value - target
-    j1 = rate + j0 * y
-    e = math.exp(-y * dt)
-    return target + e * (j0 + j1 * dt), e * (rate - j1 * y * dt)
-
-
-def build_sources(machine, bank, library, n):
+def build_sources(machine, bank, library):
     """{state name: BlendSource} for the machine's blend-space states the library can play."""
     out = {}
     for name, state in machine.states.items():
         if state.blend is not None:
-            src = BlendSource.build(len(out), name, state.blend, bank, library, n)
+            src = BlendSource.build(len(out), name, state.blend, bank, library)
             if src is not None:
                 out[name] = src
     return out
@@ -74,7 +67,7 @@ def build_sources(machine, bank, library, n):
 
 def _members(spec, bank, library):
     """{clip name: LibraryClip on the bank's motion root} for the listed clips the library has
-    (a name is a clip's first, else a role's, as ClipBank.find)."""
+    (a name is a clip's first, else a role's, as ClipStore.find)."""
     out = {}
     for c in spec.clips:
         name = c if c in library.clips else library.roles.get(c)
@@ -89,12 +82,42 @@ def _members(spec, bank, library):
     return out
 
 
+class SourceRows:
+    """n characters' playback of one BlendSource: a BlendState (phase, clip times, posture,
+    contacts) plus the speed and turn-rate springs and the last root step."""
+
+    def __init__(self, source, n):
+        self.state = source.set.new_state(n)
+        self.speed, self.speed_rate = np.zeros(n), np.zeros(n)
+        self.turn, self.turn_rate = np.zeros(n), np.zeros(n)
+        self.delta = np.zeros((n, 3))
+
+    def take(self, rows):
+        """The rows' BlendState as a new, contiguous one."""
+        sub = _Rows()
+        for name in _STATE_FIELDS:
+            setattr(sub, name, getattr(self.state, name)[rows])
+        return sub
+
+    def put(self, rows, sub, names=None):
+        for name in names or _STATE_FIELDS:
+            getattr(self.state, name)[rows] = getattr(sub, name)
+
+
+_STATE_FIELDS = ("phase", "times", "prev_times", "wrap", "root_pos", "root_yaw", "rot", "pos",
+                 "contacts", "clip_rot", "clip_pos")
+
+
+class _Rows:
+    """A BlendState of some rows (the BlendSet kernels take any object with its arrays)."""
+
+
 class BlendSource:
-    """One blend-space state for n characters: the shared BlendSet / BlendSpace and each
-    character's playback (phase, clip times, weights, speed spring, last root step)."""
+    """One blend-space state: the shared BlendSet / BlendSpace and the tables the playback
+    kernels read. Per-character playback lives in SourceRows."""
 
     @classmethod
-    def build(cls, k, name, spec, bank, library, n):
+    def build(cls, k, name, spec, bank, library):
         """The source, or None when the library cannot play it (see module doc)."""
         where = f"states.{name}.blend_space"
         members = _members(spec, bank, library)
@@ -110,9 +133,9 @@ class BlendSource:
             space = bset.blend_space(axes)
         except LocomotionError as e:
             raise LocomotionError(f"{where}.clips", f"{e.where}: {e.what}") from None
-        return cls(k, name, spec, bset, space, feats, bank, library, n)
+        return cls(k, name, spec, bset, space, feats, bank, library)
 
-    def __init__(self, k, name, spec, bset, space, feats, bank, library, n):
+    def __init__(self, k, name, spec, bset, space, feats, bank, library):
         self.code, self.name, self.spec = code_of(k), name, spec
         self.set, self.space, self.axes = bset, space, space.axes
         K = len(bset.names)
@@ -129,11 +152,7 @@ class BlendSource:
         self.directions = np.array([bank.infos[c].direction for c in self.members])
         self._phase_tables(bank)
         self._turn_band()
-        self.state, self.ahead = bset.new_state(n), bset.new_state(n)
-        self.weights = np.tile(np.eye(K)[0], (n, 1))
-        self.speed, self.speed_rate = np.zeros(n), np.zeros(n)   # the springs: value, rate
-        self.turn, self.turn_rate = np.zeros(n), np.zeros(n)
-        self.delta, self.ahead_delta = np.zeros((n, 3)), np.zeros((n, 3))
+        self.member_table = self._member_table()
         self._warm_up()
 
     def _phase_tables(self, bank):
@@ -165,7 +184,6 @@ class BlendSource:
         that speed (within 1%), found by bisection outwards from straight."""
         self.band_speed = np.linspace(self.low, self.high, BAND_SPEEDS)
         self.band = np.zeros((BAND_SPEEDS, 2))
-        self._band = [(0.0, 0.0)] * BAND_SPEEDS
         if "turn_rate" not in self.axes:
             return
         sp = self.space
@@ -180,7 +198,6 @@ class BlendSource:
                     m = 0.5 * (a + b)
                     a, b = (m, b) if self._keeps_speed(v, m) else (a, m)
                 self.band[r, side] = a
-        self._band = [tuple(map(float, row)) for row in self.band]
 
     def _keeps_speed(self, speed, turn):
         target = [speed if a == "speed" else turn for a in self.axes]
@@ -188,201 +205,122 @@ class BlendSource:
         return abs(got[self.axes.index("speed")] - speed) <= 0.01 * speed if "speed" in self.axes else True
 
     def turn_band(self, speed):
-        """(min, max) turn rate reachable at a speed (interpolated in the table; plain floats,
-        it runs every step)."""
+        """(min, max) turn rates (R,) reachable at speeds (R,) (interpolated in the table)."""
         f = (speed - self.low) / (self.high - self.low) * (BAND_SPEEDS - 1)
-        k = min(max(int(f), 0), BAND_SPEEDS - 2)
-        a = min(max(f - k, 0.0), 1.0)
-        lo0, hi0 = self._band[k]
-        lo1, hi1 = self._band[k + 1]
-        return lo0 + a * (lo1 - lo0), hi0 + a * (hi1 - hi0)
+        k = np.clip(f.astype(np.int64), 0, BAND_SPEEDS - 2)
+        a = np.clip(f - k, 0.0, 1.0)
+        lo = self.band[k, 0] + a * (self.band[k + 1, 0] - self.band[k, 0])
+        hi = self.band[k, 1] + a * (self.band[k + 1, 1] - self.band[k, 1])
+        return lo, hi
+
+    def _member_table(self):
+        """Per member, what the playback kernels read (kernels.playback F_* columns)."""
+        t = np.zeros((len(self.set.names), KP.F_COLUMNS))
+        t[:, KP.F_DIRECTION] = self.directions
+        t[:, KP.F_LIFT_R], t[:, KP.F_LIFT_L] = self.lifts[:, 0], self.lifts[:, 1]
+        t[:, KP.F_HAS_LIFTS] = self.has_lifts
+        t[:, KP.F_BEGIN:KP.F_END + 1] = self.marks
+        t[:, KP.F_SYNCED] = self.set.synced
+        stance = np.asarray(self.set.stance)                              # (K, 2, 2)
+        t[:, KP.F_STANCE_L], t[:, KP.F_KNOWN_L] = stance[:, 0, 0], stance[:, 0, 1] >= 0.0
+        t[:, KP.F_STANCE_R], t[:, KP.F_KNOWN_R] = stance[:, 1, 0], stance[:, 1, 1] >= 0.0
+        t[:, KP.F_CLIP] = self.members
+        return t
 
     def _warm_up(self):
         """Every kernel once, with the argument types of the calls per step (numba compiles
         writable and read-only arrays separately), so none compiles mid-frame."""
-        self._solve(0, self.low, 0.0)
-        self._advance(self.ahead, 1.0 / 60.0)
-        self._pose(self.ahead)
+        rows = SourceRows(self, 1)
+        w = np.zeros((1, len(self.set.names)))
+        self.prepare(rows, np.zeros(1, np.int64), w, np.array([self.low]), np.zeros(1))
+        self.drive(rows, np.zeros(1, np.int64), w, np.ones(1), np.zeros(1, bool), np.zeros(1),
+                   1.0 / 60.0)
+        self.peek(rows, np.zeros(1, np.int64), w, np.zeros(1, bool), 1.0 / 60.0)
 
-    # ---------------------------------------------------------------- per step
-    def prepare(self, i, speed, turn_rate):
-        """About to enter: start the speed spring at the character's speed (clamped to the
-        members' range) and solve the weights there from scratch."""
-        v = min(max(speed, self.low), self.high)
+    # ---------------------------------------------------------------- per step, over rows
+    def prepare(self, sr, rows, w, speed, turn_rate):
+        """About to enter: start the springs at the characters' speeds (clamped to the
+        members' range) and turn rates (to the band there), and solve the weights w (R, K)."""
+        v = np.clip(speed, self.low, self.high)
         lo, hi = self.turn_band(v)
-        self.speed[i], self.speed_rate[i] = v, 0.0
-        self.turn[i], self.turn_rate[i] = min(max(turn_rate, lo), hi), 0.0
-        self._solve(i, v, self.turn[i])
+        u = np.clip(turn_rate, lo, hi)
+        sr.speed[rows], sr.speed_rate[rows] = v, 0.0
+        sr.turn[rows], sr.turn_rate[rows] = u, 0.0
+        self._solve(w, v, u)
 
-    def enter(self, i, phase):
-        """Start playing at a phase: clip times from it and the posture. (Its root step comes
-        with its first step: a source is only held, end-pose, after it has played.)"""
-        st = self.state
-        st.phase[i] = phase
-        self._advance(st, 0.0)                      # clip times at the phase, nothing moves
-        self.pose(i)
+    def enter(self, sr, rows, w, phase):
+        """Start playing at phases: clip times from them and the posture. (The root step
+        comes with the first step: a source is only held, end-pose, after it has played.)"""
+        sub = sr.take(rows)
+        sub.phase = np.ascontiguousarray(phase, np.float64)
+        self.set._advance(sub, w, 0.0)             # clip times at the phase, nothing moves
+        self._pose(sub, w)
+        sr.put(rows, sub)
 
-    def desired_speed(self, magnitude, run):
-        """The input's speed (module doc), clamped to what the blend can do."""
-        target = magnitude * (self.run_speed if run else self.walk_speed)
-        return min(max(target, self.low), self.high)
-
-    def drive(self, i, magnitude, run, turn_rate, dt):
-        """Follow the desired speed and turn rate over the step and solve this step's weights
-        (at the springs' mid-step values)."""
-        target = self.desired_speed(magnitude, run)
+    def drive(self, sr, rows, w, magnitude, run, turn_rate, dt):
+        """Follow the desired speeds and turn rates over the step and solve this step's
+        weights w (R, K) at the springs' mid-step values."""
+        target = np.clip(magnitude * np.where(run, self.run_speed, self.walk_speed), self.low,
+                         self.high)
         h = self.spec.halflife
-        v, dv = float(self.speed[i]), float(self.speed_rate[i])
-        u, du = float(self.turn[i]), float(self.turn_rate[i])
-        mid_v = follow(v, dv, target, h, 0.5 * dt)[0]
+        v, dv, u, du = sr.speed[rows], sr.speed_rate[rows], sr.turn[rows], sr.turn_rate[rows]
+        mid_v = v.copy()
+        KP.follow_into(mid_v, dv.copy(), target, h, 0.5 * dt)
         lo, hi = self.turn_band(mid_v)
-        turn_rate = min(max(turn_rate, lo), hi)
-        mid_u = min(max(follow(u, du, turn_rate, h, 0.5 * dt)[0], lo), hi)
-        self.speed[i], self.speed_rate[i] = follow(v, dv, target, h, dt)
-        self.turn[i], self.turn_rate[i] = follow(u, du, turn_rate, h, dt)
-        self._solve(i, mid_v, mid_u)
+        turn_rate = np.clip(turn_rate, lo, hi)
+        mid_u = u.copy()
+        KP.follow_into(mid_u, du.copy(), turn_rate, h, 0.5 * dt)
+        np.clip(mid_u, lo, hi, out=mid_u)
+        KP.follow_into(v, dv, target, h, dt)
+        KP.follow_into(u, du, turn_rate, h, dt)
+        sr.speed[rows], sr.speed_rate[rows], sr.turn[rows], sr.turn_rate[rows] = v, dv, u, du
+        self._solve(w, mid_v, mid_u)
 
-    def _solve(self, i, speed, turn_rate):
-        """Weights for a (speed, turn rate) inside the band (the caller clamps)."""
-        self.weights[i] = self.space.weights(
-            [speed if a == "speed" else turn_rate for a in self.axes])
+    def _solve(self, w, speed, turn_rate):
+        """Weights for (speed, turn rate) rows inside the band (the caller clamps)."""
+        t = np.ascontiguousarray(np.column_stack(
+            [speed if a == "speed" else turn_rate for a in self.axes]))
+        self.space.solve_into(w, np.clip(t, self.space.low, self.space.high), t)
 
-    def step(self, i, dt, held):
-        """Advance one step (a held source, end-pose blending, keeps its phase and last root
-        step); the root step (dx, dz, dyaw) in the character frame lands in delta[i]."""
-        if held:
-            return
-        st = self.state
-        st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
-        self._advance(st, dt)
-        self.delta[i] = st.root_pos[i, 0], st.root_pos[i, 2], st.root_yaw[i]
+    def step(self, sr, rows, w, dt):
+        """Advance the rows one step; their root steps (dx, dz, dyaw) in the character frame
+        land in sr.delta. (Held rows, end-pose blending, are not passed: they keep their
+        phase and last root step.)"""
+        sub = sr.take(rows)
+        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
+        self.set._advance(sub, w, dt)
+        sr.delta[rows] = np.column_stack([sub.root_pos[:, 0], sub.root_pos[:, 2], sub.root_yaw])
+        sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
-    def pose(self, i):
-        """The motion-root relative posture at the current phase into state.rot / pos."""
-        st = self.state
-        st.root_pos[i], st.root_yaw[i] = 0.0, 0.0
-        self._pose(st)
+    def pose(self, sr, rows, w):
+        """The motion-root relative postures at the current phases into sr.state.rot / pos."""
+        sub = sr.take(rows)
+        self._pose(sub, w)
+        sr.put(rows, sub, ("rot", "pos", "contacts", "clip_rot", "clip_pos"))
 
-    def peek(self, i, dt, held):
-        """The posture one step on (ahead.rot / pos) and the root step to it (ahead_delta),
-        from a copy: what inertialization needs of a new motion."""
-        st, a = self.state, self.ahead
-        for name in ("phase", "times", "prev_times", "wrap", "rot", "pos", "contacts"):
-            np.copyto(getattr(a, name), getattr(st, name))
-        if held:
-            self.ahead_delta[i] = self.delta[i]
-            return
-        a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
-        self._advance(a, dt)
-        self.ahead_delta[i] = a.root_pos[i, 0], a.root_pos[i, 2], a.root_yaw[i]
-        a.root_pos[i], a.root_yaw[i] = 0.0, 0.0
-        self._pose(a)
+    def peek(self, sr, rows, w, held, dt):
+        """(rot, pos, delta) of the rows one step on and the root step to it, from a copy:
+        what inertialization needs of a new motion (held rows keep pose and step)."""
+        sub = sr.take(rows)
+        delta = sr.delta[rows].copy()
+        go = ~np.asarray(held, bool)
+        if go.any():
+            part = _Rows()
+            for name in _STATE_FIELDS:
+                setattr(part, name, getattr(sub, name)[go])
+            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
+            self.set._advance(part, w[go], dt)
+            delta[go] = np.column_stack([part.root_pos[:, 0], part.root_pos[:, 2], part.root_yaw])
+            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
+            self._pose(part, w[go])
+            sub.rot[go], sub.pos[go] = part.rot, part.pos
+        return sub.rot, sub.pos, delta
 
-    # BlendSet.advance / pose validate the weights on every call (~6 us each); these come
-    # from the blend space (finite, in [0, 1], contiguous (n, K)), so go to the kernels' part
-    def _advance(self, state, dt):
-        self.set._advance(state, self.weights, dt)
+    def _pose(self, sub, w):
+        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
+        self.set._pose(sub, w)
 
-    def _pose(self, state):
-        self.set._pose(state, self.weights)
-
-    # ---------------------------------------------------------------- what playback reads
-    def seconds_per_unit(self, i):
-        """Seconds one phase unit lasts now (the blended duration of the current segment)."""
-        w = self.weights[i] * np.asarray(self.set.synced)
-        total = w.sum()
-        if total <= 0.0:
-            return 1.0
-        seg = min(int(self.state.phase[i]), self.seg_duration.shape[1] - 1)
-        return float(w @ self.seg_duration[:, seg] / total)
-
-    def phase_keys(self, i):
-        """(R lift, L lift, next R lift) phases of the blended stride, or None."""
-        w = self.weights[i] * self.has_lifts
-        total = w.sum()
-        if total <= 0.0:
-            return None
-        r, left = (w @ self.lifts) / total
-        return (float(r), float(r + np.mod(left - r, self.period)), float(r + self.period))
-
-    def downs(self, i):
-        """Phases at which a foot is planted: the blended stance starts (sorted)."""
-        stance = np.asarray(self.set.stance)                              # (K, 2, 2)
-        out = []
-        for foot in (0, 1):
-            w = self.weights[i] * (stance[:, foot, 1] >= 0.0)
-            if w.sum() > 0.0:
-                out.append(np.mod(w @ stance[:, foot, 0] / w.sum(), self.period))
-        return np.sort(np.array(out))
-
-    def direction(self, i):
-        return float(self.weights[i] @ self.directions)
-
-    def dominant_clip(self, i):
-        """Bank index of the member with the most weight."""
-        return self.members[int(np.argmax(self.weights[i]))]
-
-    def blend_marks(self, i):
-        """{begin, blend_end, blend_begin, end} in phase: those of the synchronised member
-        with the most weight."""
-        w = self.weights[i] * np.asarray(self.set.synced)
-        return dict(zip(MARKS, self.marks[int(np.argmax(w))].tolist()))
-
-    def label(self, i):
-        """The members playing, e.g. "walk+run" (those above 0.1% weight)."""
-        w = self.weights[i]
+    # ---------------------------------------------------------------- what readers show
+    def label(self, w):
+        """The members playing at weights w (K,), e.g. "walk+run" (those above 0.1%)."""
         return "+".join(n for n, x in zip(self.set.names, w) if x > 1e-3) or self.set.names[0]
-
-
-class BlendInfo:
-    """Character i's blend source as playback reads a clip (a ClipInfo's fields), in phase
-    units: a seamless cycle [0, period) of the blended stride."""
-    seamless = True
-    locomotion = True
-    role = None
-
-    def __init__(self, source, i, bank):
-        self.source, self.i, self.bank = source, i, bank
-        self.index = source.code
-        self.cycle = (0.0, source.period)
-
-    @property
-    def blend(self):
-        return self.source.blend_marks(self.i)
-
-    @property
-    def name(self):
-        return self.source.label(self.i)
-
-    @property
-    def phase_keys(self):
-        return self.source.phase_keys(self.i)
-
-    @property
-    def downs(self):
-        return self.source.downs(self.i)
-
-    @property
-    def direction(self):
-        return self.source.direction(self.i)
-
-    @property
-    def window_clip(self):
-        """The ClipInfo whose blend windows time transitions of "window" duration."""
-        return self.bank.infos[self.source.dominant_clip(self.i)]
-
-    def contacts_at(self, t):
-        c = self.source.state.contacts[self.i]
-        return bool(c[0]), bool(c[1])
-
-    def units(self, seconds):
-        """Seconds of playing time as phase units, at the current weights."""
-        return seconds / self.source.seconds_per_unit(self.i)
-
-    def seconds(self, units):
-        return None if units is None else units * self.source.seconds_per_unit(self.i)
-
-    def local_time(self):
-        """Local time (s) of the member with the most weight."""
-        k = int(np.argmax(self.source.weights[self.i]))
-        return float(self.source.state.times[self.i, k])

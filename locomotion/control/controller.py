@@ -1,4 +1,4 @@
-"""Controller: the fixed-timestep locomotion controller a game embeds.
+"""Controller: the fixed-timestep locomotion controller a game embeds, a crowd of one.
 
     from locomotion import ClipLibrary, Controller, Input
     ctrl = Controller(ClipLibrary.builtin(), hz=60)
@@ -23,12 +23,12 @@ A state of the machine may be a blend space (control/blend_state.py): the input'
 and run flag set a desired speed, the steering's turn rate a desired turn rate, and the state
 plays the BlendSet whose weights give them, re-solved every step.
 
-Foot locking runs in stage 11 by default: `ctrl.foot_lock` is a `FootLock` (ik/foot_lock.py;
-None when the library's clips give no legs), or any callable `foot_lock(bufs, contacts, dt)`
-that corrects `bufs.local_rot` (N, J, 4) after FK and refreshes `bufs.world_rot` /
-`bufs.world_pos`. `footlock=False` (the CLI's --no-footlock) skips it. While it runs,
-`contacts` (and footsteps) are the feet it holds locked, which do stand still; otherwise they
-are the contact labels of the clip shown most.
+Foot locking runs by default (`ctrl.foot_lock`, ik/foot_lock.py; None when the library's clips
+give no legs); `footlock=False` (the CLI's --no-footlock) skips it. While it runs, `contacts`
+(and footsteps) are the feet it holds locked, which do stand still; otherwise they are the
+contact labels of the clip shown most.
+
+Everything runs in a `Crowd` of one character (control/crowd.py): one code path.
 """
 import math
 from dataclasses import dataclass
@@ -36,18 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
-from ..ik.foot_lock import FootLock
-from ..kernels import pipeline as P
-from ..kernels.fk import fk_into
-from ..kernels.sample import blend_into
-from . import steering as S
-from .bank import ClipBank
-from .blend_state import build_sources
-from .machine import Machine
-from .playback import EMPTY, Buffers, Playback
+from .crowd import MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
 
-MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
-QUEUE_STATE = "queue"
+__all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE"]
 
 
 @dataclass(frozen=True)
@@ -84,53 +75,25 @@ class Input:
         return math.hypot(*self.move)
 
 
-@dataclass(frozen=True)
-class WorldPose:
-    positions: np.ndarray   # (J, 3) world metres, Y up
-    rotations: np.ndarray   # (J, 4) world rotations w x y z
-
-
 class Controller:
     def __init__(self, library, hz=60, machine=None, transition=None, footlock=True):
-        if not (isinstance(hz, (int, float)) and 1 <= hz <= 1000):
-            raise LocomotionError("hz", f"must be a step rate between 1 and 1000, got {hz!r}")
-        self.library = library
-        self.bank = ClipBank(library)
-        self.skeleton = self.bank.skeleton
-        machine = machine if isinstance(machine, Machine) else Machine.load(machine)
-        self.machine = machine.with_mode(transition) if transition else machine
-        self.hz, self.dt = float(hz), 1.0 / float(hz)
-        self.footlock = bool(footlock)
-        self.foot_lock = FootLock.for_controller(library)   # stage 11, warmed up
+        check_rate(hz)
+        self.crowd = Crowd(library, 1, hz, machine, transition, footlock)
+        c = self.crowd
+        self.library, self.store, self.skeleton = library, c.store, c.skeleton
+        self.machine, self.hz, self.dt = c.machine, c.hz, c.dt
+        self.footlock, self.foot_lock = c.footlock, c.foot_lock
         self._callbacks = {"state": [], "footstep": []}
-        self._parents = np.ascontiguousarray(self.skeleton.parents)
-        self.bufs = Buffers(1, self.skeleton.num_joints)
-        self.sources = build_sources(self.machine, self.bank, library, 1)   # warmed up
-        self._warm_up()
+        self._move, self._run, self._facing = np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1)
         self.reset()
 
     # ---------------------------------------------------------------- public API
     def reset(self, position=(0.0, 0.0, 0.0), heading=0.0):
         """Start over in the initial state at a ground position and heading."""
-        J = self.skeleton.num_joints
-        self.bufs = b = Buffers(1, J)
-        b.root_pos[0] = (position[0], 0.0, position[2])
-        b.root_yaw[0] = heading
-        self.play = Playback(self.machine, self.bank, b, 0, self.dt, self.sources)
-        clip = self.play.clip_of(self.machine.initial)
-        if clip is None:
-            raise LocomotionError("machine.initial", f"the library has no clip for state "
-                                  f"{self.machine.initial!r}")
-        info = self.play.info_of(clip)
-        self.play.start(clip, info.blend["begin"] if info.locomotion else info.cycle[0])
-        self.time, self.accumulator, self.steps = 0.0, 0.0, 0
+        self.crowd.reset(0, position, heading)
+        self.clock = FixedStep(self.dt)
+        self.steps, self.time = 0, 0.0
         self.input = Input()
-        self._pose_now(0.0)
-        np.copyto(b.prev_rel_rot, b.rel_rot)
-        np.copyto(b.prev_rel_pos, b.rel_pos)
-        np.copyto(b.prev_world_rot, b.world_rot)
-        np.copyto(b.prev_world_pos, b.world_pos)
-        self.contacts = self._contacts()
 
     def on(self, event, callback):
         if event not in self._callbacks:
@@ -139,232 +102,114 @@ class Controller:
 
     def queue(self, clip_or_role):
         """Play a clip (name or role) next; consumed on the next step."""
-        self.play.queue.append(self.bank.find(clip_or_role, "queue"))
+        self.crowd.queue(0, clip_or_role)
 
     def update(self, dt, inp=None):
         """Advance the wall-clock dt in fixed steps; the render pose between the last two."""
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt >= 0):
-            raise LocomotionError("dt", f"must be a finite time >= 0, got {dt!r}")
-        self.accumulator += dt
-        n = 0
-        while self.accumulator >= self.dt and n < MAX_STEPS_PER_UPDATE:
+        for _ in range(self.clock.steps(dt)):
             self.step(inp)
-            self.accumulator -= self.dt
-            n += 1
-        if n == MAX_STEPS_PER_UPDATE:
-            self.accumulator = min(self.accumulator, self.dt)
-        return self.render_pose(self.accumulator / self.dt)
+        return self.render_pose(self.clock.alpha)
+
+    def step(self, inp=None):
+        """One fixed step (the stages: control/crowd.py)."""
+        if inp is not None:
+            self.input = inp if isinstance(inp, Input) else Input(*inp)
+        i = self.input
+        self._move[0] = i.move
+        self._run[0] = i.run
+        self._facing[0] = math.nan if i.facing is None else i.facing
+        c = self.crowd
+        c._step(self._move, self._run, self._facing)
+        self.steps += 1
+        self.time = self.steps * self.dt
+        self._emit()
+        return self.pose
 
     def render_pose(self, alpha):
-        b = self.bufs
-        rot, pos = np.empty_like(b.world_rot), np.empty_like(b.world_pos)
-        blend_into(rot, pos, b.prev_world_rot, b.prev_world_pos, b.world_rot, b.world_pos,
-                   np.array([min(1.0, max(0.0, alpha))]))
-        return WorldPose(pos[0], rot[0])
+        p = self.crowd.render_pose(alpha)
+        return WorldPose(p.positions[0], p.rotations[0])
 
     @property
     def pose(self):
         """World pose of the last step."""
-        return WorldPose(self.bufs.world_pos[0].copy(), self.bufs.world_rot[0].copy())
+        s = self.crowd.s
+        return WorldPose(s.world_pos[0].copy(), s.world_rot[0].copy())
 
     @property
     def root_position(self):
-        return self.bufs.root_pos[0].copy()
+        return self.crowd.s.root_pos[0].copy()
 
     @property
     def heading(self):
-        return float(self.bufs.root_yaw[0])
+        return float(self.crowd.s.root_yaw[0])
 
     @property
     def state(self):
-        return self.play.state
+        return self.crowd.state_names[int(self.crowd.s.state[0])]
+
+    @property
+    def contacts(self):
+        c = self.crowd.s.contacts[0]
+        return bool(c[0]), bool(c[1])
+
+    @property
+    def queued(self):
+        """Names of the clips waiting to play: a queued switch not yet started, then the
+        queue in order."""
+        s, infos = self.crowd.s, self.store.infos
+        names = []
+        if s.pend[0, 0] and s.pend[0, 1] == len(self.crowd.state_names) - 1:
+            names.append(infos[s.pend[0, 2]].name)
+        head, n = int(s.queue_head[0]), int(s.queue_len[0])
+        return names + [infos[s.queue[0, (head + k) % s.queue.shape[1]]].name for k in range(n)]
 
     @property
     def active_clips(self):
         """[(clip name, local time s, weight)] of the slots playing now (a blend-space slot:
         its members with weight joined by '+', the local time of the main one)."""
-        b, out = self.bufs, []
-        for s in (0, 1):
-            c = int(b.slot_clip[0, s])
-            if c != EMPTY:
-                w = self.play.slot_weight(s, float(b.weight[0]))
-                info = self.play.info_of(c)
-                t = float(b.slot_time[0, s]) if c >= 0 else info.local_time()
-                out.append((info.name, t, w))
+        s, out = self.crowd.s, []
+        for slot in (0, 1):
+            c = int(s.slot_clip[0, slot])
+            if c == -1:
+                continue
+            w = 1.0 if s.slot_clip[0, 1] == -1 else (float(s.weight[0]) if slot else
+                                                    1.0 - float(s.weight[0]))
+            if c >= 0:
+                out.append((self.store.infos[c].name, float(s.slot_time[0, slot]), w))
+            else:
+                k = -2 - c
+                src = self.crowd.sources[k]
+                sw = s.src_w[0, k, :len(src.set.names)]
+                main = int(np.argmax(sw))
+                out.append((src.label(sw), float(self.crowd.rows[k].state.times[0, main]), w))
         return out
 
     @property
     def blend_weights(self):
         """{clip name: weight} of the blend space the character shows most ({} if none)."""
-        c = int(self.bufs.slot_clip[0, self.play.dominant()])
+        s = self.crowd.s
+        dom = 1 if s.slot_clip[0, 1] != -1 and s.weight[0] >= 0.5 else 0
+        c = int(s.slot_clip[0, dom])
         if c >= 0:
             return {}
-        src = self.play.info_of(c).source
-        return dict(zip(src.set.names, src.weights[0].tolist()))
+        src = self.crowd.sources[-2 - c]
+        return dict(zip(src.set.names, s.src_w[0, -2 - c, :len(src.set.names)].tolist()))
 
-    # ---------------------------------------------------------------- one step
-    def step(self, inp=None):
-        """One fixed step, as the stages of the pipeline."""
-        inp = self._stage_read_input(inp)                    # 1. read input
-        conds = self._stage_steer(inp)                       # 2. steer
-        self._stage_machine(conds)                           # 3. state machine tick
-        self._stage_trigger()                                # 4. start due switches / loops
-        self._stage_advance()                                # 5. advance clips, root motion
-        self._stage_integrate_root()                         # 6. move the motion root
-        self._stage_sample_blend()                           # 7. sample and blend
-        self._stage_inertialize()                            # 8. inertialization offsets
-        self._stage_connect()                                # 9. connect (horizontal align)
-        self._stage_fk()                                     # 10. forward kinematics
-        self._stage_foot_lock()                              # 11. foot lock and IK
-        self._stage_publish()                                # 12. publish pose and events
-        return self.pose
+    @property
+    def sources(self):
+        """{state name: BlendSource} of the machine's blend-space states the library plays."""
+        return {src.name: src for src in self.crowd.sources}
 
-    def _stage_read_input(self, inp):
-        if inp is not None:
-            self.input = inp if isinstance(inp, Input) else Input(*inp)
-        return self.input
-
-    def _stage_steer(self, inp):
-        p, b, st = self.play, self.bufs, self.machine.steering
-        info = p.info(0)
-        done = not b.slot_loop[0, 0] and b.slot_time[0, 0] >= info.blend["blend_begin"]
-        conds = S.conditions(inp, float(b.root_yaw[0]), st, bool(done))
-        if p.state == QUEUE_STATE:
-            b.heading_step[0] = np.nan      # a queued clip turns as it was recorded
-            b.heading_rate[0] = 0.0
-            return conds
-        steer = self.machine.states[p.state].steer
-        b.heading_step[0], b.heading_rate[0] = S.step_heading(
-            inp, steer, float(b.root_yaw[0]), float(b.heading_rate[0]), self._travel_direction(),
-            st, self.dt)
-        return conds
-
-    def _travel_direction(self):
-        b, p = self.bufs, self.play
-        d0 = p.info(0).direction
-        if b.slot_clip[0, 1] == EMPTY:
-            return d0
-        return d0 + float(b.weight[0]) * S.wrap_angle(p.info(1).direction - d0)
-
-    def _stage_machine(self, conds):
-        p = self.play
-        if p.state == QUEUE_STATE or (p.pending is not None and p.pending.state == QUEUE_STATE):
-            if p.pending is None:
-                nxt = p.queue.popleft() if p.queue else None
-                state = QUEUE_STATE if nxt is not None else p.resume_state
-                clip = nxt if nxt is not None else p.clip_of(state)
-                p.request(state, clip, self.machine.queue, nxt is None)
-            return
-        if p.queue:
-            p.resume_state = p.state
-            p.request(QUEUE_STATE, p.queue.popleft(), self.machine.queue, False)
-            return
-        t = self.machine.choose(p.state, conds, p.time_in_state,
-                                lambda name: p.clip_of(name) is not None)
-        if t is None:
-            p.cancel()
-        else:
-            p.request(t.target, p.clip_of(t.target), t, True)
-
-    def _stage_trigger(self):
-        self.play.trigger(self._emit_state)
-
-    def _stage_advance(self):
-        p, b, bank = self.play, self.bufs, self.bank
-        b.weight_mid[0] = p.advance_fade()
-        p.last_times[:, 0] = b.slot_time[0]
-        P.root_motion_into(b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
-                           b.slot_loop, b.weight_mid, bank.traj, bank.clip_start,
-                           bank.clip_frames, bank.clip_dt, bank.clip_wrap, self.dt)
-        p.advance_sources(self.input, b.weight_mid[0])
-        p.last_times[:, 1] = b.slot_time[0]
-
-    def _stage_integrate_root(self):
-        b = self.bufs
-        P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
-                              b.heading_step, b.halflife, self.dt)
-
-    def _stage_sample_blend(self):
-        b, bank = self.bufs, self.bank
-        P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
-                            bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
-        self.play.pose_sources()
-        P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip,
-                           b.weight)
-
-    def _stage_inertialize(self, dt=None):
-        b = self.bufs
-        np.copyto(b.prev_rel_rot, b.rel_rot)
-        np.copyto(b.prev_rel_pos, b.rel_pos)
-        P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
-                                 b.off_pos_vel, b.blend_rot, b.blend_pos, b.halflife,
-                                 self.dt if dt is None else dt)
-
-    def _stage_connect(self):
-        b = self.bufs
-        P.connect_into(b.local_rot, b.local_pos, b.rel_rot, b.rel_pos, b.root_pos, b.root_yaw)
-
-    def _stage_fk(self):
-        b = self.bufs
-        np.copyto(b.prev_world_rot, b.world_rot)
-        np.copyto(b.prev_world_pos, b.world_pos)
-        fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, self._parents)
-
-    def _stage_foot_lock(self):
-        if self.footlock and self.foot_lock is not None:
-            self.foot_lock(self.bufs, self._contacts(), self.dt)
-
-    def _stage_publish(self):
-        b = self.bufs
-        self.play.finish_fade()
-        self.play.time_in_state += self.dt
-        np.copyto(b.last_delta, b.delta)
-        self.steps += 1
-        self.time = self.steps * self.dt
-        before, self.contacts = self.contacts, self._reported_contacts()
-        for side, foot in enumerate(("left", "right")):
-            if self.contacts[side] and not before[side] and self._callbacks["footstep"]:
-                pos = b.world_pos[0, self.bank.feet[side]].copy()
-                for cb in self._callbacks["footstep"]:
-                    cb(foot, pos, self.time)
-
-    # ---------------------------------------------------------------- helpers
-    def _reported_contacts(self):
-        """The feet foot locking holds locked when it runs, else the labels (`_contacts`)."""
-        locked = getattr(self.foot_lock, "locked", None) if self.footlock else None
-        if locked is None:
-            return self._contacts()
-        return bool(locked[0, 0]), bool(locked[0, 1])
-
-    def _contacts(self):
-        p = self.play
-        s = p.dominant()
-        return p.info(s).contacts_at(float(self.bufs.slot_time[0, s]))
-
-    def _emit_state(self, old, new):
-        for cb in self._callbacks["state"]:
-            cb(old, new, self.time)
-
-    def _pose_now(self, dt):
-        self._stage_sample_blend()
-        self._stage_inertialize(dt)
-        self._stage_connect()
-        self._stage_fk()
-
-    def _warm_up(self):
-        """Run every kernel once (compiles, or loads numba's cache) so no JIT lands mid-frame."""
-        b, bank = self.bufs, self.bank
-        self.play = Playback(self.machine, self.bank, b, 0, self.dt)   # reset() makes the real one
-        b.slot_clip[0, 0] = 0
-        P.root_motion_into(b.delta, b.new_time, b.slot_time, b.slot_clip, b.slot_rate,
-                           b.slot_loop, b.weight, bank.traj, bank.clip_start, bank.clip_frames,
-                           bank.clip_dt, bank.clip_wrap, self.dt)
-        P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
-                              b.heading_step, b.halflife, self.dt)
-        self._pose_now(self.dt)
-        mask = np.zeros(1, np.uint8)
-        P.inertialize_record_into(b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel,
-                                  b.rel_rot, b.rel_pos, b.prev_rel_rot, b.prev_rel_pos,
-                                  b.rel_rot, b.rel_pos, b.prev_rel_rot, b.prev_rel_pos, mask,
-                                  self.dt)
-        self.render_pose(0.5)
+    # ---------------------------------------------------------------- events
+    def _emit(self):
+        s, cb = self.crowd.s, self._callbacks
+        if s.changed[0] and cb["state"]:
+            names = self.crowd.state_names
+            old, new = names[int(s.prev_state[0])], names[int(s.state[0])]
+            for f in cb["state"]:
+                f(old, new, self.time - self.dt)   # the switch starts the step
+        if cb["footstep"]:
+            who, foot, pos = self.crowd.footsteps()
+            for side, p in zip(foot, pos):
+                for f in cb["footstep"]:
+                    f(("left", "right")[side], p.copy(), self.time)

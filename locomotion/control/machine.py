@@ -42,7 +42,10 @@ import math
 import pathlib
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from ..errors import LocomotionError
+from ..kernels import playback as KP
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right")
@@ -54,6 +57,7 @@ SYNCS = ("none", "phase", "foot", "window")
 STEERS = ("move", "facing")
 BLEND_PARAMS = ("speed", "turn_rate")
 BLEND_SYNCS = ("auto", "all", "downs")
+QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 BLEND_PATH = pathlib.Path(__file__).with_name("blend_machine.json")   # walk/run as a blend space
 
@@ -79,13 +83,89 @@ class Transition:
     halflife: float = 0.08
     index: int = -1         # position in the file, for messages
 
-    def applies(self, state):
-        return self.sources == ("*",) or state in self.sources
+    @property
+    def state_names(self):
+        """State ids: the machine's states in file order, then the queue pseudo-state."""
+        return tuple(self.states) + (QUEUE_STATE,)
 
-    def holds(self, conditions, time_in_state):
-        return time_in_state >= self.min_time and all(
-            conditions[name] == wanted for name, wanted in self.when)
+    def compile(self, clip_of):
+        """The machine as frozen tables for the playback kernels (kernels/playback.py).
+        `clip_of(state name)` gives what plays a state: a clip index, a blend-source code, or
+        None when the library cannot play it."""
+        names = list(self.states)
+        ids = {n: i for i, n in enumerate(names)}
+        T = len(self.transitions)
+        settings = np.zeros((T + 2, KP.S_COLUMNS))
+        tr = np.zeros((T, KP.TR_COLUMNS), np.int64)
+        tr_from = np.zeros((T, len(names)), np.uint8)
+        tr_min = np.zeros(T)
+        for k, t in enumerate(self.transitions + (self.loop, self.queue)):
+            settings[k] = _settings_row(t)
+        for k, t in enumerate(self.transitions):
+            tr[k, KP.TR_TARGET], tr[k, KP.TR_SETTINGS] = ids[t.target], k
+            for name, wanted in t.when:
+                tr[k, KP.TR_REQUIRE if wanted else KP.TR_FORBID] |= 1 << CONDITIONS.index(name)
+            tr_from[k] = 1 if t.sources == ("*",) else [n in t.sources for n in names]
+            tr_min[k] = t.min_time
+        clips = [clip_of(n) for n in names]
+        st = self.steering
+        steering = np.zeros(KP.STEERING_COLUMNS)
+        steering[[KP.ST_DEADZONE, KP.ST_TURN_ENTER, KP.ST_TURN_EXIT, KP.ST_MAX_RATE,
+                  KP.ST_HALFLIFE]] = (st.deadzone, st.turn_enter, st.turn_exit,
+                                      st.max_turn_rate, st.turn_halflife)
+        return MachineTables(
+            self.state_names, ids[self.initial], _frozen(settings), _frozen(tr, np.int64),
+            _frozen(tr_from, np.uint8), _frozen(tr_min),
+            _frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
+            _frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
+                     for n in names], np.int64), _frozen(steering))
 
+    def choose(self, state, conditions, time_in_state, available):
+        """The transition the compiled machine takes now from `state` (None: stay), with
+        `conditions` {name: bool} and `available(name)` whether the library plays a state."""
+        tables = self.compile(lambda name: 0 if available(name) else None)
+        bits = sum(1 << i for i, c in enumerate(CONDITIONS) if conditions.get(c))
+        t = KP.choose.py_func(tables.state_names.index(state), bits, time_in_state, tables.tr,
+                              tables.tr_from, tables.tr_min, tables.state_clip)
+        return None if t < 0 else self.transitions[t]
+
+
+@dataclass(frozen=True, eq=False)
+class MachineTables:
+    """A machine compiled for one library (see kernels/playback.py for the layouts)."""
+    state_names: tuple     # state ids -> names; the last is the queue pseudo-state
+    initial: int
+    settings: np.ndarray   # (T + 2, S_COLUMNS): the transitions, then LOOP, then QUEUE
+    tr: np.ndarray
+    tr_from: np.ndarray
+    tr_min: np.ndarray
+    state_clip: np.ndarray
+    state_steer: np.ndarray
+    steering: np.ndarray
+
+    @property
+    def loop_settings(self):
+        return self.tr.shape[0]
+
+    @property
+    def queue_state(self):
+        return len(self.state_names) - 1
+
+
+def _settings_row(t):
+    row = np.zeros(KP.S_COLUMNS)
+    row[KP.S_MODE] = MODES.index(t.mode)
+    row[KP.S_DURATION] = KP.WINDOW if t.duration == "window" else float(t.duration)
+    row[KP.S_CURVE] = CURVES.index(t.curve)
+    row[KP.S_SYNC] = SYNCS.index(t.sync)
+    row[KP.S_HALFLIFE] = t.halflife
+    return row
+
+
+def _frozen(a, dtype=np.float64):
+    a = np.ascontiguousarray(a, dtype=dtype)
+    a.flags.writeable = False
+    return a
 
 @dataclass(frozen=True)
 class BlendSpec:
@@ -164,15 +244,89 @@ class Machine:
         return replace(self, transitions=tuple(replace(t, mode=mode) for t in self.transitions),
                        loop=loop, queue=replace(self.queue, mode=mode))
 
+    @property
+    def state_names(self):
+        """State ids: the machine's states in file order, then the queue pseudo-state."""
+        return tuple(self.states) + (QUEUE_STATE,)
+
+    def compile(self, clip_of):
+        """The machine as frozen tables for the playback kernels (kernels/playback.py).
+        `clip_of(state name)` gives what plays a state: a clip index, a blend-source code, or
+        None when the library cannot play it."""
+        names = list(self.states)
+        ids = {n: i for i, n in enumerate(names)}
+        T = len(self.transitions)
+        settings = np.zeros((T + 2, KP.S_COLUMNS))
+        tr = np.zeros((T, KP.TR_COLUMNS), np.int64)
+        tr_from = np.zeros((T, len(names)), np.uint8)
+        tr_min = np.zeros(T)
+        for k, t in enumerate(self.transitions + (self.loop, self.queue)):
+            settings[k] = _settings_row(t)
+        for k, t in enumerate(self.transitions):
+            tr[k, KP.TR_TARGET], tr[k, KP.TR_SETTINGS] = ids[t.target], k
+            for name, wanted in t.when:
+                tr[k, KP.TR_REQUIRE if wanted else KP.TR_FORBID] |= 1 << CONDITIONS.index(name)
+            tr_from[k] = 1 if t.sources == ("*",) else [n in t.sources for n in names]
+            tr_min[k] = t.min_time
+        clips = [clip_of(n) for n in names]
+        st = self.steering
+        steering = np.zeros(KP.STEERING_COLUMNS)
+        steering[[KP.ST_DEADZONE, KP.ST_TURN_ENTER, KP.ST_TURN_EXIT, KP.ST_MAX_RATE,
+                  KP.ST_HALFLIFE]] = (st.deadzone, st.turn_enter, st.turn_exit,
+                                      st.max_turn_rate, st.turn_halflife)
+        return MachineTables(
+            self.state_names, ids[self.initial], _frozen(settings), _frozen(tr, np.int64),
+            _frozen(tr_from, np.uint8), _frozen(tr_min),
+            _frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
+            _frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
+                     for n in names], np.int64), _frozen(steering))
+
     def choose(self, state, conditions, time_in_state, available):
-        """The transition to take now from `state`, or None to stay. `available(name)` says
-        whether the library can play a state."""
-        for t in self.transitions:
-            if not t.applies(state) or not available(t.target):
-                continue
-            if t.holds(conditions, time_in_state):
-                return None if t.target == state else t
-        return None
+        """The transition the compiled machine takes now from `state` (None: stay), with
+        `conditions` {name: bool} and `available(name)` whether the library plays a state."""
+        tables = self.compile(lambda name: 0 if available(name) else None)
+        bits = sum(1 << i for i, c in enumerate(CONDITIONS) if conditions.get(c))
+        t = KP.choose.py_func(tables.state_names.index(state), bits, time_in_state, tables.tr,
+                              tables.tr_from, tables.tr_min, tables.state_clip)
+        return None if t < 0 else self.transitions[t]
+
+
+@dataclass(frozen=True, eq=False)
+class MachineTables:
+    """A machine compiled for one library (see kernels/playback.py for the layouts)."""
+    state_names: tuple     # state ids -> names; the last is the queue pseudo-state
+    initial: int
+    settings: np.ndarray   # (T + 2, S_COLUMNS): the transitions, then LOOP, then QUEUE
+    tr: np.ndarray
+    tr_from: np.ndarray
+    tr_min: np.ndarray
+    state_clip: np.ndarray
+    state_steer: np.ndarray
+    steering: np.ndarray
+
+    @property
+    def loop_settings(self):
+        return self.tr.shape[0]
+
+    @property
+    def queue_state(self):
+        return len(self.state_names) - 1
+
+
+def _settings_row(t):
+    row = np.zeros(KP.S_COLUMNS)
+    row[KP.S_MODE] = MODES.index(t.mode)
+    row[KP.S_DURATION] = KP.WINDOW if t.duration == "window" else float(t.duration)
+    row[KP.S_CURVE] = CURVES.index(t.curve)
+    row[KP.S_SYNC] = SYNCS.index(t.sync)
+    row[KP.S_HALFLIFE] = t.halflife
+    return row
+
+
+def _frozen(a, dtype=np.float64):
+    a = np.ascontiguousarray(a, dtype=dtype)
+    a.flags.writeable = False
+    return a
 
 
 # ---------------------------------------------------------------- validation helpers

@@ -133,23 +133,29 @@ class FootLock:
         return cls(sk, legs, [t for _, t in feet], rest, height, num_characters, **kw)
 
     @classmethod
-    def for_controller(cls, library):
+    def for_controller(cls, library, num_characters=1):
         """The controller's default job (warmed up), or None when the library's clips give no
         usable legs (no knee ever bends, no toe below an ankle): nothing to lock then."""
         try:
-            lock = cls.from_library(library)
+            lock = cls.from_library(library, num_characters)
         except ValueError:
             return None
         lock.warm_up()
         return lock
 
-    def reset(self):
-        """Forget every lock (a character placed somewhere new)."""
+    def reset(self, rows=slice(None)):
+        """Forget the locks of some characters (all by default): placed somewhere new."""
         for a in (self.phase, self.phase_time, self.keep, self.keep_from, self.lag,
                   self.pin_point, self.corr, self.corr_vel, self.drop, self.drop_vel,
                   self.body_off, self.body_off_vel,
                   self.primed, self.was_contact, self.fresh):
-            a.fill(0)
+            a[rows] = 0
+
+    @property
+    def nbytes(self):
+        """Bytes of per-character state and scratch, all characters."""
+        return sum(a.nbytes for a in vars(self).values()
+                   if isinstance(a, np.ndarray) and a.shape[:1] == (self.num_characters,))
 
     # ---------------------------------------------------------------- per step
     def __call__(self, bufs, contacts, dt):
@@ -215,7 +221,7 @@ class FootLock:
         N = self.num_characters
         rot = np.zeros((N, J, 4))
         rot[..., 0] = 1.0
-        pos = np.broadcast_to(self.skeleton.offsets, (N, J, 3)).astype(np.float64)
+        pos = np.array(np.broadcast_to(self.skeleton.offsets, (N, J, 3)), np.float64)  # a copy
         from ..kernels.fk import fk_into
         rw, pw = np.empty_like(rot), np.empty_like(pos)
         fk_into(rw, pw, rot, pos, self.parents)

@@ -1,17 +1,21 @@
-"""ClipBank: a library's clips packed for the pipeline kernels, plus what the controller needs
-to know about each one (cycle, blend windows, gait phase, foot plants, travel).
+"""ClipStore: a library's clips packed for the pipeline kernels, plus what the controller needs
+to know about each one (cycle, blend windows, gait phase, foot plants, travel), as objects for
+Python readers (`infos`) and as frozen tables for the playback kernels (`table`, `downs`).
 
-Built once per library and shared, frozen, by every character. Each clip is stored against its
+Built once per library (`ClipStore.of(library)`) and shared, frozen, by every controller and
+crowd on it: memory per character does not depend on the number of clips. Each clip is stored against its
 motion root (`connection.motion_root`), so the kernels place any clip anywhere with one
 horizontal transform. A library without an idle clip gets a held posture instead: the double
 support frame of its walk where the feet are closest, so stopping still has somewhere to go.
 """
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import LocomotionError
 from ..io.bvh import body_root
+from ..kernels import playback as KP
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
@@ -99,10 +103,21 @@ def _whole_clip_loop(lc):
     return float(np.linalg.norm(local[1] - local[0], axis=1).mean()) < SEAMLESS_M
 
 
-class ClipBank:
+class ClipStore:
     """Packed arrays (see `kernels.pipeline`) and per-clip `ClipInfo`, in library name order."""
 
+    _stores = weakref.WeakKeyDictionary()
+
+    @classmethod
+    def of(cls, library):
+        """The library's one shared store (built on first use)."""
+        store = cls._stores.get(library)
+        if store is None:
+            store = cls._stores[library] = cls(library)
+        return store
+
     def __init__(self, library):
+        self.library_ref = weakref.ref(library)
         self.skeleton = library.skeleton
         J = self.skeleton.num_joints
         rots, poss, trajs, infos = [], [], [], []
@@ -134,6 +149,39 @@ class ClipBank:
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
         self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())
+        self.table, self.downs_packed = self._tables()
+        self.contact_rows = _frozen(np.concatenate([c.contacts for c in infos]), np.uint8)
+        self._sources = {}
+
+    def _tables(self):
+        """Per clip, the numbers the playback kernels read (columns `kernels.playback.C_*`),
+        and every clip's foot plants in one array (C_DOWNS_AT .. + C_DOWNS_N)."""
+        table = np.zeros((len(self.infos), KP.C_COLUMNS))
+        downs, at = [], 0
+        for c in self.infos:
+            row = table[c.index]
+            row[KP.C_FRAME_TIME], row[KP.C_DURATION] = c.frame_time, c.duration
+            row[KP.C_CYCLE_BEGIN], row[KP.C_CYCLE_END] = c.cycle
+            row[KP.C_SEAMLESS], row[KP.C_LOCOMOTION] = c.seamless, c.locomotion
+            for k, mark in enumerate(KP.MARKS):
+                row[KP.C_BEGIN + k] = c.blend[mark]
+            if c.phase_keys is not None:
+                row[KP.C_HAS_PHASE] = 1.0
+                row[KP.C_R0:KP.C_R1 + 1] = c.phase_keys
+            row[KP.C_DIRECTION] = c.direction
+            row[KP.C_DOWNS_AT], row[KP.C_DOWNS_N] = at, len(c.downs)
+            downs.extend(c.downs)
+            at += len(c.downs)
+        return _frozen(table), _frozen(np.asarray(downs, np.float64).reshape(-1))
+
+    def sources(self, machine):
+        """{state name: BlendSource} of a machine's blend-space states that this library can
+        play, built once per distinct set of blend states and shared."""
+        from .blend_state import build_sources
+        key = tuple((n, s.blend) for n, s in machine.states.items() if s.blend is not None)
+        if key not in self._sources:
+            self._sources[key] = build_sources(machine, self, self.library_ref())
+        return self._sources[key]
 
     @staticmethod
     def _entry(index, lc):

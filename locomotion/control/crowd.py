@@ -1,0 +1,595 @@
+"""Crowd: the whole controller step for N characters as arrays (the Controller is a crowd of
+one).
+
+    from locomotion import ClipLibrary, Crowd
+    crowd = Crowd(ClipLibrary.builtin(), 1000, hz=60)
+    pose = crowd.update(frame_dt, move, run)     # move (N, 2), run (N,) bool; WorldPose (N, J, ...)
+
+A step is a fixed list of kernel calls whatever N is (per-character Python work is none; a
+blend-space state adds a few batched calls per source):
+  1. input and state machine  steering, conditions, the compiled machine, queues, due switches
+                              (kernels/playback.py), blend sources prepared and entered,
+                              switches inertialized (offsets recorded for the rows that
+                              switch), fades advanced, root motion, the motion root moved
+  2. sample                   both slots' clips (blend sources: their N-way blends)
+  3. blend                    the slots' crossfade
+  4. inertialize              offsets decayed (snapped to 0 once negligible) and added
+  5. connect                  placed in the world: yaw and ground translation only
+  6. fk                       world joint transforms
+  7. foot lock                planted feet held, legs re-solved (ik/foot_lock.py)
+then the step is published (completed fades, clocks, contacts, footsteps, state events).
+`stage_seconds` holds the time each stage took in the last step (the profiler reads it).
+
+Selecting characters: methods that act on some characters take `i`, an int, a slice, an index
+array or a bool mask; array arguments are per selected row.
+"""
+import math
+import time
+
+import numpy as np
+
+from ..errors import LocomotionError
+from ..ik.foot_lock import FootLock
+from ..kernels import pipeline as P
+from ..kernels import playback as KP
+from ..kernels.fk import fk_into
+from ..kernels.sample import blend_into
+from .blend_state import SourceRows
+from .machine import Machine
+from .state import QUEUE_SIZE, CrowdState
+from .store import ClipStore
+
+MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
+STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
+FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
+
+
+class WorldPose:
+    """A posture in the world: positions (..., J, 3) metres Y up, rotations (..., J, 4) w x y z
+    (a leading N axis for a crowd)."""
+    __slots__ = ("positions", "rotations")
+
+    def __init__(self, positions, rotations):
+        self.positions, self.rotations = positions, rotations
+
+    def __repr__(self):
+        return f"WorldPose(positions={self.positions.shape}, rotations={self.rotations.shape})"
+
+
+class FixedStep:
+    """The fixed-step accumulator of `update`: whole steps of dt from the frame times, at
+    most MAX_STEPS_PER_UPDATE per frame (a longer frame drops the rest of its time: the game
+    slows down instead of spiralling into ever longer frames)."""
+
+    def __init__(self, dt):
+        self.dt, self.accumulator = dt, 0.0
+
+    def steps(self, frame_dt):
+        """How many steps this frame runs."""
+        if not (isinstance(frame_dt, (int, float)) and not isinstance(frame_dt, bool)
+                and math.isfinite(frame_dt) and frame_dt >= 0):
+            raise LocomotionError("dt", f"must be a finite time >= 0, got {frame_dt!r}")
+        self.accumulator += frame_dt
+        n = 0
+        while self.accumulator >= self.dt and n < MAX_STEPS_PER_UPDATE:
+            self.accumulator -= self.dt
+            n += 1
+        if n == MAX_STEPS_PER_UPDATE:
+            self.accumulator = min(self.accumulator, self.dt)
+        return n
+
+    @property
+    def alpha(self):
+        """Where the frame lies between the last two steps (0..1)."""
+        return self.accumulator / self.dt
+
+
+def check_rate(hz):
+    if not (isinstance(hz, (int, float)) and not isinstance(hz, bool) and 1 <= hz <= 1000):
+        raise LocomotionError("hz", f"must be a step rate between 1 and 1000, got {hz!r}")
+    return float(hz)
+
+
+class Crowd:
+    """N characters on one library and machine, stepped together at a fixed rate."""
+
+    def __init__(self, library, n, hz=60, machine=None, transition=None, footlock=True,
+                 threads=None):
+        if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
+            raise LocomotionError("n", f"must be a number of characters >= 1, got {n!r}")
+        if threads is not None and not (isinstance(threads, int) and threads >= 1):
+            raise LocomotionError("threads", f"must be a thread count >= 1, got {threads!r}")
+        self.hz = check_rate(hz)
+        self.dt = 1.0 / self.hz
+        self.n, self.threads = int(n), threads
+        self.library = library
+        self.store = store = ClipStore.of(library)
+        self.skeleton = store.skeleton
+        machine = machine if isinstance(machine, Machine) else Machine.load(machine)
+        self.machine = machine.with_mode(transition) if transition else machine
+        named = store.sources(self.machine) if any(
+            s.blend is not None for s in self.machine.states.values()) else {}
+        self.sources = tuple(named.values())            # blend source k has code -2 - k
+        self.tables = self.machine.compile(self._clip_of)
+        self.state_names = self.tables.state_names
+        init = self.tables.state_clip[self.tables.initial]
+        if init == KP.EMPTY:
+            raise LocomotionError("machine.initial", f"the library has no clip for state "
+                                  f"{self.machine.initial!r}")
+        self._source_tables()
+        self.footlock = bool(footlock)
+        self.foot_lock = FootLock.for_controller(library, self.n)   # None: no legs to lock
+        self._parents = np.ascontiguousarray(self.skeleton.parents)
+        J = self.skeleton.num_joints
+        self.s = CrowdState(self.n, J, len(self.sources), self._K)
+        self.rows = [SourceRows(src, self.n) for src in self.sources]
+        self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
+        self._footsteps = []
+        self.steps, self.time = 0, 0.0
+        self.clock = FixedStep(self.dt)
+        self._warm_up()
+        self.reset(slice(None))
+
+    # ---------------------------------------------------------------- setup
+    def _clip_of(self, name):
+        """What plays a state: a store clip, a blend source's code, or None (unavailable)."""
+        s = self.machine.states[name]
+        if s.blend is not None:
+            src = next((x for x in self.sources if x.name == name), None)
+            return None if src is None else src.code
+        return self.store.by_role(s.role) if s.role else self.store.index.get(s.clip)
+
+    def _source_tables(self):
+        """The blend sources' tables padded to one shape for the kernels."""
+        S = len(self.sources)
+        self._K = K = max([len(s.set.names) for s in self.sources] + [1])
+        M = max([s.seg_duration.shape[1] for s in self.sources] + [1])
+        self.src_f = np.zeros((max(S, 1), K, KP.F_COLUMNS))
+        self.src_seg = np.zeros((max(S, 1), K, M))
+        self.src_period = np.ones(max(S, 1))
+        for k, src in enumerate(self.sources):
+            m = len(src.set.names)
+            self.src_f[k, :m] = src.member_table
+            self.src_seg[k, :m, :src.seg_duration.shape[1]] = src.seg_duration
+            self.src_period[k] = src.period
+        for a in (self.src_f, self.src_seg, self.src_period):
+            a.flags.writeable = False
+
+    def _warm_up(self):
+        """Run the step (every kernel, a switch included) once on this crowd's buffers, so
+        no JIT compile (or cache load) lands mid-frame; `reset` then starts over."""
+        self.reset(slice(None))
+        go = np.zeros((self.n, 2))
+        go[:, 1] = 1.0
+        for k in range(3):
+            self._step(go, np.full(self.n, k == 2), np.full(self.n, np.nan))
+        self.render_pose(0.5)
+        self.footsteps()
+
+    # ---------------------------------------------------------------- selection helpers
+    def _rows(self, i):
+        """Row indices (R,) of a selection: int, slice, index array or bool mask."""
+        if isinstance(i, slice):
+            return np.arange(self.n)[i]
+        a = np.asarray(i)
+        if a.dtype == np.bool_:
+            if a.shape != (self.n,):
+                raise LocomotionError("i", f"a mask must have shape ({self.n},), got {a.shape}")
+            return np.flatnonzero(a)
+        if not np.issubdtype(a.dtype, np.integer) or a.ndim > 1:
+            raise LocomotionError("i", f"must be an int, a slice, an index array or a bool "
+                                  f"mask, got {i!r}")
+        a = a.reshape(-1)
+        if ((a < -self.n) | (a >= self.n)).any():
+            raise LocomotionError("i", f"index out of range for {self.n} characters")
+        return np.unique(a % self.n) if a.size > 1 else a % self.n
+
+    # ---------------------------------------------------------------- public API
+    def reset(self, i, position=(0.0, 0.0, 0.0), heading=0.0):
+        """Start the selected characters over in the initial state at ground positions
+        ((3,) or (R, 3); y is ignored) and headings (scalar or (R,))."""
+        rows = self._rows(i)
+        R = len(rows)
+        pos = np.broadcast_to(np.asarray(position, np.float64), (R, 3)) if R else np.zeros((0, 3))
+        yaw = np.broadcast_to(np.asarray(heading, np.float64), (R,))
+        if not (np.isfinite(pos).all() and np.isfinite(yaw).all()):
+            raise LocomotionError("position", "position and heading must be finite")
+        s, t = self.s, self.tables
+        fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K)
+        for name, a in s.arrays():
+            a[rows] = getattr(fresh, name)[0]
+        s.root_pos[rows, 0], s.root_pos[rows, 2] = pos[:, 0], pos[:, 2]
+        s.root_yaw[rows] = yaw
+        s.state[rows] = s.resume[rows] = t.initial
+        clip = int(t.state_clip[t.initial])
+        if clip <= -2:
+            k = -2 - clip
+            src = self.sources[k]
+            w = np.zeros((R, len(src.set.names)))
+            src.prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R))
+            s.src_w[rows, k, :w.shape[1]] = w
+            begin = self._source_begin(k, rows)
+        else:
+            c = self.store.infos[clip]
+            begin = c.blend["begin"] if c.locomotion else c.cycle[0]
+        s.slot_clip[rows, 0] = clip
+        s.slot_time[rows, 0] = begin
+        s.slot_loop[rows, 0] = 1
+        s.last_times[rows, 0, 0] = begin
+        s.last_times[rows, 0, 1] = begin
+        if clip <= -2:
+            k = -2 - clip
+            self.sources[k].enter(self.rows[k], rows, s.src_w[rows, k, :len(
+                self.sources[k].set.names)], s.slot_time[rows, 0])
+        self._pose_rows(rows)
+        if self.foot_lock is not None:
+            self.foot_lock.reset(rows)
+        self._labels()
+        s.contacts[rows] = s.labels[rows]
+        if R == self.n:
+            self.steps, self.time = 0, 0.0
+            self.clock.accumulator = 0.0
+            self._footsteps.clear()
+
+    def _source_begin(self, k, rows):
+        """The blend-window begin (phase) of source k at the rows' weights."""
+        w = self.s.src_w[rows, k] * self.src_f[k, :, KP.F_SYNCED]
+        return self.src_f[k, np.argmax(w, 1), KP.F_BEGIN]
+
+    def queue(self, i, clip_or_role):
+        """Play a clip (name or role) next for the selected characters, after what they have
+        queued; consumed on the next step."""
+        c = self.store.find(clip_or_role, "queue")
+        rows = self._rows(i)
+        s = self.s
+        if (s.queue_len[rows] >= QUEUE_SIZE).any():
+            raise LocomotionError("queue", f"at most {QUEUE_SIZE} clips can wait in a queue")
+        slot = (s.queue_head[rows] + s.queue_len[rows]) % QUEUE_SIZE
+        s.queue[rows, slot] = c
+        s.queue_len[rows] += 1
+
+    def step(self, move, run, facing=None):
+        """One fixed step for every character: move (N, 2) desired ground velocity direction
+        (x, z), magnitude 0..1 (longer is clamped); run (N,) bool; facing (N,) yaw to keep,
+        NaN for none."""
+        self._step(*self._inputs(move, run, facing))
+
+    def update(self, dt, move, run, facing=None):
+        """Advance the wall-clock dt in fixed steps; the pose between the last two steps."""
+        n = self.clock.steps(dt)
+        if n:
+            inputs = self._inputs(move, run, facing)
+            for _ in range(n):
+                self._step(*inputs)
+        return self.render_pose(self.clock.alpha)
+
+    def render_pose(self, alpha):
+        """The world pose interpolated between the last two steps (0: the previous one)."""
+        s = self.s
+        rot, pos = np.empty_like(s.world_rot), np.empty_like(s.world_pos)
+        a = min(1.0, max(0.0, float(alpha)))
+        blend_into(rot, pos, s.prev_world_rot, s.prev_world_pos, s.world_rot, s.world_pos,
+                   np.full(self.n, a))
+        return WorldPose(pos, rot)
+
+    def footsteps(self):
+        """Footsteps since the previous call (at most FOOTSTEP_STEPS steps of them): arrays
+        character (F,) int, foot (F,) int (0 left, 1 right), position (F, 3) of the ankle."""
+        steps, self._footsteps = self._footsteps, []
+        if not steps:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+        return tuple(np.concatenate(parts) for parts in zip(*steps))
+
+    # read-only outputs
+    @property
+    def positions(self):
+        return _readonly(self.s.world_pos)
+
+    @property
+    def rotations(self):
+        return _readonly(self.s.world_rot)
+
+    @property
+    def root_position(self):
+        return _readonly(self.s.root_pos)
+
+    @property
+    def heading(self):
+        return _readonly(self.s.root_yaw)
+
+    @property
+    def state(self):
+        """(N,) state ids; `state_names` decodes them (the last is the queue pseudo-state)."""
+        return _readonly(self.s.state)
+
+    @property
+    def contacts(self):
+        """(N, 2) bool (left, right): the feet foot locking holds, else the clips' labels."""
+        return _readonly(self.s.contacts)
+
+    @property
+    def bytes_per_character(self):
+        """Per-character state: the crowd's arrays, its blend sources' rows, its foot lock."""
+        total = self.s.nbytes + sum(a.nbytes for r in self.rows for a in _row_arrays(r))
+        if self.foot_lock is not None:
+            total += self.foot_lock.nbytes
+        return total // self.n
+
+    # ---------------------------------------------------------------- one step
+    def _inputs(self, move, run, facing):
+        """Validated (N, 2), (N,), (N,) input arrays (move clamped to unit length)."""
+        N = self.n
+        m = np.asarray(move, np.float64)
+        if m.shape != (N, 2):
+            raise LocomotionError("move", f"must have shape ({N}, 2), got {m.shape}")
+        if not np.isfinite(m).all():
+            raise LocomotionError("move", "must be finite")
+        mag = np.hypot(m[:, 0], m[:, 1])
+        if (mag > 1.0).any():
+            m = m / np.maximum(mag, 1.0)[:, None]
+        r = np.asarray(run)
+        if r.shape != (N,) or r.dtype != np.bool_:
+            raise LocomotionError("run", f"must be a ({N},) bool array")
+        if facing is None:
+            f = np.full(N, np.nan)
+        else:
+            f = np.asarray(facing, np.float64)
+            if f.shape != (N,) or np.isinf(f).any():
+                raise LocomotionError("facing", f"must be ({N},) yaws in radians (NaN: none)")
+        return m, r, f
+
+    def _step(self, move, run, facing):
+        s, t, store, dt = self.s, self.tables, self.store, self.dt
+        clock = time.perf_counter
+        t0 = clock()
+        np.copyto(s.move, move)
+        np.copyto(s.run, run)
+        np.copyto(s.facing, facing)
+        KP.decide_into(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
+                       s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
+                       s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time,
+                       s.slot_loop, s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing,
+                       store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
+                       t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
+                       self.src_seg, self.src_period, dt)
+        if self.sources:
+            self._prepare_sources()
+        KP.switch_into(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late, s.go_entry,
+                       s.state, s.time_in_state, s.pend, s.fade, s.fade_curve, s.slot_clip,
+                       s.slot_time, s.slot_loop, s.slot_rate, s.weight, s.last_times,
+                       store.table, t.settings, self.src_f, s.src_w, self.src_seg,
+                       self.src_period, t.loop_settings)
+        if self.sources:
+            self._enter_sources()
+        if s.rec.any():
+            self._record(np.flatnonzero(s.rec))
+        KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
+                             s.slot_time, dt)
+        P.root_motion_into(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
+                           s.slot_loop, s.weight_mid, store.traj, store.clip_start,
+                           store.clip_frames, store.clip_dt, store.clip_wrap, dt)
+        if self.sources:
+            self._advance_sources()
+        P.integrate_root_into(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,
+                              s.heading_step, s.halflife, dt)
+        t1 = clock()
+        P.sample_slots_into(s.slot_rot, s.slot_pos, store.rel_rot, store.rel_pos,
+                            store.clip_start, store.clip_frames, store.clip_dt, s.slot_clip,
+                            s.slot_time)
+        if self.sources:
+            self._pose_sources()
+        t2 = clock()
+        P.blend_slots_into(s.blend_rot, s.blend_pos, s.slot_rot, s.slot_pos, s.slot_clip,
+                           s.weight)
+        t3 = clock()
+        s.swap_rel()
+        P.inertialize_apply_into(s.rel_rot, s.rel_pos, s.off_rot, s.off_rot_vel, s.off_pos,
+                                 s.off_pos_vel, s.blend_rot, s.blend_pos, s.halflife, dt)
+        t4 = clock()
+        P.connect_into(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
+        t5 = clock()
+        s.swap_world()
+        fk_into(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
+        t6 = clock()
+        self._labels()
+        if self.footlock and self.foot_lock is not None:
+            self.foot_lock(s, s.labels, dt)
+        t7 = clock()
+        self._publish()
+        t8 = clock()
+        st = self.stage_seconds
+        st["input_machine"] = (t1 - t0) + (t8 - t7)
+        st["sample"], st["blend"], st["inertialize"] = t2 - t1, t3 - t2, t4 - t3
+        st["connect"], st["fk"], st["foot_lock"] = t5 - t4, t6 - t5, t7 - t6
+        st["total"] = t8 - t0
+
+    def _labels(self):
+        s = self.s
+        KP.contacts_into(s.labels, s.slot_clip, s.slot_time, s.weight, self.store.table,
+                         self.store.contact_rows, self.store.clip_start, s.src_contacts)
+
+    def _publish(self):
+        s = self.s
+        KP.publish_into(s.time_in_state, s.last_delta, s.delta, s.fade, s.slot_clip,
+                        s.slot_time, s.slot_loop, s.slot_rate, s.weight, s.last_times, self.dt)
+        self.steps += 1
+        self.time = self.steps * self.dt
+        before = s.contacts.copy()
+        if self.footlock and self.foot_lock is not None:
+            np.copyto(s.contacts, self.foot_lock.locked)
+        else:
+            np.copyto(s.contacts, s.labels)
+        who, foot = np.nonzero(s.contacts & ~before)
+        if who.size:
+            feet = np.asarray(self.store.feet)[foot]
+            self._footsteps.append((who, foot, s.world_pos[who, feet]))
+            if len(self._footsteps) > FOOTSTEP_STEPS:
+                del self._footsteps[0]
+
+    # ---------------------------------------------------------------- switches
+    def _record(self, rows):
+        """Inertialize the rows that switched this step: offset = what was shown - the new
+        motion, for the posture and its velocity (the new motion taken one step on: a clip
+        entered at its first frame has no past), and the root's ground velocity."""
+        s, store, dt = self.s, self.store, self.dt
+        clip, times = s.slot_clip[rows], s.slot_time[rows]
+        rate, loop, w = s.slot_rate[rows], s.slot_loop[rows], s.weight[rows]
+        J = self.skeleton.num_joints
+        R = len(rows)
+        now_rot, now_pos = _identity((R, 2, J)), np.zeros((R, 2, J, 3))
+        P.sample_slots_into(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
+                            store.clip_frames, store.clip_dt, clip, times)
+        ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
+        P.root_motion_into(ahead_delta, ahead_time, times, clip, rate, loop, w, store.traj,
+                           store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap,
+                           dt)
+        next_rot, next_pos = _identity((R, 2, J)), np.zeros((R, 2, J, 3))
+        P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
+                            store.clip_frames, store.clip_dt, clip, ahead_time)
+        for k, src in enumerate(self.sources):
+            held_slot = clip == src.code
+            sel = np.flatnonzero(held_slot.any(1))
+            if not sel.size:
+                continue
+            first = np.argmax(held_slot[sel], 1)
+            r = rows[sel]
+            sw = s.src_w[r, k, :len(src.set.names)]
+            rot, pos, delta = src.peek(self.rows[k], r, sw, rate[sel, first] == 0.0, dt)
+            share = np.where(held_slot[sel, 1], np.where(clip[sel, 1] == -1, 1.0, w[sel]), 0.0) + \
+                np.where(held_slot[sel, 0], np.where(clip[sel, 1] == -1, 1.0, 1.0 - w[sel]), 0.0)
+            ahead_delta[sel] += share[:, None] * delta
+            st = self.rows[k].state
+            for slot in (0, 1):
+                m = held_slot[sel, slot]
+                now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
+                next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
+        dst_rot, dst_pos = _identity((R, J)), np.zeros((R, J, 3))
+        P.blend_slots_into(dst_rot, dst_pos, now_rot, now_pos, clip, w)
+        s.dst_rot[rows], s.dst_pos[rows] = dst_rot, dst_pos
+        P.blend_slots_into(dst_rot, dst_pos, next_rot, next_pos, clip, w)
+        s.dst_next_rot[rows], s.dst_next_pos[rows] = dst_rot, dst_pos
+        P.inertialize_record_into(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot,
+                                  s.rel_pos, s.prev_rel_rot, s.prev_rel_pos, s.dst_rot,
+                                  s.dst_pos, s.dst_next_rot, s.dst_next_pos, s.rec, dt)
+        # shown ground velocity (clips + the offset still decaying) minus the new motion's
+        s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
+        s.root_off_vel[rows] = 0.0
+        s.halflife[rows] = self.tables.settings[s.rec[rows] - 1, KP.S_HALFLIFE]
+
+    def _pose_rows(self, rows):
+        """The rows' posture now (no time passes), as the previous one too: after a reset."""
+        s, store = self.s, self.store
+        sub = CrowdState(len(rows), self.skeleton.num_joints, len(self.sources), self._K)
+        for name in ("slot_clip", "slot_time", "weight", "root_pos", "root_yaw", "off_rot",
+                     "off_rot_vel", "off_pos", "off_pos_vel", "halflife"):
+            getattr(sub, name)[:] = getattr(s, name)[rows]
+        P.sample_slots_into(sub.slot_rot, sub.slot_pos, store.rel_rot, store.rel_pos,
+                            store.clip_start, store.clip_frames, store.clip_dt, sub.slot_clip,
+                            sub.slot_time)
+        for k, src in enumerate(self.sources):
+            st = self.rows[k].state
+            for slot in (0, 1):
+                m = sub.slot_clip[:, slot] == src.code
+                sub.slot_rot[m, slot], sub.slot_pos[m, slot] = st.rot[rows[m]], st.pos[rows[m]]
+        P.blend_slots_into(sub.blend_rot, sub.blend_pos, sub.slot_rot, sub.slot_pos,
+                           sub.slot_clip, sub.weight)
+        P.inertialize_apply_into(sub.rel_rot, sub.rel_pos, sub.off_rot, sub.off_rot_vel,
+                                 sub.off_pos, sub.off_pos_vel, sub.blend_rot, sub.blend_pos,
+                                 sub.halflife, 0.0)
+        P.connect_into(sub.local_rot, sub.local_pos, sub.rel_rot, sub.rel_pos, sub.root_pos,
+                       sub.root_yaw)
+        fk_into(sub.world_rot, sub.world_pos, sub.local_rot, sub.local_pos, self._parents)
+        for name, other in (("rel_rot", "prev_rel_rot"), ("rel_pos", "prev_rel_pos"),
+                            ("world_rot", "prev_world_rot"), ("world_pos", "prev_world_pos"),
+                            ("local_rot", None), ("local_pos", None), ("blend_rot", None),
+                            ("blend_pos", None), ("slot_rot", None), ("slot_pos", None)):
+            getattr(s, name)[rows] = getattr(sub, name)
+            if other:
+                getattr(s, other)[rows] = getattr(sub, name)
+
+    # ---------------------------------------------------------------- blend sources
+    def _weights(self, k, rows):
+        return np.ascontiguousarray(self.s.src_w[rows, k, :len(self.sources[k].set.names)])
+
+    def _prepare_sources(self):
+        s = self.s
+        for k, src in enumerate(self.sources):
+            rows = np.flatnonzero(s.prep == k)
+            if rows.size:
+                w = self._weights(k, rows)
+                speed = np.hypot(s.last_delta[rows, 0], s.last_delta[rows, 1]) / self.dt
+                src.prepare(self.rows[k], rows, w, speed, s.heading_rate[rows])
+                s.src_w[rows, k, :w.shape[1]] = w
+
+    def _enter_sources(self):
+        s = self.s
+        for k, src in enumerate(self.sources):
+            rows = np.flatnonzero(s.enter_src == k)
+            if rows.size:
+                slot = (s.slot_clip[rows, 1] == src.code).astype(np.int64)
+                src.enter(self.rows[k], rows, self._weights(k, rows), s.slot_time[rows, slot])
+
+    def _playing(self, k):
+        """Rows playing source k, and whether each has it in slot 0 / slot 1."""
+        held = self.s.slot_clip == self.sources[k].code
+        rows = np.flatnonzero(held.any(1))
+        return rows, held[rows]
+
+    def _advance_sources(self):
+        """Step the blend sources playing: weights from the input's speed and the steering's
+        turn rate, phase into the slot times, root step added to the slots' delta."""
+        s, dt = self.s, self.dt
+        for k, src in enumerate(self.sources):
+            rows, held_slot = self._playing(k)
+            if not rows.size:
+                continue
+            first = np.argmax(held_slot, 1)
+            held = s.slot_rate[rows, first] == 0.0
+            go = rows[~held]
+            if go.size:
+                w = self._weights(k, go)
+                mag = np.hypot(s.move[go, 0], s.move[go, 1])
+                src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt)
+                s.src_w[go, k, :w.shape[1]] = w
+                src.step(self.rows[k], go, w, dt)
+            phase = self.rows[k].state.phase[rows]
+            for slot in (0, 1):
+                m = held_slot[:, slot]
+                s.slot_time[rows[m], slot] = phase[m]
+            single = s.slot_clip[rows, 1] == -1
+            wm = s.weight_mid[rows]
+            share = (np.where(held_slot[:, 0], np.where(single, 1.0, 1.0 - wm), 0.0)
+                     + np.where(held_slot[:, 1], np.where(single, 1.0, wm), 0.0))
+            s.delta[rows] += share[:, None] * self.rows[k].delta[rows]
+
+    def _pose_sources(self):
+        """The blend sources' postures (this step's weights) into their slots."""
+        s = self.s
+        for k, src in enumerate(self.sources):
+            rows, held_slot = self._playing(k)
+            if not rows.size:
+                continue
+            src.pose(self.rows[k], rows, self._weights(k, rows))
+            st = self.rows[k].state
+            s.src_contacts[rows, k] = st.contacts[rows]
+            for slot in (0, 1):
+                r = rows[held_slot[:, slot]]
+                s.slot_rot[r, slot], s.slot_pos[r, slot] = st.rot[r], st.pos[r]
+
+
+def _identity(shape):
+    q = np.zeros(shape + (4,))
+    q[..., 0] = 1.0
+    return q
+
+
+def _readonly(a):
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def _row_arrays(rows):
+    st = rows.state
+    return [getattr(st, n) for n in vars(st) if isinstance(getattr(st, n), np.ndarray)] + [
+        rows.speed, rows.speed_rate, rows.turn, rows.turn_rate, rows.delta]

@@ -1,0 +1,662 @@
+"""Playback as kernels: the per-character bookkeeping of the controller (steering, the compiled
+state machine, pending switches and their sync points, crossfades, loops) over columns of N
+characters, so a step is a fixed, short list of kernel calls whatever N is.
+
+Tables (shared, frozen; built by control/store.py and control/machine.py):
+  ct (C, C_COLUMNS)    per clip: frame time, duration, cycle, seamless, locomotion, blend
+                       windows (MARKS), gait phase keys (R lift, L lift, next R lift),
+                       travel direction, and where its foot plants lie in `downs`
+  downs (D,)           every clip's foot-plant times
+  st (X, S_COLUMNS)    transition settings: mode, duration (WINDOW: the clips' blend
+                       windows), curve, sync, halflife; rows 0..T-1 the machine's
+                       transitions, then the loop's and the queue's
+  tr (T, TR_COLUMNS)   per transition: target state, required and forbidden condition bits,
+                       settings row; tr_from (T, states) the source-state mask; tr_min (T,)
+  state_clip (states,) what plays a state (clip index, blend-source code, or EMPTY when the
+                       library cannot play it); state_steer (states,) STEER_MOVE / _FACING
+  steering (STEERING_COLUMNS,) deadzone, turn enter / exit angles, max rate, halflife
+A blend-space source s (slot code -2 - s) is read through src_f (S, Kmax, F_COLUMNS) per
+member (travel direction, lift phases, blend-window marks in phase, synchronised flag, stance
+starts, bank clip of the member), src_seg (S, Kmax, M) segment durations, src_period (S,)
+and the character's weights src_w (N, S, Kmax).
+
+The queue pseudo-state is id `len(state_clip)`.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .spring import smoothstep, spring_follow, wrap_angle
+
+EMPTY = -1
+OVERLAP, ENDPOSE, INERTIALIZE = 0, 1, 2
+LINEAR, SMOOTH = 0, 1
+SYNC_NONE, SYNC_PHASE, SYNC_FOOT, SYNC_WINDOW = 0, 1, 2, 3
+WINDOW = -1.0                       # duration "window"
+STEER_MOVE, STEER_FACING = 0, 1
+MARKS = ("begin", "blend_end", "blend_begin", "end")
+
+# clip table columns
+(C_FRAME_TIME, C_DURATION, C_CYCLE_BEGIN, C_CYCLE_END, C_SEAMLESS, C_LOCOMOTION, C_BEGIN,
+ C_BLEND_END, C_BLEND_BEGIN, C_END, C_HAS_PHASE, C_R0, C_L0, C_R1, C_DIRECTION, C_DOWNS_AT,
+ C_DOWNS_N) = range(17)
+C_COLUMNS = 17
+# settings columns
+S_MODE, S_DURATION, S_CURVE, S_SYNC, S_HALFLIFE = range(5)
+S_COLUMNS = 5
+# transition columns
+TR_TARGET, TR_REQUIRE, TR_FORBID, TR_SETTINGS = range(4)
+TR_COLUMNS = 4
+# steering columns
+ST_DEADZONE, ST_TURN_ENTER, ST_TURN_EXIT, ST_MAX_RATE, ST_HALFLIFE = range(5)
+STEERING_COLUMNS = 5
+# blend-source member columns
+(F_DIRECTION, F_LIFT_R, F_LIFT_L, F_HAS_LIFTS, F_BEGIN, F_BLEND_END, F_BLEND_BEGIN, F_END,
+ F_SYNCED, F_STANCE_L, F_KNOWN_L, F_STANCE_R, F_KNOWN_R, F_CLIP) = range(14)
+F_COLUMNS = 14
+# switch decisions (go)
+GO_NONE, GO_PENDING, GO_LOOP = 0, 1, 2
+
+# condition bits, in machine.CONDITIONS order
+(B_MOVING, B_RUN, B_FACING_LOCKED, B_TURN_LEFT, B_TURN_RIGHT, B_ALIGNED, B_MOVE_FORWARD,
+ B_MOVE_LEFT, B_MOVE_RIGHT, B_MOVE_BACK, B_CLIP_DONE) = range(11)
+
+
+# ---------------------------------------------------------------- what a slot plays
+@njit(cache=True, inline="always")
+def _window_clip(c, n, src_f, src_w):
+    """The clip whose blend windows time a "window" transition: a source's heaviest member."""
+    if c >= 0:
+        return c
+    s = -2 - c
+    best, k_best = -1.0, 0
+    for k in range(src_w.shape[2]):
+        if src_w[n, s, k] > best:
+            best, k_best = src_w[n, s, k], k
+    return int(src_f[s, k_best, F_CLIP])
+
+
+@njit(cache=True, inline="always")
+def _mark(c, k, n, ct, src_f, src_w):
+    """Blend-window mark k (MARKS order) of what a slot plays: a source's is that of its
+    heaviest synchronised member, in phase."""
+    if c >= 0:
+        return ct[c, C_BEGIN + k]
+    s = -2 - c
+    best, k_best = -1.0, 0
+    for j in range(src_w.shape[2]):
+        w = src_w[n, s, j] * src_f[s, j, F_SYNCED]
+        if w > best:
+            best, k_best = w, j
+    return src_f[s, k_best, F_BEGIN + k]
+
+
+@njit(cache=True, inline="always")
+def _cycle(c, ct, src_period):
+    if c >= 0:
+        return ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
+    return 0.0, src_period[-2 - c]
+
+
+@njit(cache=True, inline="always")
+def _seamless(c, ct):
+    return c < 0 or ct[c, C_SEAMLESS] != 0.0
+
+
+@njit(cache=True, inline="always")
+def _locomotion(c, ct):
+    return c < 0 or ct[c, C_LOCOMOTION] != 0.0
+
+
+@njit(cache=True, inline="always")
+def _direction(c, n, ct, src_f, src_w):
+    if c >= 0:
+        return ct[c, C_DIRECTION]
+    s, d = -2 - c, 0.0
+    for k in range(src_w.shape[2]):
+        d += src_w[n, s, k] * src_f[s, k, F_DIRECTION]
+    return d
+
+
+@njit(cache=True, inline="always")
+def _phase_keys(c, n, ct, src_f, src_w, src_period):
+    """(ok, R lift, L lift, next R lift) of the stride: a source's blended one."""
+    if c >= 0:
+        return ct[c, C_HAS_PHASE] != 0.0, ct[c, C_R0], ct[c, C_L0], ct[c, C_R1]
+    s = -2 - c
+    total, r, left = 0.0, 0.0, 0.0
+    for k in range(src_w.shape[2]):
+        w = src_w[n, s, k] * src_f[s, k, F_HAS_LIFTS]
+        total += w
+        r += w * src_f[s, k, F_LIFT_R]
+        left += w * src_f[s, k, F_LIFT_L]
+    if total <= 0.0:
+        return False, 0.0, 0.0, 0.0
+    r, left, period = r / total, left / total, src_period[s]
+    return True, r, r + (left - r) % period, r + period
+
+
+@njit(cache=True, inline="always")
+def _seconds_per_unit(c, n, phase, src_f, src_w, src_seg):
+    """Seconds one unit of slot time lasts: 1 for a clip, the blended duration of the
+    current segment for a source (whose slot time is its phase)."""
+    if c >= 0:
+        return 1.0
+    s = -2 - c
+    seg = min(max(int(phase), 0), src_seg.shape[2] - 1)
+    total, acc = 0.0, 0.0
+    for k in range(src_w.shape[2]):
+        w = src_w[n, s, k] * src_f[s, k, F_SYNCED]
+        total += w
+        acc += w * src_seg[s, k, seg]
+    return acc / total if total > 0.0 else 1.0
+
+
+@njit(cache=True, inline="always")
+def _source_down(s, n, foot, src_f, src_w, src_period):
+    """(ok, phase) of a source's blended foot plant (foot 0 left, 1 right)."""
+    total, acc = 0.0, 0.0
+    for k in range(src_w.shape[2]):
+        w = src_w[n, s, k] * src_f[s, k, F_KNOWN_L + 2 * foot]
+        total += w
+        acc += w * src_f[s, k, F_STANCE_L + 2 * foot]
+    if total <= 0.0:
+        return False, 0.0
+    return True, (acc / total) % src_period[s]
+
+
+# ---------------------------------------------------------------- transition timing
+@njit(cache=True, inline="always")
+def fade_weight(duration, curve, w_start, elapsed):
+    """Monotone w_start -> 1 over the duration, linear or smoothstep."""
+    if duration <= 0.0:
+        return 1.0
+    u = min(1.0, max(0.0, elapsed / duration))
+    return w_start + (1.0 - w_start) * (u if curve == LINEAR else smoothstep(u))
+
+
+@njit(cache=True, inline="always")
+def window_duration(prev, nxt, ct):
+    """Overlap window from the blend windows: the previous clip's [blend_begin, end], no
+    longer than the next clip's [begin, blend_end]."""
+    a = ct[prev, C_END] - ct[prev, C_BLEND_BEGIN]
+    b = ct[nxt, C_BLEND_END] - ct[nxt, C_BEGIN]
+    return max(0.0, min(a, b) if b > 0.0 else a)
+
+
+@njit(cache=True, inline="always")
+def gait_phase(r0, l0, r1, t):
+    """Phase in [0, 1) of time t: 0 at a right-foot lift, 0.5 at the left lift."""
+    u = (t - r0) % (r1 - r0) + r0
+    return 0.5 * (u - r0) / (l0 - r0) if u < l0 else 0.5 + 0.5 * (u - l0) / (r1 - l0)
+
+
+@njit(cache=True, inline="always")
+def time_at_phase(r0, l0, r1, phase):
+    return r0 + 2.0 * phase * (l0 - r0) if phase < 0.5 else l0 + 2.0 * (phase - 0.5) * (r1 - l0)
+
+
+@njit(cache=True, inline="always")
+def crossed(t0, t1, mark, wrap, begin, end):
+    """(ok, how long ago): whether time moving t0 -> t1 in one step passed `mark`; with
+    `wrap` the step may have wrapped from the cycle's end to its begin."""
+    if t1 >= t0 or not wrap:
+        return t0 < mark <= t1, t1 - mark
+    if t0 < mark <= end:
+        return True, (end - mark) + (t1 - begin)
+    if begin <= mark <= t1:
+        return True, t1 - mark
+    return False, 0.0
+
+
+@njit(cache=True, inline="always")
+def loop_mark(begin, end, duration, window):
+    """(leave_at, enter_at) for a clip connected to itself with a crossfade of `window` s:
+    both instances play the same gait phase during the blend, centred as the frames allow."""
+    a = max(0.0, min(max(0.5 * window, window - (duration - end)), begin))
+    return end - a, begin - a
+
+
+@njit(cache=True, inline="always")
+def _loop_window(c, ct, st, loop_set):
+    if st[loop_set, S_MODE] == INERTIALIZE:
+        return 0.0
+    d = st[loop_set, S_DURATION]
+    return window_duration(c, c, ct) if d == WINDOW else d
+
+
+# ---------------------------------------------------------------- steering and conditions
+@njit(cache=True, inline="always")
+def _sector(mx, mz, reference):
+    """0 forward, 1 left, 2 right, 3 back: where a move points relative to a heading."""
+    rel = wrap_angle(math.atan2(mx, mz) - reference)
+    if abs(rel) <= 0.25 * math.pi:
+        return 0
+    if abs(rel) >= 0.75 * math.pi:
+        return 3
+    return 1 if rel > 0.0 else 2
+
+
+@njit(cache=True, inline="always")
+def conditions(mx, mz, run, facing, heading, steering, clip_done):
+    """The machine's condition bits from the input and heading (facing NaN: not locked)."""
+    moving = math.hypot(mx, mz) > steering[ST_DEADZONE]
+    locked = not math.isnan(facing)
+    err = wrap_angle(math.atan2(mx, mz) - heading) if moving else 0.0
+    sector = _sector(mx, mz, facing if locked else heading) if moving else 0
+    bits = 0
+    if moving:
+        bits |= 1 << B_MOVING
+        if err > steering[ST_TURN_ENTER]:
+            bits |= 1 << B_TURN_LEFT
+        if err < -steering[ST_TURN_ENTER]:
+            bits |= 1 << B_TURN_RIGHT
+        bits |= 1 << (B_MOVE_FORWARD + sector)
+    if run:
+        bits |= 1 << B_RUN
+    if locked:
+        bits |= 1 << B_FACING_LOCKED
+    if abs(err) < steering[ST_TURN_EXIT]:
+        bits |= 1 << B_ALIGNED
+    if clip_done:
+        bits |= 1 << B_CLIP_DONE
+    return bits
+
+
+@njit(cache=True, inline="always")
+def heading_step(error, rate, halflife, max_rate, dt):
+    """(heading change, new turn rate) over dt: a critically damped spring pulls the heading
+    onto the target `error` rad ahead, its rate capped at max_rate."""
+    delta, rate = spring_follow(0.0, rate, error, halflife, dt)
+    limit = max_rate * dt
+    return max(-limit, min(limit, delta)), max(-max_rate, min(max_rate, rate))
+
+
+@njit(cache=True, inline="always")
+def desired_heading(mx, mz, facing, steer, heading, travel, steering):
+    """The held facing (a "facing" state with one given), the move direction less the clip's
+    travel direction, or with no input the current heading (the turn winds down)."""
+    if steer == STEER_FACING and not math.isnan(facing):
+        return facing
+    if math.hypot(mx, mz) > steering[ST_DEADZONE]:
+        return math.atan2(mx, mz) - travel
+    return heading
+
+
+# ---------------------------------------------------------------- slots
+@njit(cache=True, inline="always")
+def dominant(n, slot_clip, weight):
+    return 1 if slot_clip[n, 1] != EMPTY and weight[n] >= 0.5 else 0
+
+
+@njit(cache=True, inline="always")
+def _set_slot(n, s, c, t, loop, rate, slot_clip, slot_time, slot_loop, slot_rate, last_times):
+    slot_clip[n, s], slot_time[n, s], slot_loop[n, s], slot_rate[n, s] = c, t, loop, rate
+    last_times[n, s, 0], last_times[n, s, 1] = t, t
+
+
+@njit(cache=True, inline="always")
+def _clear_slot1(n, slot_clip, weight, fade_on):
+    slot_clip[n, 1] = EMPTY
+    weight[n] = 0.0
+    fade_on[n] = 0
+
+
+@njit(cache=True, inline="always")
+def _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight, fade_on):
+    """Slot 1's clip, time, loop and rate move into slot 0; slot 1 empties."""
+    slot_clip[n, 0], slot_time[n, 0] = slot_clip[n, 1], slot_time[n, 1]
+    slot_loop[n, 0], slot_rate[n, 0] = slot_loop[n, 1], slot_rate[n, 1]
+    last_times[n, 0, 0], last_times[n, 0, 1] = last_times[n, 1, 0], last_times[n, 1, 1]
+    _clear_slot1(n, slot_clip, weight, fade_on)
+
+
+@njit(cache=True, inline="always")
+def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
+    slot_clip[n, 0], slot_clip[n, 1] = slot_clip[n, 1], slot_clip[n, 0]
+    slot_time[n, 0], slot_time[n, 1] = slot_time[n, 1], slot_time[n, 0]
+    slot_loop[n, 0], slot_loop[n, 1] = slot_loop[n, 1], slot_loop[n, 0]
+    slot_rate[n, 0], slot_rate[n, 1] = slot_rate[n, 1], slot_rate[n, 0]
+    for k in range(2):
+        last_times[n, 0, k], last_times[n, 1, k] = last_times[n, 1, k], last_times[n, 0, k]
+
+
+# ---------------------------------------------------------------- stage 2-4a: decide
+@njit(cache=True)
+def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_late,
+                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
+                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
+                src_f, src_w, src_seg, src_period, dt):
+    """Per character: steer (heading step and rate), the condition bits, the state machine's
+    request (or the queue's), and whether a switch starts this step: go (GO_PENDING: the
+    pending request's sync point passed go_late s ago; GO_LOOP: the clip is connected to
+    itself, entering at go_entry) and prep (blend source to prepare, else -1).
+    pend (N, 5) int: active, state, clip, settings row, loop; pend_late (N,) armed flag."""
+    queue_state = state_clip.shape[0]
+    for n in range(go.shape[0]):
+        go[n], prep[n] = GO_NONE, -1
+        c0 = slot_clip[n, 0]
+        done = (slot_loop[n, 0] == 0
+                and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
+        bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
+        conds_out[n] = bits
+        s_now = state[n]
+        if s_now == queue_state:
+            heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
+        else:
+            travel = _direction(c0, n, ct, src_f, src_w)
+            if slot_clip[n, 1] != EMPTY:
+                d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
+                travel += weight[n] * wrap_angle(d1 - travel)
+            target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
+                                     root_yaw[n], travel, steering)
+            heading_step_out[n], heading_rate[n] = heading_step(
+                wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
+                steering[ST_MAX_RATE], dt)
+        _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queue_head,
+                 queue_len, st, tr, tr_from, tr_min, state_clip)
+        if pend[n, 0]:
+            ok, excess = _sync_excess(n, pend, pend_late, slot_clip, slot_time, slot_loop,
+                                      weight, last_times, ct, downs, st, src_f, src_w, src_seg,
+                                      src_period)
+            pend_late[n] = 1
+            if ok:
+                go[n], go_late[n] = GO_PENDING, excess
+                c = pend[n, 2]
+                if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
+                    prep[n] = -2 - c
+                continue
+        _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
+                  ct, st, tr.shape[0])
+
+
+@njit(cache=True, inline="always")
+def _request(n, pend, pend_late, state, clip, settings, loop):
+    """Ask for a switch (replacing a different pending one); armed once time has passed."""
+    if pend[n, 0] and pend[n, 1] == state and pend[n, 2] == clip:
+        return
+    pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = 1, state, clip, settings, loop
+    pend_late[n] = 0
+
+
+@njit(cache=True, inline="always")
+def _pop(n, queue, queue_head, queue_len):
+    c = queue[n, queue_head[n]]
+    queue_head[n] = (queue_head[n] + 1) % queue.shape[1]
+    queue_len[n] -= 1
+    return c
+
+
+@njit(cache=True, inline="always")
+def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip):
+    """The first transition from s_now whose target the library can play and whose
+    conditions hold, or -1 (none, or it leads to s_now: stay)."""
+    for t in range(tr.shape[0]):
+        target = tr[t, TR_TARGET]
+        if not tr_from[t, s_now] or state_clip[target] == EMPTY:
+            continue
+        if (time_in_state >= tr_min[t] and (bits & tr[t, TR_REQUIRE]) == tr[t, TR_REQUIRE]
+                and (bits & tr[t, TR_FORBID]) == 0):
+            return -1 if target == s_now else t
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queue_head,
+             queue_len, st, tr, tr_from, tr_min, state_clip):
+    """Stage 3: queued clips first (input is ignored meanwhile), else the machine's rules."""
+    queue_state, queue_set = state_clip.shape[0], tr.shape[0] + 1
+    s_now = state[n]
+    if s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state):
+        if not pend[n, 0]:
+            if queue_len[n] > 0:
+                _request(n, pend, pend_late, queue_state, _pop(n, queue, queue_head, queue_len),
+                         queue_set, 0)
+            else:
+                r = resume[n]
+                _request(n, pend, pend_late, r, state_clip[r], queue_set, 1)
+        return
+    if queue_len[n] > 0:
+        resume[n] = s_now
+        _request(n, pend, pend_late, queue_state, _pop(n, queue, queue_head, queue_len),
+                 queue_set, 0)
+        return
+    t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip)
+    if t < 0:
+        pend[n, 0] = 0
+    else:
+        target = tr[t, TR_TARGET]
+        _request(n, pend, pend_late, target, state_clip[target], tr[t, TR_SETTINGS], 1)
+
+
+@njit(cache=True, inline="always")
+def _sync_excess(n, pend, pend_late, slot_clip, slot_time, slot_loop, weight, last_times, ct,
+                 downs, st, src_f, src_w, src_seg, src_period):
+    """(ok, seconds): whether the pending request's sync point passed in the clip shown most
+    during the last step, and how long ago. Only time after the request counts (armed)."""
+    settings = pend[n, 3]
+    sync = st[settings, S_SYNC]
+    if sync == SYNC_NONE or sync == SYNC_PHASE:
+        return True, 0.0
+    if not pend_late[n]:
+        return False, 0.0
+    s = dominant(n, slot_clip, weight)
+    c = slot_clip[n, s]
+    t0, t1 = last_times[n, s, 0], last_times[n, s, 1]
+    wrap = _seamless(c, ct) and slot_loop[n, s] != 0
+    b, e = _cycle(c, ct, src_period)
+    spu = _seconds_per_unit(c, n, slot_time[n, s], src_f, src_w, src_seg)
+    found, best = False, 0.0
+    if sync == SYNC_FOOT:
+        if c >= 0:
+            at, count = int(ct[c, C_DOWNS_AT]), int(ct[c, C_DOWNS_N])
+            if count == 0:
+                return True, 0.0
+            for k in range(at, at + count):
+                ok, x = crossed(t0, t1, downs[k], wrap, b, e)
+                if ok and (not found or x > best):
+                    found, best = True, x
+        else:
+            any_down = False
+            for foot in range(2):
+                ok, m = _source_down(-2 - c, n, foot, src_f, src_w, src_period)
+                if ok:
+                    any_down = True
+                    ok, x = crossed(t0, t1, m, wrap, b, e)
+                    if ok and (not found or x > best):
+                        found, best = True, x
+            if not any_down:
+                return True, 0.0
+        return found, best * spu
+    mark = _mark(c, 3 if st[settings, S_MODE] == ENDPOSE else 2, n, ct, src_f, src_w)
+    ok, x = crossed(t0, t1, mark, wrap, b, e)
+    return ok, x * spu
+
+
+@njit(cache=True, inline="always")
+def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times, ct,
+              st, loop_set):
+    """A looping clip that does not wrap by itself is connected to itself near its cycle end:
+    the new instance enters at the same gait phase one cycle earlier."""
+    c = slot_clip[n, 0]
+    if fade[n, 0] != 0.0 or slot_loop[n, 0] == 0 or _seamless(c, ct):
+        return
+    b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
+    leave, enter = loop_mark(b, e, ct[c, C_DURATION], _loop_window(c, ct, st, loop_set))
+    t0, t = last_times[n, 0, 0], slot_time[n, 0]
+    if t >= leave:
+        go[n] = GO_LOOP
+        go_late[n] = t - max(leave, t0) if t0 < t else 0.0
+        go_entry[n] = enter + (t - leave)
+
+
+# ---------------------------------------------------------------- stage 4b: switch
+@njit(cache=True)
+def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
+                loop_set):
+    """Start the switches `decide_into` found due (GO_PENDING / GO_LOOP): slots, crossfade or
+    inertialized jump. rec[n] = settings row + 1 when the switch is to be inertialized
+    (offsets recorded; every switch is, to absorb what it changed at once); enter_src[n] the
+    blend source that enters (at slot time), else -1; changed / prev_state the state events.
+    fade (N, 5): active, duration, elapsed, start weight, loop; fade_curve (N,)."""
+    for n in range(go.shape[0]):
+        rec[n], enter_src[n], changed[n] = 0, -1, 0
+        if go[n] == GO_PENDING:
+            new_state = pend[n, 1]
+            pend[n, 0] = 0
+            _begin(n, pend[n, 2], pend[n, 3], go_late[n], pend[n, 4], False, 0.0, False, rec,
+                   enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop, slot_rate,
+                   weight, last_times, ct, st, src_f, src_w, src_seg, src_period, loop_set)
+            if new_state != state[n]:
+                changed[n], prev_state[n] = 1, state[n]
+            state[n], time_in_state[n] = new_state, 0.0
+        elif go[n] == GO_LOOP:
+            _begin(n, slot_clip[n, 0], loop_set, go_late[n], 1, True, go_entry[n], True, rec,
+                   enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop, slot_rate,
+                   weight, last_times, ct, st, src_f, src_w, src_seg, src_period, loop_set)
+
+
+@njit(cache=True, inline="always")
+def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, src_w, src_seg,
+           src_period, loop_set):
+    """Time at which clip c enters now, `late` s after its sync point: its begin or the shown
+    clip's gait phase, kept before the clip's loop point (a source: in its cycle)."""
+    s = dominant(n, slot_clip, weight)
+    pc = slot_clip[n, s]
+    t_prev = slot_time[n, s] - late / _seconds_per_unit(pc, n, slot_time[n, s], src_f, src_w,
+                                                          src_seg)
+    sync = st[settings, S_SYNC]
+    t = _mark(c, 0, n, ct, src_f, src_w) if _locomotion(c, ct) else ct[c, C_CYCLE_BEGIN]
+    if (sync == SYNC_PHASE or sync == SYNC_FOOT) and pc != EMPTY:
+        ok, r0, l0, r1 = _phase_keys(pc, n, ct, src_f, src_w, src_period)
+        ok2, q0, m0, q1 = _phase_keys(c, n, ct, src_f, src_w, src_period)
+        if ok and ok2:
+            t = time_at_phase(q0, m0, q1, gait_phase(r0, l0, r1, t_prev))
+    t += late / _seconds_per_unit(c, n, t, src_f, src_w, src_seg)
+    b, e = _cycle(c, ct, src_period)
+    if not _seamless(c, ct):
+        leave, _ = loop_mark(b, e, ct[c, C_DURATION], _loop_window(c, ct, st, loop_set))
+        period = e - b
+        if t >= leave and t - period >= 0.0 and period > 0.0:
+            t -= period
+    elif e > b:
+        t = b + (t - b) % (e - b)
+    return t
+
+
+@njit(cache=True, inline="always")
+def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_src, fade,
+           fade_curve, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times, ct, st,
+           src_f, src_w, src_seg, src_period, loop_set):
+    """Switch to clip c with a transition's settings, its sync point `late` s ago."""
+    prev = _window_clip(slot_clip[n, dominant(n, slot_clip, weight)], n, src_f, src_w)
+    if not has_entry:
+        entry = _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f,
+                       src_w, src_seg, src_period, loop_set)
+    mode = st[settings, S_MODE]
+    rec[n] = settings + 1
+    if mode == INERTIALIZE:
+        _set_slot(n, 0, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
+                  last_times)
+        _clear_slot1(n, slot_clip, weight, fade[:, 0])
+        if c < 0:
+            enter_src[n] = -2 - c
+        return
+    if fade[n, 0] != 0.0 and _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip,
+                                        slot_time, slot_loop, slot_rate, weight, last_times, st):
+        return
+    if c < 0 and slot_clip[n, 0] == c:
+        slot_rate[n, 0] = 1.0   # one blend state per character: the kept one resumes
+        return
+    duration = st[settings, S_DURATION]
+    if duration == WINDOW:
+        duration = window_duration(prev, _window_clip(c, n, src_f, src_w), ct)
+    _set_slot(n, 1, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
+              last_times)
+    if c < 0:
+        enter_src[n] = -2 - c
+    if mode == ENDPOSE:
+        slot_rate[n, 0] = 0.0
+    fade[n, 0], fade[n, 1], fade[n, 2], fade[n, 3], fade[n, 4] = 1.0, duration, late, 0.0, loop_fade
+    fade_curve[n] = int(st[settings, S_CURVE])
+    weight[n] = fade_weight(duration, fade_curve[n], 0.0, late)
+
+
+@njit(cache=True, inline="always")
+def _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip, slot_time, slot_loop,
+               slot_rate, weight, last_times, st):
+    """A new switch while a fade runs. Back to the clip being left: reverse the fade from
+    1 - w. Otherwise keep the dominant slot alone (the recorded offset absorbs the dropped
+    part) and let the caller start a fresh fade. True when the reversal handled it."""
+    w = weight[n]
+    if (not loop_fade and fade[n, 4] == 0.0 and c == slot_clip[n, 0]
+            and st[settings, S_MODE] == OVERLAP and slot_rate[n, 0] != 0.0):
+        _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times)
+        duration = st[settings, S_DURATION]
+        if duration == WINDOW:
+            duration = fade[n, 1]
+        fade[n, 0], fade[n, 1], fade[n, 2], fade[n, 3], fade[n, 4] = 1.0, duration, 0.0, 1.0 - w, 0.0
+        fade_curve[n] = int(st[settings, S_CURVE])
+        weight[n] = fade_weight(duration, fade_curve[n], 1.0 - w, 0.0)
+        return True
+    if dominant(n, slot_clip, weight) == 1:
+        _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight,
+                       fade[:, 0])
+    else:
+        _clear_slot1(n, slot_clip, weight, fade[:, 0])
+    return False
+
+
+# ---------------------------------------------------------------- stage 5 and 12
+@njit(cache=True)
+def advance_fade_into(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt):
+    """Move running fades on by one step (weight_mid: the mid-step weight the root motion
+    uses) and remember where the slots' times start the step."""
+    for n in range(weight.shape[0]):
+        last_times[n, 0, 0], last_times[n, 1, 0] = slot_time[n, 0], slot_time[n, 1]
+        if fade[n, 0] == 0.0:
+            weight_mid[n] = 0.0
+            continue
+        weight_mid[n] = fade_weight(fade[n, 1], fade_curve[n], fade[n, 3], fade[n, 2] + 0.5 * dt)
+        fade[n, 2] += dt
+        weight[n] = fade_weight(fade[n, 1], fade_curve[n], fade[n, 3], fade[n, 2])
+
+
+@njit(cache=True)
+def contacts_into(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start, src_contacts):
+    """Contact labels (N, 2) (left, right) of the clip each character shows most, at its
+    nearest frame (a blend source: its blended labels)."""
+    for n in range(out.shape[0]):
+        s = dominant(n, slot_clip, weight)
+        c = slot_clip[n, s]
+        if c < 0:
+            out[n, 0], out[n, 1] = src_contacts[n, -2 - c, 0], src_contacts[n, -2 - c, 1]
+            continue
+        t = min(max(slot_time[n, s], 0.0), ct[c, C_DURATION])
+        row = clip_start[c] + int(np.rint(t / ct[c, C_FRAME_TIME]))
+        out[n, 0], out[n, 1] = contact_rows[row, 0] != 0, contact_rows[row, 1] != 0
+
+
+@njit(cache=True)
+def publish_into(time_in_state, last_delta, delta, fade, slot_clip, slot_time, slot_loop,
+                 slot_rate, weight, last_times, dt):
+    """End of the step: where the slots' times ended, a completed fade leaves slot 1 alone in
+    slot 0, the state's clock and the last root step."""
+    for n in range(weight.shape[0]):
+        last_times[n, 0, 1], last_times[n, 1, 1] = slot_time[n, 0], slot_time[n, 1]
+        if fade[n, 0] != 0.0 and fade[n, 2] >= fade[n, 1] - 1e-9:
+            _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight,
+                           fade[:, 0])
+        time_in_state[n] += dt
+        last_delta[n, 0], last_delta[n, 1], last_delta[n, 2] = delta[n, 0], delta[n, 1], delta[n, 2]
+
+
+@njit(cache=True)
+def follow_into(x, v, target, halflife, dt):
+    """Critically damped springs (x, v) (R,) pulled onto targets (R,) over dt, in place."""
+    for r in range(x.shape[0]):
+        x[r], v[r] = spring_follow(x[r], v[r], target[r], halflife, dt)
