@@ -1,11 +1,12 @@
 """locomotion: a real-time character locomotion controller.
 
-Embedding API: `from locomotion import ClipLibrary, Controller, Input`.
+Embedding API: `from locomotion import ClipLibrary, Controller, Crowd, Input`.
 """
 __version__ = "0.1.0"
 
 _LAZY = {"ClipLibrary": ("library", "ClipLibrary"),
          "Controller": ("control.controller", "Controller"),
+         "Crowd": ("control.crowd", "Crowd"), "WorldPose": ("control.crowd", "WorldPose"),
          "Input": ("control.controller", "Input"),
          "Skeleton": ("model", "Skeleton"), "Clip": ("model", "Clip"), "Pose": ("model", "Pose")}
 

@@ -202,7 +202,7 @@ def test_fixed_step_motion_does_not_depend_on_the_display_rate(library):
     # between steps the frame is interpolated: half a step on, half way between the postures
     fast.tick(STEP / 2)
     m = fast.mode
-    prev, curr = m.controller.bufs.prev_world_pos[0], m.controller.bufs.world_pos[0]
+    prev, curr = m.controller.render_pose(0.0).positions, m.controller.pose.positions
     shown = m.controller.render_pose(fast.accumulator / STEP).positions
     np.testing.assert_allclose(shown, 0.5 * (prev + curr), atol=1e-9)
     assert np.abs(curr - prev).max() > 1e-3

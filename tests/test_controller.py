@@ -23,7 +23,7 @@ def test_update_runs_whole_steps_and_interpolates_the_leftover(ctrl):
     for _ in range(30):
         ctrl.update(0.01, Input((0, 1)))
     assert ctrl.steps == int(0.31 * 60 + 1e-9)
-    prev, last = ctrl.bufs.prev_world_pos[0].copy(), ctrl.pose.positions
+    prev, last = ctrl.render_pose(0.0).positions, ctrl.pose.positions
     alpha = ctrl.accumulator / ctrl.dt
     pose = ctrl.update(0.0)
     assert np.allclose(pose.positions, (1 - alpha) * prev + alpha * last)

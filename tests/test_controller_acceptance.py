@@ -32,7 +32,7 @@ def simulate(library, script, hz=60, mode=None):
 
 
 def role_clips(ctrl):
-    return [n for n in ctrl.bank.roles.values() if n in ctrl.library.clips]
+    return [n for n in ctrl.store.roles.values() if n in ctrl.library.clips]
 
 
 @pytest.mark.parametrize("mode", ["overlap", "endpose", "inertialize"])
@@ -41,7 +41,7 @@ def test_continuity(library, mode):
     dt = 1 / 60
     assert np.isfinite(tr["joints"]).all() and np.isfinite(tr["root_pos"]).all()
     step = np.linalg.norm(np.diff(tr["root_pos"], axis=0), axis=1)
-    assert step.max() <= 1.5 * ctrl.bank.fastest_speed * dt
+    assert step.max() <= 1.5 * ctrl.store.fastest_speed * dt
     assert set(tr["state"]) >= {"idle", "walk", "run", "turn_left"}
     acc = accelerations(tr["joints"], dt)
     during = transition_frames(tr, 60)[1:-1]
@@ -66,7 +66,7 @@ def test_response(library):
     v = speeds(tr)
     assert first_time(t, v < 0.05, 15.0) < 1.0          # stop
     assert tr["state"][int(16.0 * 60)] == "idle"
-    walk = ctrl.bank.infos[ctrl.bank.by_role("walk")].speed
+    walk = ctrl.store.infos[ctrl.store.by_role("walk")].speed
     assert first_time(t, v > 0.9 * walk, 1.0) < 1.0     # start
 
 
@@ -83,22 +83,23 @@ def test_loops_and_connections_keep_height_tilt_and_a_straight_line(library):
     duration, events = sim.parse_script(script)
     ctrl = Controller(library, hz=60)
     rot = []
-    orig = ctrl._stage_publish
+    step = ctrl.step
 
-    def keep_rotations():
-        orig()
-        rot.append(ctrl.bufs.world_rot[0].copy())
-    ctrl._stage_publish = keep_rotations
+    def step_keeping_rotations(inp=None):
+        pose = step(inp)
+        rot.append(pose.rotations)
+        return pose
+    ctrl.step = step_keeping_rotations
     tr = sim.run(ctrl, duration, events)
     k = int(2.0 * 60)
     p = tr["root_pos"][k:, [0, 2]] - tr["root_pos"][k, [0, 2]]
     along, lateral = p @ [0.6, 0.8], p @ [-0.8, 0.6]
-    assert along[-1] > 60 * 0.9 * ctrl.bank.infos[ctrl.bank.by_role("walk")].speed
+    assert along[-1] > 60 * 0.9 * ctrl.store.infos[ctrl.store.by_role("walk")].speed
     assert np.abs(lateral).max() < 0.02 * along[-1]
     # at every loop the body root's height and tilt change no more than inside the clip
     hips = body_root(ctrl.skeleton)
     dy, turn = _hips_motion(tr["joints"][k:], np.array(rot)[k:], hips, 1 / 60)
-    walk = ctrl.library.clips[ctrl.bank.roles["walk"]].clip
+    walk = ctrl.library.clips[ctrl.store.roles["walk"]].clip
     src_pos = clip_world(walk, 60)
     src_rot = clip_world_transforms(walk, 60)[0]
     sdy, sturn = _hips_motion(src_pos, src_rot, hips, 1 / 60)
@@ -158,4 +159,4 @@ def test_soak_ten_minutes_of_random_input(library):
     grown = marks[max(marks)] - marks[min(marks)]
     assert grown < 64 * 1024, f"memory grew by {grown} bytes over 9 minutes"
     assert abs(ctrl.steps - int(duration * 30)) <= 1
-    assert len(ctrl.play.queue) == 0
+    assert ctrl.queued == []

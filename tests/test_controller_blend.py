@@ -125,8 +125,8 @@ def test_transitions_into_and_out_of_the_blend_are_continuous(library, mode):
     assert {"idle", "locomote"} <= set(tr["state"])
     assert "strafe_left" in set(tr["state"]) or "strafe_left" not in library.roles
     step = np.linalg.norm(np.diff(tr["root_pos"], axis=0), axis=1)
-    assert step.max() <= 1.5 * ctrl.bank.fastest_speed * dt
-    roles = [n for n in ctrl.bank.roles.values() if n in library.clips]
+    assert step.max() <= 1.5 * ctrl.store.fastest_speed * dt
+    roles = [n for n in ctrl.store.roles.values() if n in library.clips]
     acc = accelerations(tr["joints"], dt)                 # every frame, not only transitions
     assert acc.max() <= 1.5 * source_acceleration(library, roles, 60)
     hips = body_root(ctrl.skeleton)

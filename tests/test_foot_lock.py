@@ -11,7 +11,7 @@ from locomotion.control import simulate as sim
 from locomotion.control.scripts import transition_stress_script
 from locomotion.ik.foot_lock import FootLock
 from locomotion.kernels import foot_lock as K
-from locomotion.control.playback import Buffers
+from locomotion.control.state import CrowdState
 from locomotion.kernels.fk import fk_into
 
 from control_metrics import accelerations, source_acceleration, transition_frames
@@ -91,7 +91,7 @@ def test_reported_contact_is_much_stiller_with_locking(runs):
 def test_no_new_pops(runs):
     name, lib, ctrl, on, _ = runs
     during = transition_frames(on, HZ)[1:-1]
-    names = [n for n in ctrl.bank.roles.values() if n in lib.clips]
+    names = [n for n in ctrl.store.roles.values() if n in lib.clips]
     assert accelerations(on["joints"], 1 / HZ)[during].max() <= 1.5 * source_acceleration(lib, names, HZ)
 
 
@@ -157,7 +157,7 @@ def test_locked_pin_point_holds_horizontally():
         ctrl.step(inp)
         pins = [lock.leg_joints[f, 2] if lock.pin_point[0, f] == 0 else lock.toes[f] for f in (0, 1)]
         now = (lock.locked[0].copy(), lock.reached[0].copy(), pins,
-               ctrl.bufs.world_pos[0, pins].copy())
+               ctrl.pose.positions[pins])
         if prev is not None:
             for f in (0, 1):
                 if prev[0][f] and now[0][f] and now[1][f] and prev[2][f] == now[2][f]:
@@ -264,7 +264,7 @@ def test_planted_feet_pivot_under_a_body_turning_on_the_spot(stance):
     corr = {}
     for pivot in (0.0, 1.0):
         lock = FootLock.from_library(lib, pivot=pivot)
-        b = Buffers(1, lib.skeleton.num_joints)
+        b = CrowdState(1, lib.skeleton.num_joints)
         b.root_pos[0] = root
         rate = np.pi / HZ
         for k in range(16):   # a quarter second: 45 degrees

@@ -4,68 +4,85 @@ import numpy as np
 import pytest
 
 from locomotion import quat
-from locomotion.control import transition as T
-from locomotion.control.bank import ClipBank
 from locomotion.control.controller import Controller, Input
 from locomotion.control.machine import Machine
+from locomotion.control.store import ClipStore
 from locomotion.kernels import pipeline as P
+from locomotion.kernels import playback as KP
+from locomotion.kernels import spring
 
 from control_metrics import accelerations, source_acceleration
 
 
 @pytest.fixture(scope="module")
 def bank(library):
-    return ClipBank(library)
+    return ClipStore.of(library)
+
+
+def ramp(u, curve):
+    return KP.fade_weight(1.0, KP.LINEAR if curve == "linear" else KP.SMOOTH, 0.0, u)
+
+
+def crossed(t0, t1, mark, wrap=None):
+    ok, x = KP.crossed(t0, t1, mark, wrap is not None, *(wrap or (0.0, 0.0)))
+    return x if ok else None
 
 
 @pytest.mark.parametrize("curve", ["linear", "smooth"])
 def test_ramps_rise_monotonically_from_0_to_1(curve):
     u = np.linspace(-0.2, 1.2, 281)
-    w = np.array([T.ramp(x, curve) for x in u])
+    w = np.array([ramp(x, curve) for x in u])
     assert w[0] == 0.0 and w[-1] == 1.0
     assert np.all(np.diff(w) >= 0.0)
-    assert T.ramp(0.5, curve) == pytest.approx(0.5)
+    assert ramp(0.5, curve) == pytest.approx(0.5)
     if curve == "smooth":   # zero slope at both ends: the blend starts and ends gently
-        assert T.ramp(0.01, curve) < 0.001 and T.ramp(0.99, curve) > 0.999
+        assert ramp(0.01, curve) < 0.001 and ramp(0.99, curve) > 0.999
 
 
 def test_fade_continues_from_its_start_weight():
-    f = T.Fade(0.4, "linear", 0.0, 0.3)
-    assert f.weight() == pytest.approx(0.3)
-    f.elapsed = 0.2
-    assert f.weight() == pytest.approx(0.65)
-    f.elapsed = 0.4
-    assert f.weight() == 1.0 and f.done
-    assert T.Fade(0.0, "smooth").weight() == 1.0
+    assert KP.fade_weight(0.4, KP.LINEAR, 0.3, 0.0) == pytest.approx(0.3)
+    assert KP.fade_weight(0.4, KP.LINEAR, 0.3, 0.2) == pytest.approx(0.65)
+    assert KP.fade_weight(0.4, KP.LINEAR, 0.3, 0.4) == 1.0
+    assert KP.fade_weight(0.0, KP.SMOOTH, 0.0, 0.0) == 1.0
 
 
 def test_crossed_reports_how_long_ago_a_mark_passed():
-    assert T.crossed(0.9, 1.0, 0.95) == pytest.approx(0.05)
-    assert T.crossed(0.9, 1.0, 0.9) is None          # the start instant is not a crossing
-    assert T.crossed(0.9, 1.0, 1.0) == pytest.approx(0.0)
+    assert crossed(0.9, 1.0, 0.95) == pytest.approx(0.05)
+    assert crossed(0.9, 1.0, 0.9) is None          # the start instant is not a crossing
+    assert crossed(0.9, 1.0, 1.0) == pytest.approx(0.0)
     # a step that wrapped from the end of the cycle to its beginning
     wrap = (0.0, 1.0)
-    assert T.crossed(0.95, 0.02, 0.98, wrap) == pytest.approx(0.04)
-    assert T.crossed(0.95, 0.02, 0.01, wrap) == pytest.approx(0.01)
-    assert T.crossed(0.95, 0.02, 0.5, wrap) is None
-    assert T.first_crossed(0.0, 0.1, [0.02, 0.07, 0.5]) == pytest.approx(0.08)
+    assert crossed(0.95, 0.02, 0.98, wrap) == pytest.approx(0.04)
+    assert crossed(0.95, 0.02, 0.01, wrap) == pytest.approx(0.01)
+    assert crossed(0.95, 0.02, 0.5, wrap) is None
 
 
 def test_gait_phase_maps_foot_lifts_between_gaits(bank):
     walk = bank.infos[bank.index["walk"]]
     run = bank.infos[bank.index["run"]]
     r0, l0, r1 = walk.phase_keys
-    assert T.gait_phase(walk, r0) == pytest.approx(0.0)
-    assert T.gait_phase(walk, l0) == pytest.approx(0.5)
+    assert KP.gait_phase(*walk.phase_keys, r0) == pytest.approx(0.0)
+    assert KP.gait_phase(*walk.phase_keys, l0) == pytest.approx(0.5)
     # a left lift in the walk enters the run at its left lift
-    assert T.time_at_phase(run, T.gait_phase(walk, l0)) == pytest.approx(run.phase_keys[1])
+    assert KP.time_at_phase(*run.phase_keys, KP.gait_phase(*walk.phase_keys, l0)) == \
+        pytest.approx(run.phase_keys[1])
     for t in np.linspace(r0, r1 - 1e-6, 17):
-        assert T.time_at_phase(walk, T.gait_phase(walk, t)) == pytest.approx(t)
+        assert KP.time_at_phase(*walk.phase_keys, KP.gait_phase(*walk.phase_keys, t)) == \
+            pytest.approx(t)
     idle = bank.infos[bank.index["idle"]]
-    assert T.gait_phase(idle, 1.0) is None
-    # sync none / a clip without strides: start at the next clip's begin
-    assert T.entry_time(walk, l0, run, "none") == run.blend["begin"]
-    assert T.entry_time(idle, 1.0, walk, "phase") == walk.blend["begin"]
+    assert idle.phase_keys is None and bank.table[idle.index, KP.C_HAS_PHASE] == 0.0
+    assert bank.table[walk.index, KP.C_R0:KP.C_R1 + 1].tolist() == list(walk.phase_keys)
+
+
+def test_a_clip_without_strides_enters_the_next_at_its_begin(library):
+    """Idle has no gait phase: the walk (sync none) starts at its begin, late by at most the
+    step in which the request fell."""
+    ctrl = Controller(library)
+    walk = ctrl.store.infos[ctrl.store.index["walk"]]
+    ctrl.step(Input((0, 1)))
+    (a, _, _), (b, tb, _) = ctrl.active_clips
+    assert (a, b) == ("idle", "walk")
+    assert walk.blend["begin"] <= tb <= walk.blend["begin"] + ctrl.dt + 1e-12
 
 
 def test_overlap_window_comes_from_the_blend_windows(bank):
@@ -73,16 +90,16 @@ def test_overlap_window_comes_from_the_blend_windows(bank):
     run = bank.infos[bank.index["run"]]
     a = walk.blend["end"] - walk.blend["blend_begin"]
     b = run.blend["blend_end"] - run.blend["begin"]
-    assert T.window_duration(walk, run) == pytest.approx(min(a, b))
+    assert KP.window_duration(walk.index, run.index, bank.table) == pytest.approx(min(a, b))
 
 
 def test_spring_decay_is_exact_for_any_step():
     x, v = 0.3, -1.0
-    one = P.spring_decay(x, v, 0.1, 0.2)
-    a = P.spring_decay(x, v, 0.1, 0.1)
-    two = P.spring_decay(a[0], a[1], 0.1, 0.1)
+    one = spring.spring_decay(x, v, 0.1, 0.2)
+    a = spring.spring_decay(x, v, 0.1, 0.1)
+    two = spring.spring_decay(a[0], a[1], 0.1, 0.1)
     assert np.allclose(one, two, rtol=0, atol=1e-14)
-    late = P.spring_decay(x, v, 0.1, 3.0)
+    late = spring.spring_decay(x, v, 0.1, 3.0)
     assert abs(late[0]) < 1e-6 and abs(late[1]) < 1e-5
 
 
@@ -138,14 +155,14 @@ def test_overlap_window_sync_starts_the_next_clip_at_the_previous_blend_begin(li
     ctrl.queue("run")
     _, clips = _run(ctrl, lambda t: Input(), 6.0)
     # leave idle at its blend_begin, the queued run enters at its begin
-    idle = ctrl.bank.infos[ctrl.bank.index["idle"]]
+    idle = ctrl.store.infos[ctrl.store.index["idle"]]
     k = next(i for i, c in enumerate(clips) if len(c) == 2)
     (a, ta, _), (b, tb, wb) = clips[k]
     assert (a, b) == ("idle", "run")
     # the start is found at the step after the crossing, then that step runs: within 2 dt
     late = ta - idle.blend["blend_begin"]
     assert 0.0 < late <= 2 * ctrl.dt + 1e-9
-    run = ctrl.bank.infos[ctrl.bank.index["run"]]
+    run = ctrl.store.infos[ctrl.store.index["run"]]
     assert tb == pytest.approx(run.blend["begin"] + late, abs=1e-9)
 
 

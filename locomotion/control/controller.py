@@ -130,6 +130,11 @@ class Controller:
         return WorldPose(p.positions[0], p.rotations[0])
 
     @property
+    def accumulator(self):
+        """Wall-clock time not yet stepped (less than one step after `update`)."""
+        return self.clock.accumulator
+
+    @property
     def pose(self):
         """World pose of the last step."""
         s = self.crowd.s
@@ -208,8 +213,8 @@ class Controller:
             old, new = names[int(s.prev_state[0])], names[int(s.state[0])]
             for f in cb["state"]:
                 f(old, new, self.time - self.dt)   # the switch starts the step
+        who, foot, pos = self.crowd.footsteps()     # drained every step: nothing piles up
         if cb["footstep"]:
-            who, foot, pos = self.crowd.footsteps()
             for side, p in zip(foot, pos):
                 for f in cb["footstep"]:
                     f(("left", "right")[side], p.copy(), self.time)

@@ -252,7 +252,8 @@ class Crowd:
         """One fixed step for every character: move (N, 2) desired ground velocity direction
         (x, z), magnitude 0..1 (longer is clamped); run (N,) bool; facing (N,) yaw to keep,
         NaN for none."""
-        self._step(*self._inputs(move, run, facing))
+        m, r, f = self._inputs(move, run, facing)
+        self._step(m, r, f)
 
     def update(self, dt, move, run, facing=None):
         """Advance the wall-clock dt in fixed steps; the pose between the last two steps."""
@@ -278,7 +279,9 @@ class Crowd:
         steps, self._footsteps = self._footsteps, []
         if not steps:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
-        return tuple(np.concatenate(parts) for parts in zip(*steps))
+        # a list, not tuple(generator): that form leaks each step's tuple here (CPython 3.11)
+        who, foot, pos = [np.concatenate(parts) for parts in zip(*steps)]
+        return who, foot, pos
 
     # read-only outputs
     @property

@@ -88,7 +88,7 @@ def check_queues(controller, events):
     """Unknown clip or role names fail before anything runs, naming the event."""
     for i, (_, _, q) in enumerate(events):
         if q is not None:
-            controller.bank.find(q, f"events[{i}].queue")
+            controller.store.find(q, f"events[{i}].queue")
 
 
 def run(controller, duration, events):
@@ -117,17 +117,16 @@ def run(controller, duration, events):
     tr["joint_names"] = np.array(names, dtype=f"<U{max(len(n) for n in names)}")
     tr["state"] = np.array(states, dtype=f"<U{max([len(s) for s in states] + [1])}")
     tr["clips"] = np.array(clips, dtype=f"<U{max([len(c) for c in clips] + [1])}")
-    tr["feet"] = np.array(controller.bank.feet, np.int64)
-    tr["height"] = np.array(controller.bank.height)
+    tr["feet"] = np.array(controller.store.feet, np.int64)
+    tr["height"] = np.array(controller.store.height)
     return tr
 
 
 def _record(tr, k, c):
-    b = c.bufs
     tr["t"][k] = c.time
-    tr["root_pos"][k] = b.root_pos[0]
-    tr["root_yaw"][k] = b.root_yaw[0]
-    tr["joints"][k] = b.world_pos[0]
+    tr["root_pos"][k] = c.root_position
+    tr["root_yaw"][k] = c.heading
+    tr["joints"][k] = c.pose.positions
     active = c.active_clips
     tr["weights"][k, 0] = active[0][2]
     tr["weights"][k, 1] = active[1][2] if len(active) > 1 else 0.0

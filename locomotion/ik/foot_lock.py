@@ -195,16 +195,19 @@ class FootLock:
             N = self.num_characters
             if c.shape not in ((2,), (N, 2)) or (c.ndim == 1 and N != 1):
                 raise ValueError(f"contacts must be ({N}, 2) bool, got shape {c.shape}")
-        if self.num_characters == 1 and len(contacts) == 2 and np.ndim(contacts[0]) == 0:
-            self.contact[0, 0], self.contact[0, 1] = contacts[0], contacts[1]
+        contact = self.contact
+        if (isinstance(contacts, np.ndarray) and contacts.dtype == np.bool_
+                and contacts.shape == contact.shape and contacts.flags.c_contiguous):
+            contact = contacts     # read in place (the controller's labels)
+        elif self.num_characters == 1 and len(contacts) == 2 and np.ndim(contacts[0]) == 0:
+            contact[0, 0], contact[0, 1] = contacts[0], contacts[1]
         else:
-            np.copyto(self.contact, contacts)
+            np.copyto(contact, contacts)
         K.foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
                          self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
                          self.prev_anim, self.was_contact, self.fresh, self.drop,
                          self.drop_vel, self.primed, self.reached, self.target, self.pole,
-                         self.foot_goal, self.foot_weight, self.contact,
-                         self.parents, self.leg_joints, self.toes, self.knee_axes, self.rest,
+                         self.foot_goal, self.foot_weight, contact, self.parents, self.leg_joints, self.toes, self.knee_axes, self.rest,
                          self.body, self.body_stop, self.radius, self.max_lag, self.near,
                          self.step_max, self.max_drop, self.soften, self.halflife, self.drop_halflife,
                          float(dt))
@@ -221,7 +224,7 @@ class FootLock:
         N = self.num_characters
         rot = np.zeros((N, J, 4))
         rot[..., 0] = 1.0
-        pos = np.array(np.broadcast_to(self.skeleton.offsets, (N, J, 3)), np.float64)  # a copy
+        pos = np.tile(np.asarray(self.skeleton.offsets, np.float64), (N, 1, 1))
         from ..kernels.fk import fk_into
         rw, pw = np.empty_like(rot), np.empty_like(pos)
         fk_into(rw, pw, rot, pos, self.parents)

@@ -5,7 +5,7 @@ highlight then moves on, so clicking again walks through the list). T cycles the
 the machine's own settings, overlap, end-pose or inertialization."""
 import pygame
 
-from ...control.controller import QUEUE_STATE, Controller, Input
+from ...control.controller import Controller, Input
 from ...control.machine import MODES as TRANSITION_MODES
 from .base import ControllerMode
 
@@ -51,12 +51,8 @@ class Transition(ControllerMode):
 
     def waiting(self):
         """Clips queued but not started yet: the one waiting for the current clip's blend
-        window, then the rest (read from the controller's playback, which owns the queue)."""
-        c = self.controller
-        p, names = c.play, []
-        if p.pending is not None and p.pending.state == QUEUE_STATE:
-            names.append(c.bank.infos[p.pending.clip].name)
-        return names + [c.bank.infos[i].name for i in p.queue]
+        window, then the rest."""
+        return self.controller.queued
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN:
