@@ -18,6 +18,7 @@ import numpy as np
 import pygame
 
 from ..io.bvh import body_root
+from ..kernels.spring import wrap_angle
 from ..library import ClipLibrary
 from ..render import DebugDraw, Figure, FollowCamera, Renderer, RenderTarget, create_context
 from .input import GLOBAL_HELP, InputState
@@ -170,7 +171,7 @@ class App:
         focus, yaw = self._camera_before
         cam = copy.copy(self.camera)
         cam.focus = focus + (self.camera.focus - focus) * alpha
-        gap = (self.camera.yaw - yaw + np.pi) % (2 * np.pi) - np.pi
+        gap = wrap_angle.py_func(self.camera.yaw - yaw)
         cam.yaw = yaw + gap * alpha
         return cam.camera
 

@@ -35,8 +35,8 @@ import math
 
 from numba import njit
 
-from .ik import _smooth, legs_ik_into
-from .spring import h_rotate, spring_decay
+from .ik import legs_ik_into
+from .spring import h_rotate, smoothstep, spring_decay
 from .quat import q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -76,11 +76,11 @@ def _keep(phase, phase_time, keep_from, keep_prev, height, lift_m):
     if phase == LOCKED:
         return 1.0
     if phase == LANDING:
-        return keep_from + (1.0 - keep_from) * _smooth(phase_time / LAND_S)
+        return keep_from + (1.0 - keep_from) * smoothstep(phase_time / LAND_S)
     if phase == LIFTING:
         # the height lets go no faster than over a third of LIFT_S (no jump)
-        gone = max(_smooth(phase_time / LIFT_S),
-                   min(_smooth(height / lift_m), _smooth(3.0 * phase_time / LIFT_S)))
+        gone = max(smoothstep(phase_time / LIFT_S),
+                   min(smoothstep(height / lift_m), smoothstep(3.0 * phase_time / LIFT_S)))
         return min(keep_prev, keep_from * (1.0 - gone))
     return 0.0
 

@@ -15,6 +15,7 @@ from numba import njit
 
 from .fk import _joint
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
+from .spring import smoothstep
 
 FREE, HINGE, CONE = 0, 1, 2  # joint limit kinds
 POLE_FADE = 0.01  # two-bone: the pole twist fades in over knee/pole offsets of 0..1% thigh
@@ -277,16 +278,6 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
 
 # ---------------------------------------------------------------- two-bone (hip, knee, ankle)
 @njit(cache=True, inline="always")
-def _smooth(x):
-    """0 at x <= 0 (or NaN-free 0/0 input of 0), 1 at x >= 1, C1 smoothstep between."""
-    if not x > 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    return x * x * (3.0 - 2.0 * x)
-
-
-@njit(cache=True, inline="always")
 def _soften(d, d_min, d_max, start):
     """Distance the leg is asked to span, and whether it is the target's own (to 1 nm).
     Past `start` the span approaches d_max along 1 - exp (value and slope continuous), so the
@@ -348,7 +339,7 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
         # a knee offset or pole (off the hip-ankle line) under 1% of the thigh has no
         # reliable direction (a straight leg): fade the twist out instead of switching it off
         fade = POLE_FADE * math.sqrt(_dot(thigh, thigh))
-        w = _smooth(math.sqrt(_dot(kp, kp)) / fade) * _smooth(math.sqrt(_dot(pp, pp)) / fade)
+        w = smoothstep(math.sqrt(_dot(kp, kp)) / fade) * smoothstep(math.sqrt(_dot(pp, pp)) / fade)
         if w > 0.0:
             twist = w * math.atan2(_dot(u, _cross(kp, pp)), _dot(kp, pp))
             hip_q = _qn(_qm(_axis_angle(u, twist), hip_q))

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels.spring import wrap_angle
+
 
 def perspective(fov_y_deg, aspect, near, far):
     f = 1.0 / np.tan(np.radians(fov_y_deg) / 2.0)
@@ -80,10 +82,6 @@ def _ease(halflife, dt):
     return 1.0 if halflife <= 0 else 1.0 - 0.5 ** (dt / halflife)
 
 
-def _wrap(angle):
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 class FollowCamera:
     """Orbits a focus point above the character at (yaw, pitch, distance). yaw uses the
     character convention, so yaw == heading puts the camera behind the character looking
@@ -107,7 +105,7 @@ class FollowCamera:
             self.yaw = float(heading_yaw)
 
     def orbit(self, d_yaw, d_pitch):
-        self.yaw = _wrap(self.yaw + d_yaw)
+        self.yaw = wrap_angle.py_func(self.yaw + d_yaw)
         self.pitch = float(np.clip(self.pitch + d_pitch, -0.2, 1.45))
         self._hold_left = self.hold
 
@@ -119,8 +117,8 @@ class FollowCamera:
         self.focus = self.focus + (goal - self.focus) * _ease(self.follow_halflife, dt)
         self._hold_left = max(0.0, self._hold_left - dt)
         if heading_yaw is not None and self.auto_behind and self._hold_left == 0.0:
-            gap = _wrap(float(heading_yaw) - self.yaw)
-            self.yaw = _wrap(self.yaw + gap * _ease(self.yaw_halflife, dt))
+            gap = wrap_angle.py_func(float(heading_yaw) - self.yaw)
+            self.yaw = wrap_angle.py_func(self.yaw + gap * _ease(self.yaw_halflife, dt))
 
     @property
     def ground_forward(self):
