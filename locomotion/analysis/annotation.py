@@ -69,7 +69,7 @@ def annotate(clip, overrides=None):
     return analyse(clip, overrides).ann
 
 
-def _positions(clip):
+def metric_positions(clip):
     """(F, J, 3) joints and (F, E, 3) end sites of the clip in metres, Y up."""
     m = clip if (clip.units == "m" and clip.up_axis == "Y") else clip.to_metres_y_up()
     allp = m.global_positions(end_sites=True)
@@ -86,7 +86,7 @@ def _toe_sites(skeleton, feet):
 def analyse(clip, overrides=None):
     """Annotation plus ground trajectory and facing of one clip."""
     o = dict(overrides or {})
-    m, pos, sites = _positions(clip)
+    m, pos, sites = metric_positions(clip)
     sk, dt, F = clip.skeleton, clip.frame_time, clip.num_frames
     height = m.height()
     feet = o.get("feet") or find_feet(sk, pos)

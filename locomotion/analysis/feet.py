@@ -37,13 +37,13 @@ def _unsided(name):
     return " ".join(t for t in tokens(name) if t not in LEFT_TOKENS | RIGHT_TOKENS)
 
 
-def _is_toe(name):
+def is_toe(name):
     return any(t.startswith(TOE_PREFIXES) for t in tokens(name))
 
 
 def _is_ankle(name):
     t = tokens(name)
-    return bool(set(t) & ANKLE_TOKENS) and not _is_toe(name) and "end" not in t
+    return bool(set(t) & ANKLE_TOKENS) and not is_toe(name) and "end" not in t
 
 
 def _descendants(skeleton, j):
@@ -60,7 +60,7 @@ def _toe_below(skeleton, ankle):
     """The toe joint under an ankle: a toe-named descendant nearest to it, else its first
     child, else the ankle itself (a foot with no toe joint)."""
     below = _descendants(skeleton, ankle)
-    named = [int(k) for k in below if _is_toe(skeleton.names[k])]
+    named = [int(k) for k in below if is_toe(skeleton.names[k])]
     if named:
         return min(named, key=lambda k: len(skeleton.chain(k, ankle)))
     kids = skeleton.children(ankle)
@@ -75,7 +75,7 @@ def _feet_by_name(skeleton):
         ankles = [j for j in sorted(below) if _is_ankle(skeleton.names[j])
                   and side_of(skeleton.names[j]) == side]
         if not ankles:
-            toes = [j for j in sorted(below) if _is_toe(skeleton.names[j])
+            toes = [j for j in sorted(below) if is_toe(skeleton.names[j])
                     and side_of(skeleton.names[j]) == side]
             if not toes:
                 return None

@@ -6,14 +6,14 @@ import numpy as np
 from ..errors import LocomotionError
 from ..fileio import atomic_path
 from . import contacts as C
-from .annotation import _positions
+from .annotation import metric_positions
 
 FOOT_COLOURS = {"left": "tab:blue", "right": "tab:red"}
 KEY_LABELS = ("R lift", "R down", "L lift", "L down", "R lift")
 
 
 def _signals(clip, ann):
-    _, pos, _ = _positions(clip)
+    _, pos, _ = metric_positions(clip)
     return C.detect(pos, ann.feet, clip.frame_time, ann.body_height)[1:]
 
 

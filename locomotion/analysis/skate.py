@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
-from .feet import _is_toe, side_of
+from .feet import is_toe, side_of
 from .motion_quality import as_joints, frame_mask
 
 NEAR_GROUND = 0.035   # fraction of the character's height (~6 cm on a 1.75 m person)
@@ -141,7 +141,7 @@ def trace_feet(trace):
     for ankle in (int(a) for a in trace["feet"]):
         side = side_of(names[ankle])
         toes = [j for j in range(ankle + 1, len(names))
-                if _is_toe(names[j]) and side_of(names[j]) == side]
+                if is_toe(names[j]) and side_of(names[j]) == side]
         pairs.append((ankle, toes[0] if toes else ankle))
     return tuple(pairs)
 

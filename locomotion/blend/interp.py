@@ -20,15 +20,10 @@ from ..errors import LocomotionError
 from ..io.bvh import body_root
 from ..kernels.blend import (advance_phase_into, clip_times_into, contacts_into, nway_into,
                              place_root_into, root_motion_into, sample_packed_into)
+from ..model import frozen
 from .blend_space import BlendSpace
 from .cycles import (close_seam, free_cycle, key_cycle, relative_frames, stance_phases, stride_row,
                      sync_events, unrolled)
-
-
-def _frozen(a, dtype=np.float64):
-    a = np.ascontiguousarray(a, dtype=dtype)
-    a.flags.writeable = False
-    return a
 
 
 class BlendState:
@@ -72,12 +67,12 @@ class BlendSet:
         if len(lengths) > 1:
             raise LocomotionError("clips", "synchronised cycles need the same number of knots")
         M = lengths.pop() - 1 if lengths else 1
-        self.knot_u = _frozen(np.arange(M + 1, dtype=np.float64))
-        self.knot_t = _frozen([c.knots if c.knots is not None else np.zeros(M + 1) for c in cycles])
-        self.synced = _frozen([c.knots is not None for c in cycles], np.bool_)
-        self.span_begin = _frozen([c.span[0] for c in cycles])
-        self.span_end = _frozen([c.span[1] for c in cycles])
-        self.stance = _frozen(self._stances(M))
+        self.knot_u = frozen(np.arange(M + 1, dtype=np.float64))
+        self.knot_t = frozen([c.knots if c.knots is not None else np.zeros(M + 1) for c in cycles])
+        self.synced = frozen([c.knots is not None for c in cycles], np.bool_)
+        self.span_begin = frozen([c.span[0] for c in cycles])
+        self.span_end = frozen([c.span[1] for c in cycles])
+        self.stance = frozen(self._stances(M))
         left, right = cycles[0].source.ann.feet["left"][0], cycles[0].source.ann.feet["right"][0]
         self.feet = (int(left), int(right))
         self._pack()
@@ -117,10 +112,10 @@ class BlendSet:
             t0.append(f0 * dt)
             ft.append(dt)
             row += n
-        self.frames_rot, self.frames_pos = _frozen(np.concatenate(rots)), _frozen(np.concatenate(poss))
-        self.traj, self.labels = _frozen(np.concatenate(trajs)), _frozen(np.concatenate(labels))
-        self.first, self.count = _frozen(first, np.int64), _frozen(count, np.int64)
-        self.t0, self.frame_time = _frozen(t0), _frozen(ft)
+        self.frames_rot, self.frames_pos = frozen(np.concatenate(rots)), frozen(np.concatenate(poss))
+        self.traj, self.labels = frozen(np.concatenate(trajs)), frozen(np.concatenate(labels))
+        self.first, self.count = frozen(first, np.int64), frozen(count, np.int64)
+        self.t0, self.frame_time = frozen(t0), frozen(ft)
 
     @classmethod
     def from_library(cls, clips, sync="auto", align="keys", free_idle=True):

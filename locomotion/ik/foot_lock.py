@@ -29,7 +29,7 @@ import numpy as np
 from ..io.bvh import body_root
 from ..kernels import foot_lock as K
 from .ground import rest_heights
-from .two_bone import _subtree_stop, legs_of
+from .two_bone import legs_of, subtree_stop
 
 __all__ = ["FootLock"]
 
@@ -85,7 +85,7 @@ class FootLock:
         self.rest = np.ascontiguousarray(rest, dtype=np.float64).reshape(2, 2)
         self.height = float(height)
         self.body = body_root(skeleton)
-        self.body_stop = _subtree_stop(parents, self.body)
+        self.body_stop = subtree_stop(parents, self.body)
         self.radius, self.max_drop = radius * self.height, max_drop * self.height
         self.max_lag, self.near = max_lag * self.height, near * self.height
         self.step_max = step_max * self.height

@@ -32,7 +32,7 @@ from ..kernels import ik as K
 __all__ = ["Leg", "LegIK", "TwoBoneResult", "knee_axis", "legs_of", "sole_flat_rotation", "two_bone"]
 
 
-def _subtree_stop(parents, root):
+def subtree_stop(parents, root):
     """End of joint `root`'s subtree, which must be the contiguous range [root, stop)."""
     inside = {int(root)}
     stop = root + 1
@@ -78,7 +78,7 @@ class Leg:
         axis = np.asarray(axis, dtype=np.float64)
         if axis.shape != (3,) or not np.linalg.norm(axis) > 1e-9:
             raise ValueError(f"knee axis must be a non-zero 3-vector, got {axis}")
-        return cls(hip, knee, int(ankle), _subtree_stop(parents, hip), axis / np.linalg.norm(axis))
+        return cls(hip, knee, int(ankle), subtree_stop(parents, hip), axis / np.linalg.norm(axis))
 
 
 def legs_of(skeleton, ankles, rot_ws, pos_ws):

@@ -9,7 +9,8 @@ FMA = {"contract"}
 
 
 @njit(cache=True, inline="always")
-def _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
+def fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
+    """World transform of joint j of pose n, from its parent's (already in out_*)."""
     # Every input of the joint is read into locals before anything is stored: out_* might
     # alias the inputs as far as LLVM knows, so a load issued after a store cannot be hoisted
     # and the loop ran ~4x slower (25 vs 105 M joints/s at N=100,000, float64, this machine).
@@ -37,7 +38,7 @@ def fk_into(out_rot, out_pos, rot_ls, pos_ls, parents):
     (`python -m locomotion.bench fk` prints both throughputs)."""
     for n in range(rot_ls.shape[0]):
         for j in range(rot_ls.shape[1]):
-            _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+            fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
 
 
 @njit(cache=True, fastmath=FMA)
@@ -47,7 +48,7 @@ def fk_range_into(out_rot, out_pos, rot_ls, pos_ls, parents, start, stop):
     contiguous range in most skeletons; otherwise pass the range that covers it."""
     for n in range(rot_ls.shape[0]):
         for j in range(start, stop):
-            _joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+            fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
 
 
 @njit(cache=True, fastmath=FMA)

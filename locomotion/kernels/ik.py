@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from .fk import _joint
+from .fk import fk_joint
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
 from .spring import smoothstep
 
@@ -245,7 +245,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
     P = path.shape[0]
     for n in range(rot_ls.shape[0]):
         for j in range(rot_ls.shape[1]):
-            _joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+            fk_joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
         for i in range(P):
             for c in range(4):
                 work_rot[i, c] = out_rot_ws[n, path[i], c]
@@ -269,7 +269,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
         if absorb.shape[0] > 0:
             _absorb(rot_ls, pos_ls, out_rot_ws, out_pos_ws, work_rot, work_pos, n, parents, absorb, lca)
         for j in range(rot_ls.shape[1]):
-            _joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+            fk_joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
         e = _sub((out_pos_ws[n, path[P - 1], 0], out_pos_ws[n, path[P - 1], 1], out_pos_ws[n, path[P - 1], 2]), t)
         out_error[n] = math.sqrt(_dot(e, e))
         out_iters[n] = it
@@ -426,7 +426,7 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
             _post_mul(rot_ls, n, knee, _axis_angle(axis, phi))
             _post_mul(rot_ls, n, ankle, fd)
             for j in range(hip, legs[leg, 3]):
-                _joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
+                fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
             out_reached[n, leg] = reached
 
 

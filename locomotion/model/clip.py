@@ -5,7 +5,8 @@ import numpy as np
 
 from .. import quat
 from ..kernels.fk import end_sites_into, fk_into
-from .skeleton import Skeleton, _frozen, body_root
+from .arrays import frozen
+from .skeleton import Skeleton, body_root
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "in": 0.0254}
 
@@ -30,8 +31,8 @@ class Clip:
 
     def __post_init__(self):
         J = self.skeleton.num_joints
-        rot = _frozen(self.rotations, np.float64)
-        pos = _frozen(self.translations, np.float64)
+        rot = frozen(self.rotations, np.float64)
+        pos = frozen(self.translations, np.float64)
         if rot.ndim != 3 or rot.shape[1:] != (J, 4) or pos.shape != rot.shape[:2] + (3,):
             raise ValueError(f"clip {self.name}: rotations {rot.shape} / translations {pos.shape} "
                              f"do not fit a {J}-joint skeleton")

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import LocomotionError
 from ..kernels.keyframes import keyframes_into
 from .pose import Pose
-from .skeleton import _frozen
+from .arrays import frozen
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,9 +45,9 @@ class Keyframes:
             raise LocomotionError(f"keys[{k}].rotations[{j}]", "is not a rotation (zero or non-finite quaternion)")
         rot = rot / norms[..., None]
         period = _check_period(times, self.loop, self.period)
-        object.__setattr__(self, "times", _frozen(times, np.float64))
-        object.__setattr__(self, "rotations", _frozen(rot, np.float64))
-        object.__setattr__(self, "translations", _frozen(pos, np.float64))
+        object.__setattr__(self, "times", frozen(times, np.float64))
+        object.__setattr__(self, "rotations", frozen(rot, np.float64))
+        object.__setattr__(self, "translations", frozen(pos, np.float64))
         object.__setattr__(self, "smooth", bool(self.smooth))
         object.__setattr__(self, "loop", bool(self.loop))
         object.__setattr__(self, "period", period)
@@ -57,9 +57,9 @@ class Keyframes:
             times = np.append(times, times[0] + period)
             rot = np.concatenate([rot, rot[:1]])
             pos = np.concatenate([pos, pos[:1]])
-        object.__setattr__(self, "_key_times", _frozen(times, np.float64))
-        object.__setattr__(self, "_key_rot", _frozen(rot, np.float64))
-        object.__setattr__(self, "_key_pos", _frozen(pos, np.float64))
+        object.__setattr__(self, "_key_times", frozen(times, np.float64))
+        object.__setattr__(self, "_key_rot", frozen(rot, np.float64))
+        object.__setattr__(self, "_key_pos", frozen(pos, np.float64))
 
     @classmethod
     def from_poses(cls, keys, smooth=False, loop=False, period=None):

@@ -3,11 +3,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def _frozen(a, dtype):
-    a = np.ascontiguousarray(a, dtype=dtype).copy()
-    a.flags.writeable = False
-    return a
+from .arrays import frozen
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,8 +27,8 @@ class Skeleton:
 
     def __post_init__(self):
         J = len(self.names)
-        parents = _frozen(self.parents, np.int32)
-        offsets = _frozen(self.offsets, np.float64)
+        parents = frozen(self.parents, np.int32)
+        offsets = frozen(self.offsets, np.float64)
         if parents.shape != (J,) or offsets.shape != (J, 3):
             raise ValueError(f"skeleton: {J} names, parents {parents.shape}, offsets {offsets.shape}")
         if J == 0 or parents[0] != -1 or any(not (-1 < parents[j] < j) for j in range(1, J)):
@@ -48,8 +44,8 @@ class Skeleton:
         object.__setattr__(self, "parents", parents)
         object.__setattr__(self, "offsets", offsets)
         object.__setattr__(self, "channels", channels)
-        object.__setattr__(self, "site_parents", _frozen(sp, np.int32))
-        object.__setattr__(self, "site_offsets", _frozen(np.reshape(so, (-1, 3)), np.float64))
+        object.__setattr__(self, "site_parents", frozen(sp, np.int32))
+        object.__setattr__(self, "site_offsets", frozen(np.reshape(so, (-1, 3)), np.float64))
 
     @property
     def num_joints(self):
