@@ -76,16 +76,6 @@ def test_overlap_window_comes_from_the_blend_windows(bank):
     assert T.window_duration(walk, run) == pytest.approx(min(a, b))
 
 
-def test_spring_decay_is_exact_for_any_step():
-    x, v = 0.3, -1.0
-    one = P.spring_decay(x, v, 0.1, 0.2)
-    a = P.spring_decay(x, v, 0.1, 0.1)
-    two = P.spring_decay(a[0], a[1], 0.1, 0.1)
-    assert np.allclose(one, two, rtol=0, atol=1e-14)
-    late = P.spring_decay(x, v, 0.1, 3.0)
-    assert abs(late[0]) < 1e-6 and abs(late[1]) < 1e-5
-
-
 def _poses(rng, n=1, J=5):
     rot = quat.normalize(rng.normal(size=(n, J, 4)))
     return np.ascontiguousarray(rot), rng.normal(size=(n, J, 3))

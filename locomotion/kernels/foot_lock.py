@@ -36,7 +36,7 @@ import math
 from numba import njit
 
 from .ik import legs_ik_into
-from .spring import h_rotate, smoothstep, spring_decay
+from .spring import h_rotate, smoothstep, spring_decay_snap
 from .quat import q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -136,8 +136,8 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
         # vertically a foot is held only while locked: it lands and lifts as animated
         share = s if comp != 1 else (1.0 if phase[n, leg] == LOCKED else 0.0)
         # the released part decays over the share of the step not held
-        x, v = spring_decay(corr[n, leg, comp], corr_vel[n, leg, comp], halflife,
-                            (1.0 - share) * dt)
+        x, v = spring_decay_snap(corr[n, leg, comp], corr_vel[n, leg, comp], halflife,
+                                 (1.0 - share) * dt)
         d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
         x -= d
         v = (1.0 - share) * v - d / dt   # the rate of the correction: decay and hold
@@ -322,7 +322,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
         primed[n] = 1
         goal = min(_targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
                             n, legs, soften, step_max), max_drop)
-        x, v = spring_decay(drop[n] - goal, drop_vel[n], drop_halflife, dt)
+        x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
         # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
         step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
         drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
@@ -370,8 +370,8 @@ def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, head
             body_off[n, 0] += k * (dx - rx)
             body_off[n, 1] += k * (dz - rz)
         for i in range(2):
-            body_off[n, i], body_off_vel[n, i] = spring_decay(body_off[n, i], body_off_vel[n, i],
-                                                              halflife, dt)
+            body_off[n, i], body_off_vel[n, i] = spring_decay_snap(
+                body_off[n, i], body_off_vel[n, i], halflife, dt)
         ox, oz = body_off[n, 0], body_off[n, 1]
         local_pos[n, 0, 0] += ox
         local_pos[n, 0, 2] += oz

@@ -30,7 +30,7 @@ from numba import njit
 
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
 from .sample import frame_and_alpha
-from .spring import h_compose, h_inverse, h_rotate, spring_decay
+from .spring import h_compose, h_inverse, h_rotate, spring_decay_snap
 
 
 @njit(cache=True, inline="always")
@@ -105,8 +105,8 @@ def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, headi
     path barely depends on the step rate). root_off (N, 2) is an inertialized ground-velocity
     offset in the character frame (m/s) that decays to zero."""
     for n in range(root_pos.shape[0]):
-        ox, vx = spring_decay(root_off[n, 0], root_off_vel[n, 0], halflife[n], dt)
-        oz, vz = spring_decay(root_off[n, 1], root_off_vel[n, 1], halflife[n], dt)
+        ox, vx = spring_decay_snap(root_off[n, 0], root_off_vel[n, 0], halflife[n], dt)
+        oz, vz = spring_decay_snap(root_off[n, 1], root_off_vel[n, 1], halflife[n], dt)
         root_off[n, 0], root_off_vel[n, 0], root_off[n, 1], root_off_vel[n, 1] = ox, vx, oz, vz
         dyaw = delta[n, 2] if math.isnan(heading_step[n]) else heading_step[n]
         frame = root_yaw[n] + 0.5 * (dyaw - delta[n, 2])
@@ -191,16 +191,37 @@ def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot,
                                         - (dst_next_pos[n, j, i] - dst_pos[n, j, i])) / dt
 
 
+@njit(cache=True, inline="always")
+def _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
+    """Whether character n has no offset left (all exactly 0; NaN is not)."""
+    for j in range(off_rot.shape[1]):
+        for i in range(3):
+            if (off_rot[n, j, i] != 0.0 or off_rot_vel[n, j, i] != 0.0 or off_pos[n, j, i] != 0.0
+                    or off_pos_vel[n, j, i] != 0.0):
+                return False
+    return True
+
+
 @njit(cache=True)
 def inertialize_apply_into(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                            pose_rot, pose_pos, halflife, dt):
-    """Decay the offsets by dt (critically damped, exact) and add them to the posture."""
+    """Decay the offsets by dt (critically damped, exact; below SNAP they become exactly 0)
+    and add them to the posture. A character with no offset left skips the decay and exp:
+    its decayed offsets would be +0 and exp(0) the identity, so it gets pose + 0.0 and
+    identity . pose, the same bits (x + 0.0 turns -0.0 into +0.0 as the full path does)."""
     for n in range(out_rot.shape[0]):
+        if _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
+            for j in range(out_rot.shape[1]):
+                for i in range(3):
+                    out_pos[n, j, i] = pose_pos[n, j, i] + 0.0
+                out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
+                    1.0, 0.0, 0.0, 0.0, pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+            continue
         h = halflife[n]
         for j in range(out_rot.shape[1]):
             for i in range(3):
-                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay(off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
-                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay(off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
+                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay_snap(off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
+                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay_snap(off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
                 out_pos[n, j, i] = pose_pos[n, j, i] + off_pos[n, j, i]
             ew, ex, ey, ez = q_exp(off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2])
             out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(

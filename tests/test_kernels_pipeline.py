@@ -1,0 +1,114 @@
+"""Pipeline kernels skip what adds zero: decayed offsets snap to exactly 0 (no subnormal
+tails), a character with no offset left skips the decay, an empty second slot is copied.
+Each skip gives the same bits as the work it skips."""
+import numpy as np
+import pytest
+
+from locomotion.control.bank import ClipBank
+from locomotion.control.playback import Buffers
+from locomotion.ik.foot_lock import FootLock
+from locomotion.kernels import pipeline as P
+from locomotion.kernels.fk import fk_into
+from locomotion.kernels.spring import SNAP
+from locomotion.library import ClipLibrary
+
+DT = 1 / 60
+
+
+@pytest.fixture(scope="module")
+def library():
+    return ClipLibrary.builtin()
+
+
+@pytest.fixture(scope="module")
+def bank(library):
+    return ClipBank(library)
+
+
+def _bits(a):
+    return np.ascontiguousarray(a).view(np.uint64)
+
+
+def _sampled(bank, n, seed):
+    """Buffers of n characters with both slots sampled from random clips at random times."""
+    rng = np.random.default_rng(seed)
+    b = Buffers(n, bank.skeleton.num_joints)
+    b.slot_clip[:] = rng.integers(0, len(bank.infos), (n, 2))
+    b.slot_time[:] = rng.uniform(0.0, 0.6, (n, 2))
+    P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
+                        bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
+    return b
+
+
+def _no_subnormal_and_snapped(arrays, snapped):
+    for name, a in arrays.items():
+        nz = np.abs(a[a != 0])
+        assert nz.size == 0 or nz.min() >= np.finfo(np.float64).tiny, name
+        if snapped:
+            assert nz.size == 0 or nz.min() >= SNAP, (name, nz.min())
+
+
+def test_a_character_with_no_offset_gets_the_bits_of_the_full_decay(bank):
+    """Character 0 has no offset (the skip); character 1 has the same posture and an offset
+    on one joint only, so its other joints go through the decay and exp of zero offsets.
+    The posture has +0.0 and -0.0 components, where a plain copy would differ."""
+    b = _sampled(bank, 2, seed=1)
+    pose_rot, pose_pos = b.slot_rot[:, 0].copy(), b.slot_pos[:, 0].copy()
+    pose_rot[:, 3:6, 1:] = [[0.0, -0.0, 0.0], [-0.0, -0.0, 0.0], [0.0, 0.0, -0.0]]
+    pose_pos[:, 3:6] = [[0.0, -0.0, 0.0], [-0.0, -0.0, 0.0], [0.0, 0.0, -0.0]]
+    pose_rot[1], pose_pos[1] = pose_rot[0], pose_pos[0]
+    b.off_rot[1, 9], b.off_pos_vel[1, 9] = 0.1, 0.2
+    P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
+                             b.off_pos_vel, pose_rot, pose_pos, b.halflife, DT)
+    others = np.arange(b.rel_rot.shape[1]) != 9
+    assert np.array_equal(_bits(b.rel_rot[0, others]), _bits(b.rel_rot[1, others]))
+    assert np.array_equal(_bits(b.rel_pos[0, others]), _bits(b.rel_pos[1, others]))
+    assert not np.array_equal(b.rel_pos[0, 9], b.rel_pos[1, 9])   # the offset joint moved
+    assert (b.off_rot[0] == 0).all() and (b.off_pos[0] == 0).all()
+
+
+def test_decayed_offsets_snap_to_exactly_zero(bank, library):
+    """60 s after a switch every inertialization, root and foot-lock offset and its rate is
+    exactly 0 (and on the way none is ever subnormal)."""
+    n = 8
+    b = _sampled(bank, n, seed=2)
+    src_rot, src_pos = b.slot_rot[:, 0].copy(), b.slot_pos[:, 0].copy()
+    dst_rot, dst_pos = b.slot_rot[:, 1].copy(), b.slot_pos[:, 1].copy()
+    P.inertialize_record_into(b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel, src_rot,
+                              src_pos, dst_rot, dst_pos, dst_rot, dst_pos, src_rot, src_pos,
+                              np.ones(n, np.uint8), DT)
+    assert np.abs(b.off_pos).max() > 0.01
+    b.root_off[:] = np.random.default_rng(3).normal(0, 0.3, (n, 2))
+    b.delta[:] = 0.0
+    walk = library.by_role("walk").clip
+    rot, pos = np.repeat(walk.rotations[:1], n, 0), np.repeat(walk.translations[:1], n, 0)
+    lock = FootLock.from_library(library, num_characters=n)
+    no_contact = np.zeros((n, 2), np.bool_)
+
+    def still_pose():
+        np.copyto(b.local_rot, rot)
+        np.copyto(b.local_pos, pos)
+        fk_into(b.world_rot, b.world_pos, b.local_rot, b.local_pos, lock.parents)
+        np.copyto(b.prev_world_pos, b.world_pos)
+    still_pose()
+    lock(b, no_contact, DT)   # binds the buffers (and resets the lock), then offsets to decay
+    lock.corr[:] = np.random.default_rng(4).normal(0, 0.05, lock.corr.shape)
+    lock.drop[:], lock.body_off[:] = 0.02, 0.1
+    offsets = {"off_rot": b.off_rot, "off_rot_vel": b.off_rot_vel, "off_pos": b.off_pos,
+               "off_pos_vel": b.off_pos_vel, "root_off": b.root_off,
+               "root_off_vel": b.root_off_vel, "corr": lock.corr, "corr_vel": lock.corr_vel,
+               "drop": lock.drop, "drop_vel": lock.drop_vel, "body_off": lock.body_off,
+               "body_off_vel": lock.body_off_vel}   # updated in place by the kernels
+    for k in range(60 * 60):   # 60 s at 60 Hz
+        P.integrate_root_into(b.root_pos, b.root_yaw, b.root_off, b.root_off_vel, b.delta,
+                              b.heading_step, b.halflife, DT)
+        P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
+                                 b.off_pos_vel, dst_rot, dst_pos, b.halflife, DT)
+        still_pose()
+        lock(b, no_contact, DT)
+        if k % 60 == 0:
+            _no_subnormal_and_snapped(offsets, snapped=False)
+    _no_subnormal_and_snapped(offsets, snapped=True)
+    assert all((a == 0).all() for a in offsets.values())
+    # and the posture is then the new motion's, to the bit
+    assert np.array_equal(b.rel_pos, dst_pos + 0.0)
