@@ -112,3 +112,19 @@ def test_decayed_offsets_snap_to_exactly_zero(bank, library):
     assert all((a == 0).all() for a in offsets.values())
     # and the posture is then the new motion's, to the bit
     assert np.array_equal(b.rel_pos, dst_pos + 0.0)
+
+
+def test_an_empty_second_slot_is_copied_whatever_it_holds(bank):
+    """One slot: the blend is slot 0's posture to the bit (the slerp at weight 0 it replaces
+    renormalised it: ~7 % of the components moved, by at most 2.2e-16), and an empty slot 1 is
+    never read, even when it holds NaN."""
+    b = _sampled(bank, 6, seed=5)
+    b.slot_clip[::2, 1] = -1
+    b.slot_rot[::2, 1], b.slot_pos[::2, 1] = np.nan, np.nan
+    b.weight[:] = 0.7
+    P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip, b.weight)
+    assert np.array_equal(_bits(b.blend_rot[::2]), _bits(b.slot_rot[::2, 0]))
+    assert np.array_equal(_bits(b.blend_pos[::2]), _bits(b.slot_pos[::2, 0]))
+    assert np.isfinite(b.blend_rot).all()
+    two = b.blend_pos[1::2]   # both slots: the crossfade
+    assert np.allclose(two, 0.3 * b.slot_pos[1::2, 0] + 0.7 * b.slot_pos[1::2, 1])

@@ -142,9 +142,18 @@ def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frame
 @njit(cache=True)
 def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
     """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
-    (the motion-root relative root too) lerp. A character with one slot copies it."""
+    (the motion-root relative root too) lerp. A character whose slot 1 is empty copies slot 0."""
     for n in range(slot_clip.shape[0]):
-        w = weight[n] if slot_clip[n, 1] != -1 else 0.0
+        if slot_clip[n, 1] == -1:
+            # one slot: its posture as it is (a slerp at weight 0 would renormalise it, and read
+            # whatever an empty slot 1 still holds)
+            for j in range(out_rot.shape[1]):
+                for i in range(4):
+                    out_rot[n, j, i] = slot_rot[n, 0, j, i]
+                for i in range(3):
+                    out_pos[n, j, i] = slot_pos[n, 0, j, i]
+            continue
+        w = weight[n]
         for j in range(out_rot.shape[1]):
             out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_slerp(
                 slot_rot[n, 0, j, 0], slot_rot[n, 0, j, 1], slot_rot[n, 0, j, 2], slot_rot[n, 0, j, 3],
