@@ -304,3 +304,10 @@ def test_validation(stance):
         lock.run(rot, pos, R, X, (True, True, False), 1 / HZ)
     with pytest.raises(ValueError, match="dt"):
         lock.run(rot, pos, R, X, (True, True), 0.0)
+
+
+# ---------------------------------------------------------------- a batch of characters
+def test_warm_up_for_a_batch():
+    lock = FootLock.from_library(ClipLibrary.builtin(), num_characters=64)
+    lock.warm_up()
+    assert not lock.primed.any() and not lock.corr.any()

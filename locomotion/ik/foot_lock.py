@@ -28,6 +28,7 @@ import numpy as np
 
 from ..io.bvh import body_root
 from ..kernels import foot_lock as K
+from ..kernels.fk import fk_into
 from .ground import rest_heights
 from .two_bone import legs_of, subtree_stop
 
@@ -215,8 +216,9 @@ class FootLock:
         N = self.num_characters
         rot = np.zeros((N, J, 4))
         rot[..., 0] = 1.0
-        pos = np.broadcast_to(self.skeleton.offsets, (N, J, 3)).astype(np.float64)
-        from ..kernels.fk import fk_into
+        # a copy per character (broadcast_to(...).astype() kept the broadcast strides: not
+        # C-contiguous, so the job refused it for more than one character)
+        pos = np.repeat(np.asarray(self.skeleton.offsets, np.float64)[None], N, axis=0)
         rw, pw = np.empty_like(rot), np.empty_like(pos)
         fk_into(rw, pw, rot, pos, self.parents)
         self.run(rot, pos, rw, pw, np.ones((N, 2), np.bool_), 1.0 / 60.0)
