@@ -309,5 +309,39 @@ def test_validation(stance):
 # ---------------------------------------------------------------- a batch of characters
 def test_warm_up_for_a_batch():
     lock = FootLock.from_library(ClipLibrary.builtin(), num_characters=64)
-    lock.warm_up()
+    lock.warm_up(parallel=True)
     assert not lock.primed.any() and not lock.corr.any()
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_a_batch_locks_each_character_as_alone(parallel):
+    """64 characters, each on its own clip and phase, turning, in one batch (serial or
+    `_par` kernels) give what 64 single-character jobs give, to the bit."""
+    lib = ClipLibrary.builtin()
+    clips = list(lib.clips.values())
+    n, rng = 64, np.random.default_rng(11)
+    which, start = rng.integers(0, len(clips), n), rng.integers(0, 40, n)
+    turn = rng.normal(0.0, 0.02, n)
+    batch, lock = Buffers(n, lib.skeleton.num_joints), FootLock.from_library(lib, n)
+    alone = [(Buffers(1, lib.skeleton.num_joints), FootLock.from_library(lib)) for _ in range(n)]
+    for k in range(40):
+        contacts = np.zeros((n, 2), np.bool_)
+        for i in range(n):
+            lc = clips[which[i]]
+            f = (start[i] + k) % lc.clip.num_frames
+            batch.local_rot[i], batch.local_pos[i] = lc.clip.rotations[f], lc.clip.translations[f]
+            contacts[i] = lc.ann.contacts[f]
+        batch.heading_step[:] = turn if k else np.nan
+        np.copyto(batch.prev_world_pos, batch.world_pos)
+        fk_into(batch.world_rot, batch.world_pos, batch.local_rot, batch.local_pos, lock.parents)
+        for i, (b, one) in enumerate(alone):
+            for name in ("local_rot", "local_pos", "world_rot", "world_pos", "prev_world_pos",
+                         "heading_step"):
+                getattr(b, name)[0] = getattr(batch, name)[i]
+            one(b, contacts[i], 1 / HZ)
+        lock(batch, contacts, 1 / HZ, parallel=parallel)
+        for i, (b, one) in enumerate(alone):
+            assert batch.world_pos[i].tobytes() == b.world_pos[0].tobytes(), (k, i)
+            assert batch.local_rot[i].tobytes() == b.local_rot[0].tobytes(), (k, i)
+            assert lock.corr[i].tobytes() == one.corr[0].tobytes(), (k, i)
+    assert lock.locked.any() and lock.body_off.any()

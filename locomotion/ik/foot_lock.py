@@ -23,6 +23,7 @@ of the clip shown most (the controller passes them).
 
     lock = FootLock.for_controller(library)   # what Controller does; warmed up
     lock(bufs, contacts, dt)                              # stage 11; --no-footlock skips it
+    lock(bufs, contacts, dt, parallel=True)               # a large batch, over threads
 """
 import numpy as np
 
@@ -53,7 +54,9 @@ class FootLock:
     rest) and step_max; pivot in [0, 1] the share of the steering's yaw correction turned
     about the held feet. Call it after FK, as the controller's stage 11:
     `lock(bufs, contacts, dt)`, or `run(rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt)` (no
-    pivot: that needs the controller's buffers)."""
+    pivot: that needs the controller's buffers). `parallel=True` on either runs the kernels'
+    `_par` twins, the characters spread over numba's threads: the same results, faster for
+    a large batch (for a few characters the thread dispatch costs more than it saves)."""
 
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
@@ -153,7 +156,7 @@ class FootLock:
             a.fill(0)
 
     # ---------------------------------------------------------------- per step
-    def __call__(self, bufs, contacts, dt):
+    def __call__(self, bufs, contacts, dt, parallel=False):
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
         controller was reset) start with no lock."""
@@ -162,12 +165,13 @@ class FootLock:
             self.reset()
             self._bufs = bufs
         if self.pivot > 0.0:
-            K.pivot_body_into(bufs.local_pos, bufs.world_pos, self.body_off, self.body_off_vel,
-                              bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
-                              self.keep, self.pin_point, self.leg_joints, self.toes, self.pivot,
-                              self.pivot_halflife, float(dt))
+            pivot_body = K.pivot_body_into_par if parallel else K.pivot_body_into
+            pivot_body(bufs.local_pos, bufs.world_pos, self.body_off, self.body_off_vel,
+                       bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
+                       self.keep, self.pin_point, self.leg_joints, self.toes, self.pivot,
+                       self.pivot_halflife, float(dt))
         self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
-                 check=False)
+                 check=False, parallel=parallel)
 
     def check(self, rot_ls, pos_ls, rot_ws, pos_ws):
         N, J = self.num_characters, self.parents.shape[0]
@@ -178,7 +182,7 @@ class FootLock:
                 raise ValueError(f"{name} must be a writeable C-contiguous float64 "
                                  f"({N}, {J}, {w}) array")
 
-    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True):
+    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
         for one character. Returns `locked` (N, 2)."""
@@ -194,15 +198,15 @@ class FootLock:
             self.contact[0, 0], self.contact[0, 1] = contacts[0], contacts[1]
         else:
             np.copyto(self.contact, contacts)
-        K.foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
-                         self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
-                         self.prev_anim, self.was_contact, self.fresh, self.drop,
-                         self.drop_vel, self.primed, self.reached, self.target, self.pole,
-                         self.foot_goal, self.foot_weight, self.contact,
-                         self.parents, self.leg_joints, self.toes, self.knee_axes, self.rest,
-                         self.body, self.body_stop, self.radius, self.max_lag, self.near,
-                         self.step_max, self.max_drop, self.soften, self.halflife, self.drop_halflife,
-                         float(dt))
+        foot_lock = K.foot_lock_into_par if parallel else K.foot_lock_into
+        foot_lock(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
+                  self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
+                  self.prev_anim, self.was_contact, self.fresh, self.drop, self.drop_vel,
+                  self.primed, self.reached, self.target, self.pole, self.foot_goal,
+                  self.foot_weight, self.contact, self.parents, self.leg_joints, self.toes,
+                  self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
+                  self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
+                  self.halflife, self.drop_halflife, float(dt))
         return self.locked
 
     @property
@@ -210,19 +214,22 @@ class FootLock:
         """(N, 2) bool: which feet are pinned now."""
         return self.phase == K.LOCKED
 
-    def warm_up(self):
-        """Compile (or load numba's cache for) the kernels on a rest pose; state is reset."""
+    def warm_up(self, parallel=False):
+        """Compile (or load numba's cache for) the kernels on a rest pose, the `_par` twins
+        too when `parallel`; state is reset."""
         J = self.parents.shape[0]
         N = self.num_characters
-        rot = np.zeros((N, J, 4))
-        rot[..., 0] = 1.0
-        # a copy per character (broadcast_to(...).astype() kept the broadcast strides: not
-        # C-contiguous, so the job refused it for more than one character)
-        pos = np.repeat(np.asarray(self.skeleton.offsets, np.float64)[None], N, axis=0)
-        rw, pw = np.empty_like(rot), np.empty_like(pos)
-        fk_into(rw, pw, rot, pos, self.parents)
-        self.run(rot, pos, rw, pw, np.ones((N, 2), np.bool_), 1.0 / 60.0)
-        K.pivot_body_into(pos, pw, self.body_off, self.body_off_vel, np.zeros((N, 3)),
-                          np.zeros(N), np.zeros((N, 3)), pw.copy(), self.keep, self.pin_point,
-                          self.leg_joints, self.toes, self.pivot, self.pivot_halflife, 1 / 60)
+        for par in (False, True) if parallel else (False,):
+            rot = np.zeros((N, J, 4))
+            rot[..., 0] = 1.0
+            # a copy per character (broadcast_to(...).astype() kept the broadcast strides:
+            # not C-contiguous, so the job refused it for more than one character)
+            pos = np.repeat(np.asarray(self.skeleton.offsets, np.float64)[None], N, axis=0)
+            rw, pw = np.empty_like(rot), np.empty_like(pos)
+            fk_into(rw, pw, rot, pos, self.parents)
+            self.run(rot, pos, rw, pw, np.ones((N, 2), np.bool_), 1.0 / 60.0, parallel=par)
+            pivot_body = K.pivot_body_into_par if par else K.pivot_body_into
+            pivot_body(pos, pw, self.body_off, self.body_off_vel, np.zeros((N, 3)), np.zeros(N),
+                       np.zeros((N, 3)), pw.copy(), self.keep, self.pin_point, self.leg_joints,
+                       self.toes, self.pivot, self.pivot_halflife, 1 / 60)
         self.reset()

@@ -1,6 +1,7 @@
 """Forward kinematics: local rotations/translations -> world (model) rotations/positions."""
-from numba import njit
+from numba import njit, prange
 
+from .chunks import chunk_rows, num_chunks
 from .quat import q_mul, q_rotate
 
 # Fused multiply-add only (no reassociation, no NaN assumptions): ~1.2-1.3x the throughput,
@@ -31,14 +32,34 @@ def fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j):
     out_pos[n, j, 2] = oz + dz
 
 
+@njit(cache=True, inline="always")
+def fk_pose(out_rot, out_pos, rot_ls, pos_ls, parents, n):
+    """Every joint of pose n, parent before child."""
+    for j in range(rot_ls.shape[1]):
+        fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+
+
+@njit(cache=True, fastmath=FMA)
+def _fk_rows(out_rot, out_pos, rot_ls, pos_ls, parents, start, stop):
+    for n in range(start, stop):
+        fk_pose(out_rot, out_pos, rot_ls, pos_ls, parents, n)
+
+
 @njit(cache=True, fastmath=FMA)
 def fk_into(out_rot, out_pos, rot_ls, pos_ls, parents):
     """Batch FK over (N, J, 4) rotations and (N, J, 3) translations -> world (N, J, 4/3).
     float64 is the layout everywhere; float32 arrays get their own compiled specialisation
     (`python -m locomotion.bench fk` prints both throughputs)."""
-    for n in range(rot_ls.shape[0]):
-        for j in range(rot_ls.shape[1]):
-            fk_joint(out_rot, out_pos, rot_ls, pos_ls, parents, n, j)
+    _fk_rows(out_rot, out_pos, rot_ls, pos_ls, parents, 0, rot_ls.shape[0])
+
+
+@njit(cache=True, fastmath=FMA, parallel=True)
+def fk_into_par(out_rot, out_pos, rot_ls, pos_ls, parents):
+    """`fk_into` with the poses spread over threads (kernels/chunks.py)."""
+    n = rot_ls.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _fk_rows(out_rot, out_pos, rot_ls, pos_ls, parents, start, stop)
 
 
 @njit(cache=True, fastmath=FMA)

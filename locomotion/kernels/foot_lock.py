@@ -33,9 +33,10 @@ body about the held feet, as a decaying ground offset of the pose.
 """
 import math
 
-from numba import njit
+from numba import njit, prange
 
-from .ik import legs_ik_into
+from .chunks import chunk_rows, num_chunks
+from .ik import legs_ik_rows
 from .spring import h_rotate, smoothstep, spring_decay_snap
 from .quat import q_rotate
 
@@ -289,24 +290,13 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
 
 
 @njit(cache=True)
-def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
-                   pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
-                   primed, out_reached, target, pole, foot_goal, foot_weight, contact,
-                   parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
-    """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
-
-    State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
-    this step), keep_from (at the phase's start), lag (metres held back by a landing),
-    pin_point (ANKLE/TOE), corr/corr_vel (3), prev_anim (2, 3) last animated ankle/toe,
-    was_contact (last step's label), fresh (a contact started and has had no lock yet); per
-    character drop/drop_vel (N,), primed (N,) (0: first step, no motion yet, so feet in
-    contact start locked). Scratch (the IK job's inputs): out_reached, target, pole,
-    foot_goal, foot_weight. Inputs: contact (N, L) bool labels this step; legs (L, 4) int32
-    (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2) lowest ankle / toe
-    heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
-    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s."""
-    for n in range(rot_ls.shape[0]):
+def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                    start, stop):
+    for n in range(start, stop):
         for leg in range(legs.shape[0]):
             ankle, toe = legs[leg, 2], toes[leg]
             if not primed[n]:
@@ -335,24 +325,59 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
-    legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
-                 foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST)
-
+    legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
+                 foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST, start, stop)
 
 
 @njit(cache=True)
-def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
-                    delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
-    """Let the steering's root-yaw correction turn the body about the feet it holds rather
-    than about the motion root, as a ground offset of the whole pose (N, 2: x, z) that then
-    decays on a spring (`halflife` s): the motion root keeps its path, the body pivots on
-    its planted feet while it turns and drifts back onto the root afterwards.
+def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                   pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                   primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                   parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+    """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
-    The correction is heading_step - the clips' own yaw step (delta[:, 2]; NaN: none); the
-    held feet are last step's (keep (N, L), pin_point) at their last world positions
-    (prev_world_pos); share scales the pivot (0: off). local_pos joint 0 (the root joint) and
-    world_pos (N, J, 3) of the connected pose after FK move by the offset in place."""
-    for n in range(root_pos.shape[0]):
+    State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
+    this step), keep_from (at the phase's start), lag (metres held back by a landing),
+    pin_point (ANKLE/TOE), corr/corr_vel (3), prev_anim (2, 3) last animated ankle/toe,
+    was_contact (last step's label), fresh (a contact started and has had no lock yet); per
+    character drop/drop_vel (N,), primed (N,) (0: first step, no motion yet, so feet in
+    contact start locked). Scratch (the IK job's inputs, a row per character): out_reached,
+    target, pole, foot_goal, foot_weight. Inputs: contact (N, L) bool labels this step;
+    legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2)
+    lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
+    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s."""
+    _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                    0, rot_ls.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                       pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                       primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                       parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+    """`foot_lock_into` with the characters spread over threads."""
+    n = rot_ls.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                        start, stop)
+
+
+@njit(cache=True)
+def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                     delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
+                     start, stop):
+    for n in range(start, stop):
         c = heading_step[n] - delta[n, 2]
         w, px, pz = 0.0, 0.0, 0.0
         for leg in range(legs.shape[0]):
@@ -378,3 +403,32 @@ def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, head
         for j in range(world_pos.shape[1]):
             world_pos[n, j, 0] += ox
             world_pos[n, j, 2] += oz
+
+
+@njit(cache=True)
+def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                    delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
+    """Let the steering's root-yaw correction turn the body about the feet it holds rather
+    than about the motion root, as a ground offset of the whole pose (N, 2: x, z) that then
+    decays on a spring (`halflife` s): the motion root keeps its path, the body pivots on
+    its planted feet while it turns and drifts back onto the root afterwards.
+
+    The correction is heading_step - the clips' own yaw step (delta[:, 2]; NaN: none); the
+    held feet are last step's (keep (N, L), pin_point) at their last world positions
+    (prev_world_pos); share scales the pivot (0: off). local_pos joint 0 (the root joint) and
+    world_pos (N, J, 3) of the connected pose after FK move by the offset in place."""
+    _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                     delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
+                     0, root_pos.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def pivot_body_into_par(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                        delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
+    """`pivot_body_into` with the characters spread over threads."""
+    n = root_pos.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
+                         delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
+                         start, stop)

@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from .fk import fk_joint
+from .fk import fk_joint, fk_pose
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
 from .spring import smoothstep
 
@@ -244,8 +244,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
     max_iter sweeps. work_rot (P, 4), work_pos (P, 3) are scratch."""
     P = path.shape[0]
     for n in range(rot_ls.shape[0]):
-        for j in range(rot_ls.shape[1]):
-            fk_joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+        fk_pose(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n)
         for i in range(P):
             for c in range(4):
                 work_rot[i, c] = out_rot_ws[n, path[i], c]
@@ -268,8 +267,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
             it += 1
         if absorb.shape[0] > 0:
             _absorb(rot_ls, pos_ls, out_rot_ws, out_pos_ws, work_rot, work_pos, n, parents, absorb, lca)
-        for j in range(rot_ls.shape[1]):
-            fk_joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+        fk_pose(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n)
         e = _sub((out_pos_ws[n, path[P - 1], 0], out_pos_ws[n, path[P - 1], 1], out_pos_ws[n, path[P - 1], 2]), t)
         out_error[n] = math.sqrt(_dot(e, e))
         out_iters[n] = it
@@ -396,17 +394,10 @@ def _post_mul(rot_ls, n, j, d):
 
 
 @njit(cache=True)
-def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
-                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften, min_rest):
-    """Two-bone IK on L legs of N posed characters, applied in place (the foot-lock path).
-
-    rot_ws/pos_ws (N, J, 4/3) must be the FK of rot_ls/pos_ls on entry and are again on exit
-    (each leg's joint range [hip, stop) is recomputed). legs (L, 4) int32 rows
-    (hip, knee, ankle, stop), the range covering the leg's subtree; knee_axis (L, 3).
-    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L).
-    The soft zone starts at soften x full reach or the leg's extension, but no farther than
-    (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
-    for n in range(rot_ls.shape[0]):
+def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
+                 foot_weight, legs, knee_axis, soften, min_rest, start, stop):
+    """`legs_ik_into` for characters [start, stop) (also the foot lock's last stage)."""
+    for n in range(start, stop):
         for leg in range(legs.shape[0]):
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
             hr = (rot_ws[n, hip, 0], rot_ws[n, hip, 1], rot_ws[n, hip, 2], rot_ws[n, hip, 3])
@@ -418,16 +409,32 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
                 (rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3]),
                 (target[n, leg, 0], target[n, leg, 1], target[n, leg, 2]),
                 (pole[n, leg, 0], pole[n, leg, 1], pole[n, leg, 2]), axis, soften, min_rest)
-            fd = _foot_delta(hip_q, knee_q,
-                             (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
-                             (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
-                             foot_weight[n, leg])
+            fd = _foot_delta(
+                hip_q, knee_q,
+                (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
+                (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
+                foot_weight[n, leg])
             _post_mul(rot_ls, n, hip, _qm(_qc(hr), _qm(hip_q, hr)))
             _post_mul(rot_ls, n, knee, _axis_angle(axis, phi))
             _post_mul(rot_ls, n, ankle, fd)
             for j in range(hip, legs[leg, 3]):
                 fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
             out_reached[n, leg] = reached
+
+
+@njit(cache=True)
+def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
+                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften, min_rest):
+    """Two-bone IK on L legs of N posed characters, applied in place (the foot-lock path).
+
+    rot_ws/pos_ws (N, J, 4/3) must be the FK of rot_ls/pos_ls on entry and are again on exit
+    (each leg's joint range [hip, stop) is recomputed). legs (L, 4) int32 rows
+    (hip, knee, ankle, stop), the range covering the leg's subtree; knee_axis (L, 3).
+    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L).
+    The soft zone starts at soften x full reach or the leg's extension, but no farther than
+    (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
+    legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
+                 foot_weight, legs, knee_axis, soften, min_rest, 0, rot_ls.shape[0])
 
 
 @njit(cache=True)

@@ -23,11 +23,18 @@ Data layouts
   slot_rate (N, 2) (0 holds the posture: end-pose blending), slot_loop (N, 2) uint8.
   The slot-1 weight is `weight` (N,); slot 0 gets 1 - weight.
 - A *horizontal transform* is (x, z, yaw), see kernels/spring.py.
+
+Each stage's per-character work is written once, in a rows function over the characters
+[start, stop), and driven twice with the same signature: `<stage>` runs all characters in
+order (what one character uses: a thread dispatch costs more than it saves) and
+`<stage>_par` runs chunks of them over threads (kernels/chunks.py). A row reads shared data
+and writes only its own character, so both give the same bits for any thread count.
 """
 import math
 
-from numba import njit
+from numba import njit, prange
 
+from .chunks import chunk_rows, num_chunks
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
 from .sample import frame_and_alpha
 from .spring import h_compose, h_inverse, h_rotate, spring_decay_snap
@@ -75,11 +82,9 @@ def _slot_step(traj, first, count, frame_time, wrap_begin, wrap_end, loop, rate,
 
 
 @njit(cache=True)
-def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
-                     traj, clip_start, clip_frames, clip_dt, clip_wrap, dt):
-    """out_delta (N, 3) blended (dx, dz, dyaw) per character in its motion-root frame;
-    out_time (N, 2) the slots' new times (may be slot_time itself)."""
-    for n in range(slot_clip.shape[0]):
+def _root_motion_rows(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
+                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, start, stop):
+    for n in range(start, stop):
         acc_x, acc_z, acc_y = 0.0, 0.0, 0.0
         for s in range(2):
             c = slot_clip[n, s]
@@ -95,16 +100,31 @@ def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_
         out_delta[n, 0], out_delta[n, 1], out_delta[n, 2] = acc_x, acc_z, acc_y
 
 
+@njit(cache=True)
+def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
+                     traj, clip_start, clip_frames, clip_dt, clip_wrap, dt):
+    """out_delta (N, 3) blended (dx, dz, dyaw) per character in its motion-root frame;
+    out_time (N, 2) the slots' new times (may be slot_time itself)."""
+    _root_motion_rows(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
+                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, 0, slot_clip.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def root_motion_into_par(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop,
+                         weight, traj, clip_start, clip_frames, clip_dt, clip_wrap, dt):
+    """`root_motion_into` with the characters spread over threads."""
+    n = slot_clip.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _root_motion_rows(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
+                          traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, start, stop)
+
+
 # ---------------------------------------------------------------- stage: integrate the root
 @njit(cache=True)
-def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
-                        halflife, dt):
-    """Move each motion root by its step. heading_step (N,) is the steered heading change for
-    the step (NaN: follow the clips' own yaw). The difference to the clips' yaw is a yaw
-    correction split half before and half after the translation (second order in dt, so the
-    path barely depends on the step rate). root_off (N, 2) is an inertialized ground-velocity
-    offset in the character frame (m/s) that decays to zero."""
-    for n in range(root_pos.shape[0]):
+def _integrate_root_rows(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                         halflife, dt, start, stop):
+    for n in range(start, stop):
         ox, vx = spring_decay_snap(root_off[n, 0], root_off_vel[n, 0], halflife[n], dt)
         oz, vz = spring_decay_snap(root_off[n, 1], root_off_vel[n, 1], halflife[n], dt)
         root_off[n, 0], root_off_vel[n, 0], root_off[n, 1], root_off_vel[n, 1] = ox, vx, oz, vz
@@ -117,13 +137,34 @@ def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, headi
         root_yaw[n] += dyaw
 
 
+@njit(cache=True)
+def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                        halflife, dt):
+    """Move each motion root by its step. heading_step (N,) is the steered heading change for
+    the step (NaN: follow the clips' own yaw). The difference to the clips' yaw is a yaw
+    correction split half before and half after the translation (second order in dt, so the
+    path barely depends on the step rate). root_off (N, 2) is an inertialized ground-velocity
+    offset in the character frame (m/s) that decays to zero (exactly, below SNAP)."""
+    _integrate_root_rows(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                         halflife, dt, 0, root_pos.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def integrate_root_into_par(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                            halflife, dt):
+    """`integrate_root_into` with the characters spread over threads."""
+    n = root_pos.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _integrate_root_rows(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
+                             halflife, dt, start, stop)
+
+
 # ---------------------------------------------------------------- stage: sample and blend
 @njit(cache=True)
-def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
-                      slot_clip, slot_time):
-    """out (N, 2, J, 4/3): each slot's clip posture at its time (empty slots are left as is)."""
-    J = rel_rot.shape[1]
-    for n in range(slot_clip.shape[0]):
+def _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
+                       slot_clip, slot_time, start, stop):
+    for n in range(start, stop):
         for s in range(2):
             c = slot_clip[n, s]
             if c < 0:
@@ -131,7 +172,7 @@ def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frame
             k, a = frame_and_alpha(slot_time[n, s], clip_dt[c], clip_frames[c], False)
             r0 = clip_start[c] + k
             r1 = clip_start[c] + min(k + 1, clip_frames[c] - 1)
-            for j in range(J):
+            for j in range(rel_rot.shape[1]):
                 out_rot[n, s, j, 0], out_rot[n, s, j, 1], out_rot[n, s, j, 2], out_rot[n, s, j, 3] = q_slerp(
                     rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3],
                     rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3], a)
@@ -140,10 +181,27 @@ def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frame
 
 
 @njit(cache=True)
-def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
-    """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
-    (the motion-root relative root too) lerp. A character whose slot 1 is empty copies slot 0."""
-    for n in range(slot_clip.shape[0]):
+def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
+                      slot_clip, slot_time):
+    """out (N, 2, J, 4/3): each slot's clip posture at its time (empty slots are left as is)."""
+    _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
+                       slot_clip, slot_time, 0, slot_clip.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def sample_slots_into_par(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames,
+                          clip_dt, slot_clip, slot_time):
+    """`sample_slots_into` with the characters spread over threads."""
+    n = slot_clip.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
+                           slot_clip, slot_time, start, stop)
+
+
+@njit(cache=True)
+def _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, start, stop):
+    for n in range(start, stop):
         if slot_clip[n, 1] == -1:
             # one slot: its posture as it is (a slerp at weight 0 would renormalise it, and read
             # whatever an empty slot 1 still holds)
@@ -162,6 +220,22 @@ def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
                 out_pos[n, j, i] = (1.0 - w) * slot_pos[n, 0, j, i] + w * slot_pos[n, 1, j, i]
 
 
+@njit(cache=True)
+def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
+    """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
+    (the motion-root relative root too) lerp. A character whose slot 1 is empty copies slot 0."""
+    _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, 0, slot_clip.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def blend_slots_into_par(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
+    """`blend_slots_into` with the characters spread over threads."""
+    n = slot_clip.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, start, stop)
+
+
 # ---------------------------------------------------------------- stage: inertialization
 @njit(cache=True, inline="always")
 def _log_between(aw, ax, ay, az, bw, bx, by, bz):
@@ -171,15 +245,10 @@ def _log_between(aw, ax, ay, az, bw, bx, by, bz):
 
 
 @njit(cache=True)
-def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
-                            src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                            dst_next_pos, mask, dt):
-    """At a switch (mask[n] != 0): offset = what was shown (src, one step after src_prev)
-    minus what the new motion gives now (dst, one step before dst_next), for the posture and
-    its velocity, so the shown motion continues without a pop or a kink. src already holds
-    any earlier offset, so an interrupted switch starts from the current posture. Rotation
-    offsets are half rotation vectors, left-multiplied."""
-    for n in range(mask.shape[0]):
+def _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                             src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                             dst_next_pos, mask, dt, start, stop):
+    for n in range(start, stop):
         if mask[n] == 0:
             continue
         for j in range(src_rot.shape[1]):
@@ -200,6 +269,33 @@ def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot,
                                         - (dst_next_pos[n, j, i] - dst_pos[n, j, i])) / dt
 
 
+@njit(cache=True)
+def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                            src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                            dst_next_pos, mask, dt):
+    """At a switch (mask[n] != 0): offset = what was shown (src, one step after src_prev)
+    minus what the new motion gives now (dst, one step before dst_next), for the posture and
+    its velocity, so the shown motion continues without a pop or a kink. src already holds
+    any earlier offset, so an interrupted switch starts from the current posture. Rotation
+    offsets are half rotation vectors, left-multiplied."""
+    _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                             src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                             dst_next_pos, mask, dt, 0, mask.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def inertialize_record_into_par(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                                src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                                dst_next_pos, mask, dt):
+    """`inertialize_record_into` with the characters spread over threads."""
+    n = mask.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
+                                 src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
+                                 dst_next_pos, mask, dt, start, stop)
+
+
 @njit(cache=True, inline="always")
 def _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
     """Whether character n has no offset left (all exactly 0; NaN is not)."""
@@ -212,38 +308,57 @@ def _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
 
 
 @njit(cache=True)
+def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
+                            pose_rot, pose_pos, halflife, dt, start, stop):
+    for n in range(start, stop):
+        if _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
+            for j in range(out_rot.shape[1]):
+                for i in range(3):
+                    out_pos[n, j, i] = pose_pos[n, j, i] + 0.0
+                out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
+                    1.0, 0.0, 0.0, 0.0,
+                    pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+            continue
+        h = halflife[n]
+        for j in range(out_rot.shape[1]):
+            for i in range(3):
+                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay_snap(
+                    off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
+                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay_snap(
+                    off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
+                out_pos[n, j, i] = pose_pos[n, j, i] + off_pos[n, j, i]
+            ew, ex, ey, ez = q_exp(off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2])
+            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
+                ew, ex, ey, ez,
+                pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+
+
+@njit(cache=True)
 def inertialize_apply_into(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                            pose_rot, pose_pos, halflife, dt):
     """Decay the offsets by dt (critically damped, exact; below SNAP they become exactly 0)
     and add them to the posture. A character with no offset left skips the decay and exp:
     its decayed offsets would be +0 and exp(0) the identity, so it gets pose + 0.0 and
     identity . pose, the same bits (x + 0.0 turns -0.0 into +0.0 as the full path does)."""
-    for n in range(out_rot.shape[0]):
-        if _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
-            for j in range(out_rot.shape[1]):
-                for i in range(3):
-                    out_pos[n, j, i] = pose_pos[n, j, i] + 0.0
-                out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-                    1.0, 0.0, 0.0, 0.0, pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
-            continue
-        h = halflife[n]
-        for j in range(out_rot.shape[1]):
-            for i in range(3):
-                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay_snap(off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
-                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay_snap(off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
-                out_pos[n, j, i] = pose_pos[n, j, i] + off_pos[n, j, i]
-            ew, ex, ey, ez = q_exp(off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2])
-            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-                ew, ex, ey, ez, pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+    _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
+                            pose_rot, pose_pos, halflife, dt, 0, out_rot.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def inertialize_apply_into_par(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
+                               pose_rot, pose_pos, halflife, dt):
+    """`inertialize_apply_into` with the characters spread over threads."""
+    n = out_rot.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
+                                pose_rot, pose_pos, halflife, dt, start, stop)
 
 
 # ---------------------------------------------------------------- stage: connect to the world
 @njit(cache=True)
-def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
-    """World-placed local posture: joint 0 (relative to the motion root) is mapped through the
-    character's horizontal transform; only yaw and ground translation are applied, so the body
-    keeps the clip's height and tilt. Other joints are copied."""
-    for n in range(out_rot.shape[0]):
+def _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, start, stop):
+    for n in range(start, stop):
         h = 0.5 * root_yaw[n]
         cw, cy = math.cos(h), math.sin(h)
         out_rot[n, 0, 0], out_rot[n, 0, 1], out_rot[n, 0, 2], out_rot[n, 0, 3] = q_mul(
@@ -255,3 +370,20 @@ def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
                 out_rot[n, j, i] = rel_rot[n, j, i]
             for i in range(3):
                 out_pos[n, j, i] = rel_pos[n, j, i]
+
+
+@njit(cache=True)
+def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
+    """World-placed local posture: joint 0 (relative to the motion root) is mapped through the
+    character's horizontal transform; only yaw and ground translation are applied, so the body
+    keeps the clip's height and tilt. Other joints are copied."""
+    _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, 0, out_rot.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def connect_into_par(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
+    """`connect_into` with the characters spread over threads."""
+    n = out_rot.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, start, stop)
