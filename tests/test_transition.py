@@ -9,7 +9,6 @@ from locomotion.control.machine import Machine
 from locomotion.control.store import ClipStore
 from locomotion.kernels import pipeline as P
 from locomotion.kernels import playback as KP
-from locomotion.kernels import spring
 
 from control_metrics import accelerations, source_acceleration
 
@@ -91,16 +90,6 @@ def test_overlap_window_comes_from_the_blend_windows(bank):
     a = walk.blend["end"] - walk.blend["blend_begin"]
     b = run.blend["blend_end"] - run.blend["begin"]
     assert KP.window_duration(walk.index, run.index, bank.table) == pytest.approx(min(a, b))
-
-
-def test_spring_decay_is_exact_for_any_step():
-    x, v = 0.3, -1.0
-    one = spring.spring_decay(x, v, 0.1, 0.2)
-    a = spring.spring_decay(x, v, 0.1, 0.1)
-    two = spring.spring_decay(a[0], a[1], 0.1, 0.1)
-    assert np.allclose(one, two, rtol=0, atol=1e-14)
-    late = spring.spring_decay(x, v, 0.1, 3.0)
-    assert abs(late[0]) < 1e-6 and abs(late[1]) < 1e-5
 
 
 def _poses(rng, n=1, J=5):

@@ -25,13 +25,16 @@ array or a bool mask; array arguments are per selected row.
 """
 import math
 import time
+from types import SimpleNamespace
 
+import numba
 import numpy as np
 
 from ..errors import LocomotionError
 from ..ik.foot_lock import FootLock
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
+from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
@@ -40,6 +43,7 @@ from .state import QUEUE_SIZE, CrowdState
 from .store import ClipStore
 
 MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
+PARALLEL_MIN = 256         # characters from which the prange twins beat thread dispatch
 STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
 
@@ -97,8 +101,11 @@ class Crowd:
                  threads=None):
         if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
             raise LocomotionError("n", f"must be a number of characters >= 1, got {n!r}")
-        if threads is not None and not (isinstance(threads, int) and threads >= 1):
-            raise LocomotionError("threads", f"must be a thread count >= 1, got {threads!r}")
+        most = numba.config.NUMBA_NUM_THREADS
+        if threads is not None and not (isinstance(threads, int) and not isinstance(threads, bool)
+                                        and 1 <= threads <= most):
+            raise LocomotionError("threads", f"must be a thread count from 1 to {most}, got "
+                                  f"{threads!r}")
         self.hz = check_rate(hz)
         self.dt = 1.0 / self.hz
         self.n, self.threads = int(n), threads
@@ -118,12 +125,16 @@ class Crowd:
                                   f"{self.machine.initial!r}")
         self._source_tables()
         self.footlock = bool(footlock)
-        self.foot_lock = FootLock.for_controller(library, self.n)   # None: no legs to lock
+        # rows are independent, so the parallel twins give the same bits for any thread count
+        self.parallel = self.n >= PARALLEL_MIN and threads != 1
+        self.k = _kernels(self.parallel)
+        self.foot_lock = FootLock.for_controller(library, self.n, self.parallel)   # None: no legs
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
         self.s = CrowdState(self.n, J, len(self.sources), self._K)
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
+        self._no_facing = np.full(self.n, np.nan)
         self._footsteps = []
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -320,35 +331,40 @@ class Crowd:
 
     # ---------------------------------------------------------------- one step
     def _inputs(self, move, run, facing):
-        """Validated (N, 2), (N,), (N,) input arrays (move clamped to unit length)."""
+        """Validated (N, 2) float, (N,) bool, (N,) float input arrays (NaN facing: none)."""
         N = self.n
         m = np.asarray(move, np.float64)
         if m.shape != (N, 2):
             raise LocomotionError("move", f"must have shape ({N}, 2), got {m.shape}")
-        if not np.isfinite(m).all():
-            raise LocomotionError("move", "must be finite")
-        mag = np.hypot(m[:, 0], m[:, 1])
-        if (mag > 1.0).any():
-            m = m / np.maximum(mag, 1.0)[:, None]
         r = np.asarray(run)
         if r.shape != (N,) or r.dtype != np.bool_:
             raise LocomotionError("run", f"must be a ({N},) bool array")
-        if facing is None:
-            f = np.full(N, np.nan)
-        else:
-            f = np.asarray(facing, np.float64)
-            if f.shape != (N,) or np.isinf(f).any():
-                raise LocomotionError("facing", f"must be ({N},) yaws in radians (NaN: none)")
+        f = self._no_facing if facing is None else np.asarray(facing, np.float64)
+        if f.shape != (N,):
+            raise LocomotionError("facing", f"must be ({N},) yaws in radians (NaN: none)")
         return m, r, f
 
     def _step(self, move, run, facing):
-        s, t, store, dt = self.s, self.tables, self.store, self.dt
+        if self.parallel and self.threads is not None:
+            was = numba.get_num_threads()
+            numba.set_num_threads(self.threads)
+            try:
+                self._run_step(move, run, facing)
+            finally:
+                numba.set_num_threads(was)
+        else:
+            self._run_step(move, run, facing)
+
+    def _run_step(self, move, run, facing):
+        s, t, store, dt, k = self.s, self.tables, self.store, self.dt, self.k
         clock = time.perf_counter
         t0 = clock()
-        np.copyto(s.move, move)
-        np.copyto(s.run, run)
-        np.copyto(s.facing, facing)
-        KP.decide_into(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
+        if not KP.inputs_into(s.move, s.run, s.facing, move, run, facing):
+            bad = ~np.isfinite(np.asarray(move)).all(1)
+            raise LocomotionError("move" if bad.any() else "facing",
+                                  f"must be finite (character {int(np.argmax(bad))})"
+                                  if bad.any() else "must be finite yaws or NaN (none)")
+        k.decide(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
                        s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
                        s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time,
                        s.slot_loop, s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing,
@@ -368,35 +384,33 @@ class Crowd:
             self._record(np.flatnonzero(s.rec))
         KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
                              s.slot_time, dt)
-        P.root_motion_into(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
+        k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if self.sources:
             self._advance_sources()
-        P.integrate_root_into(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,
-                              s.heading_step, s.halflife, dt)
+        k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,
+                         s.heading_step, s.halflife, dt)
         t1 = clock()
-        P.sample_slots_into(s.slot_rot, s.slot_pos, store.rel_rot, store.rel_pos,
-                            store.clip_start, store.clip_frames, store.clip_dt, s.slot_clip,
-                            s.slot_time)
+        k.sample(s.slot_rot, s.slot_pos, store.rel_rot, store.rel_pos, store.clip_start,
+                 store.clip_frames, store.clip_dt, s.slot_clip, s.slot_time)
         if self.sources:
             self._pose_sources()
         t2 = clock()
-        P.blend_slots_into(s.blend_rot, s.blend_pos, s.slot_rot, s.slot_pos, s.slot_clip,
-                           s.weight)
+        k.blend(s.blend_rot, s.blend_pos, s.slot_rot, s.slot_pos, s.slot_clip, s.weight)
         t3 = clock()
         s.swap_rel()
-        P.inertialize_apply_into(s.rel_rot, s.rel_pos, s.off_rot, s.off_rot_vel, s.off_pos,
-                                 s.off_pos_vel, s.blend_rot, s.blend_pos, s.halflife, dt)
+        k.inertialize(s.rel_rot, s.rel_pos, s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel,
+                      s.blend_rot, s.blend_pos, s.halflife, dt)
         t4 = clock()
-        P.connect_into(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
+        k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
         t5 = clock()
         s.swap_world()
-        fk_into(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
+        k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
         t6 = clock()
         self._labels()
         if self.footlock and self.foot_lock is not None:
-            self.foot_lock(s, s.labels, dt)
+            self.foot_lock(s, s.labels, dt, self.parallel)
         t7 = clock()
         self._publish()
         t8 = clock()
@@ -413,17 +427,15 @@ class Crowd:
 
     def _publish(self):
         s = self.s
-        KP.publish_into(s.time_in_state, s.last_delta, s.delta, s.fade, s.slot_clip,
-                        s.slot_time, s.slot_loop, s.slot_rate, s.weight, s.last_times, self.dt)
+        locking = self.footlock and self.foot_lock is not None
+        planted = KP.publish_into(s.contacts, s.planted, s.time_in_state, s.last_delta, s.delta,
+                                  s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate,
+                                  s.weight, s.last_times,
+                                  self.foot_lock.locked if locking else s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
-        before = s.contacts.copy()
-        if self.footlock and self.foot_lock is not None:
-            np.copyto(s.contacts, self.foot_lock.locked)
-        else:
-            np.copyto(s.contacts, s.labels)
-        who, foot = np.nonzero(s.contacts & ~before)
-        if who.size:
+        if planted:
+            who, foot = np.nonzero(s.planted)
             feet = np.asarray(self.store.feet)[foot]
             self._footsteps.append((who, foot, s.world_pos[who, feet]))
             if len(self._footsteps) > FOOTSTEP_STEPS:
@@ -471,9 +483,9 @@ class Crowd:
         s.dst_rot[rows], s.dst_pos[rows] = dst_rot, dst_pos
         P.blend_slots_into(dst_rot, dst_pos, next_rot, next_pos, clip, w)
         s.dst_next_rot[rows], s.dst_next_pos[rows] = dst_rot, dst_pos
-        P.inertialize_record_into(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot,
-                                  s.rel_pos, s.prev_rel_rot, s.prev_rel_pos, s.dst_rot,
-                                  s.dst_pos, s.dst_next_rot, s.dst_next_pos, s.rec, dt)
+        self.k.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
+                      s.prev_rel_rot, s.prev_rel_pos, s.dst_rot, s.dst_pos, s.dst_next_rot,
+                      s.dst_next_pos, s.rec, dt)
         # shown ground velocity (clips + the offset still decaying) minus the new motion's
         s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
         s.root_off_vel[rows] = 0.0
@@ -578,6 +590,18 @@ class Crowd:
             for slot in (0, 1):
                 r = rows[held_slot[:, slot]]
                 s.slot_rot[r, slot], s.slot_pos[r, slot] = st.rot[r], st.pos[r]
+
+
+def _kernels(parallel):
+    """The batch kernels a crowd's step calls: the prange twins for a large crowd."""
+    def pick(module, name):
+        return getattr(module, name + "_par" if parallel else name)
+    return SimpleNamespace(
+        decide=pick(KP, "decide_into"), root_motion=pick(P, "root_motion_into"),
+        integrate_root=pick(P, "integrate_root_into"), sample=pick(P, "sample_slots_into"),
+        blend=pick(P, "blend_slots_into"), inertialize=pick(P, "inertialize_apply_into"),
+        connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
+        record=pick(P, "inertialize_record_into"))
 
 
 def _identity(shape):

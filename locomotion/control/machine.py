@@ -46,6 +46,7 @@ import numpy as np
 
 from ..errors import LocomotionError
 from ..kernels import playback as KP
+from ..model import frozen
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right")
@@ -191,11 +192,11 @@ class Machine:
                   KP.ST_HALFLIFE]] = (st.deadzone, st.turn_enter, st.turn_exit,
                                       st.max_turn_rate, st.turn_halflife)
         return MachineTables(
-            self.state_names, ids[self.initial], _frozen(settings), _frozen(tr, np.int64),
-            _frozen(tr_from, np.uint8), _frozen(tr_min),
-            _frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
-            _frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
-                     for n in names], np.int64), _frozen(steering))
+            self.state_names, ids[self.initial], frozen(settings), frozen(tr, np.int64),
+            frozen(tr_from, np.uint8), frozen(tr_min),
+            frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
+            frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
+                     for n in names], np.int64), frozen(steering))
 
     def choose(self, state, conditions, time_in_state, available):
         """The transition the compiled machine takes now from `state` (None: stay), with
@@ -237,12 +238,6 @@ def _settings_row(t):
     row[KP.S_SYNC] = SYNCS.index(t.sync)
     row[KP.S_HALFLIFE] = t.halflife
     return row
-
-
-def _frozen(a, dtype=np.float64):
-    a = np.ascontiguousarray(a, dtype=dtype)
-    a.flags.writeable = False
-    return a
 
 
 # ---------------------------------------------------------------- validation helpers

@@ -90,6 +90,7 @@ class CrowdState:
         self.facing = np.full(n, np.nan)
         self.labels = np.zeros((n, 2), np.bool_)       # contact labels of the clip shown most
         self.contacts = np.zeros((n, 2), np.bool_)     # reported: the locked feet, or labels
+        self.planted = np.zeros((n, 2), np.bool_)      # newly in contact this step
 
     def arrays(self):
         """(name, array) of every per-character array."""

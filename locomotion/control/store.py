@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import LocomotionError
 from ..io.bvh import body_root
+from ..model import frozen
 from ..kernels import playback as KP
 from . import connection
 
@@ -48,12 +49,6 @@ class ClipInfo:
     def contacts_at(self, t):
         f = int(round(min(max(t, 0.0), self.duration) / self.frame_time))
         return bool(self.contacts[f, 0]), bool(self.contacts[f, 1])
-
-
-def _frozen(a, dtype=np.float64):
-    a = np.ascontiguousarray(a, dtype=dtype)
-    a.flags.writeable = False
-    return a
 
 
 def _travel(root, b, e, frame_time):
@@ -139,18 +134,18 @@ class ClipStore:
         self.infos = tuple(infos)
         self.index = {c.name: c.index for c in infos}
         counts = np.array([c.num_frames for c in infos], np.int64)
-        self.clip_start = _frozen(np.concatenate([[0], np.cumsum(counts)[:-1]]), np.int64)
-        self.clip_frames = _frozen(counts, np.int64)
-        self.clip_dt = _frozen([c.frame_time for c in infos])
-        self.clip_wrap = _frozen([c.cycle if c.seamless else (0.0, 0.0) for c in infos])
-        self.rel_rot = _frozen(np.concatenate(rots).reshape(-1, J, 4))
-        self.rel_pos = _frozen(np.concatenate(poss).reshape(-1, J, 3))
-        self.traj = _frozen(np.concatenate(trajs).reshape(-1, 3))
+        self.clip_start = frozen(np.concatenate([[0], np.cumsum(counts)[:-1]]), np.int64)
+        self.clip_frames = frozen(counts, np.int64)
+        self.clip_dt = frozen([c.frame_time for c in infos])
+        self.clip_wrap = frozen([c.cycle if c.seamless else (0.0, 0.0) for c in infos])
+        self.rel_rot = frozen(np.concatenate(rots).reshape(-1, J, 4))
+        self.rel_pos = frozen(np.concatenate(poss).reshape(-1, J, 3))
+        self.traj = frozen(np.concatenate(trajs).reshape(-1, 3))
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
         self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())
         self.table, self.downs_packed = self._tables()
-        self.contact_rows = _frozen(np.concatenate([c.contacts for c in infos]), np.uint8)
+        self.contact_rows = frozen(np.concatenate([c.contacts for c in infos]), np.uint8)
         self._sources = {}
 
     def _tables(self):
@@ -172,7 +167,7 @@ class ClipStore:
             row[KP.C_DOWNS_AT], row[KP.C_DOWNS_N] = at, len(c.downs)
             downs.extend(c.downs)
             at += len(c.downs)
-        return _frozen(table), _frozen(np.asarray(downs, np.float64).reshape(-1))
+        return frozen(table), frozen(np.asarray(downs, np.float64).reshape(-1))
 
     def sources(self, machine):
         """{state name: BlendSource} of a machine's blend-space states that this library can
@@ -201,8 +196,8 @@ class ClipStore:
         direction = direction if speed > 0.2 else 0.0   # a shuffle on the spot has none
         blend = {k: min(max(float(v), 0.0), duration) for k, v in ann.blend.items()}
         info = ClipInfo(index, lc.name, lc.role, dt, F, (b, e), seamless, blend,
-                        _phase_keys(ann), _frozen(_downs(ann.contacts, dt)),
-                        _frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
+                        _phase_keys(ann), frozen(_downs(ann.contacts, dt)),
+                        frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
         return info, rot, pos, root
 
     def _held_idle(self, library, index, infos, rots, poss):
@@ -222,8 +217,8 @@ class ClipStore:
         f = both[int(np.argmin(gap))]
         info = ClipInfo(index, HELD_IDLE, "idle", w.frame_time, 2, (0.0, w.frame_time), True,
                         {"begin": 0.0, "blend_end": 0.0, "blend_begin": w.frame_time,
-                         "end": w.frame_time}, None, _frozen(np.zeros(0)),
-                        _frozen(np.ones((2, 2), bool), bool), 0.0, 0.0, 0.0, False)
+                         "end": w.frame_time}, None, frozen(np.zeros(0)),
+                        frozen(np.ones((2, 2), bool), bool), 0.0, 0.0, 0.0, False)
         return info, np.repeat(rot[f:f + 1], 2, 0), np.repeat(pos[f:f + 1], 2, 0)
 
     @staticmethod

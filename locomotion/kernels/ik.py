@@ -13,8 +13,9 @@ import math
 
 from numba import njit
 
-from .fk import _joint
+from .fk import fk_joint, fk_pose
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
+from .spring import smoothstep
 
 FREE, HINGE, CONE = 0, 1, 2  # joint limit kinds
 POLE_FADE = 0.01  # two-bone: the pole twist fades in over knee/pole offsets of 0..1% thigh
@@ -243,8 +244,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
     max_iter sweeps. work_rot (P, 4), work_pos (P, 3) are scratch."""
     P = path.shape[0]
     for n in range(rot_ls.shape[0]):
-        for j in range(rot_ls.shape[1]):
-            _joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+        fk_pose(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n)
         for i in range(P):
             for c in range(4):
                 work_rot[i, c] = out_rot_ws[n, path[i], c]
@@ -267,8 +267,7 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
             it += 1
         if absorb.shape[0] > 0:
             _absorb(rot_ls, pos_ls, out_rot_ws, out_pos_ws, work_rot, work_pos, n, parents, absorb, lca)
-        for j in range(rot_ls.shape[1]):
-            _joint(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n, j)
+        fk_pose(out_rot_ws, out_pos_ws, rot_ls, pos_ls, parents, n)
         e = _sub((out_pos_ws[n, path[P - 1], 0], out_pos_ws[n, path[P - 1], 1], out_pos_ws[n, path[P - 1], 2]), t)
         out_error[n] = math.sqrt(_dot(e, e))
         out_iters[n] = it
@@ -276,16 +275,6 @@ def ccd_into(rot_ls, pos_ls, out_rot_ws, out_pos_ws, out_iters, out_reached, out
 
 
 # ---------------------------------------------------------------- two-bone (hip, knee, ankle)
-@njit(cache=True, inline="always")
-def _smooth(x):
-    """0 at x <= 0 (or NaN-free 0/0 input of 0), 1 at x >= 1, C1 smoothstep between."""
-    if not x > 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    return x * x * (3.0 - 2.0 * x)
-
-
 @njit(cache=True, inline="always")
 def _soften(d, d_min, d_max, start):
     """Distance the leg is asked to span, and whether it is the target's own (to 1 nm).
@@ -348,7 +337,7 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
         # a knee offset or pole (off the hip-ankle line) under 1% of the thigh has no
         # reliable direction (a straight leg): fade the twist out instead of switching it off
         fade = POLE_FADE * math.sqrt(_dot(thigh, thigh))
-        w = _smooth(math.sqrt(_dot(kp, kp)) / fade) * _smooth(math.sqrt(_dot(pp, pp)) / fade)
+        w = smoothstep(math.sqrt(_dot(kp, kp)) / fade) * smoothstep(math.sqrt(_dot(pp, pp)) / fade)
         if w > 0.0:
             twist = w * math.atan2(_dot(u, _cross(kp, pp)), _dot(kp, pp))
             hip_q = _qn(_qm(_axis_angle(u, twist), hip_q))
@@ -405,17 +394,10 @@ def _post_mul(rot_ls, n, j, d):
 
 
 @njit(cache=True)
-def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
-                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften, min_rest):
-    """Two-bone IK on L legs of N posed characters, applied in place (the foot-lock path).
-
-    rot_ws/pos_ws (N, J, 4/3) must be the FK of rot_ls/pos_ls on entry and are again on exit
-    (each leg's joint range [hip, stop) is recomputed). legs (L, 4) int32 rows
-    (hip, knee, ankle, stop), the range covering the leg's subtree; knee_axis (L, 3).
-    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L).
-    The soft zone starts at soften x full reach or the leg's extension, but no farther than
-    (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
-    for n in range(rot_ls.shape[0]):
+def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
+                 foot_weight, legs, knee_axis, soften, min_rest, start, stop):
+    """`legs_ik_into` for characters [start, stop) (also the foot lock's last stage)."""
+    for n in range(start, stop):
         for leg in range(legs.shape[0]):
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
             hr = (rot_ws[n, hip, 0], rot_ws[n, hip, 1], rot_ws[n, hip, 2], rot_ws[n, hip, 3])
@@ -427,16 +409,32 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
                 (rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3]),
                 (target[n, leg, 0], target[n, leg, 1], target[n, leg, 2]),
                 (pole[n, leg, 0], pole[n, leg, 1], pole[n, leg, 2]), axis, soften, min_rest)
-            fd = _foot_delta(hip_q, knee_q,
-                             (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
-                             (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
-                             foot_weight[n, leg])
+            fd = _foot_delta(
+                hip_q, knee_q,
+                (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
+                (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
+                foot_weight[n, leg])
             _post_mul(rot_ls, n, hip, _qm(_qc(hr), _qm(hip_q, hr)))
             _post_mul(rot_ls, n, knee, _axis_angle(axis, phi))
             _post_mul(rot_ls, n, ankle, fd)
             for j in range(hip, legs[leg, 3]):
-                _joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
+                fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
             out_reached[n, leg] = reached
+
+
+@njit(cache=True)
+def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
+                 target, pole, foot_goal, foot_weight, legs, knee_axis, soften, min_rest):
+    """Two-bone IK on L legs of N posed characters, applied in place (the foot-lock path).
+
+    rot_ws/pos_ws (N, J, 4/3) must be the FK of rot_ls/pos_ls on entry and are again on exit
+    (each leg's joint range [hip, stop) is recomputed). legs (L, 4) int32 rows
+    (hip, knee, ankle, stop), the range covering the leg's subtree; knee_axis (L, 3).
+    target/pole (N, L, 3), foot_goal (N, L, 4), foot_weight (N, L); out_reached (N, L).
+    The soft zone starts at soften x full reach or the leg's extension, but no farther than
+    (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
+    legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
+                 foot_weight, legs, knee_axis, soften, min_rest, 0, rot_ls.shape[0])
 
 
 @njit(cache=True)

@@ -25,7 +25,7 @@ The queue pseudo-state is id `len(state_clip)`.
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .spring import smoothstep, spring_follow, wrap_angle
 
@@ -324,7 +324,51 @@ def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
 
 # ---------------------------------------------------------------- stage 2-4a: decide
 @njit(cache=True)
-def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_late,
+def _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
+                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
+                src_f, src_w, src_seg, src_period, dt):
+    """One character of `decide_into`."""
+    queue_state = state_clip.shape[0]
+    go[n], prep[n] = GO_NONE, -1
+    c0 = slot_clip[n, 0]
+    done = (slot_loop[n, 0] == 0
+            and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
+    bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
+    conds_out[n] = bits
+    s_now = state[n]
+    if s_now == queue_state:
+        heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
+    else:
+        travel = _direction(c0, n, ct, src_f, src_w)
+        if slot_clip[n, 1] != EMPTY:
+            d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
+            travel += weight[n] * wrap_angle(d1 - travel)
+        target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
+                                 root_yaw[n], travel, steering)
+        heading_step_out[n], heading_rate[n] = heading_step(
+            wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
+            steering[ST_MAX_RATE], dt)
+    _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
+             queue_len, st, tr, tr_from, tr_min, state_clip)
+    if pend[n, 0]:
+        ok, excess = _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop,
+                                  weight, last_times, ct, downs, st, src_f, src_w, src_seg,
+                                  src_period)
+        pend_armed[n] = 1
+        if ok:
+            go[n], go_late[n] = GO_PENDING, excess
+            c = pend[n, 2]
+            if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
+                prep[n] = -2 - c
+            return
+    _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
+              ct, st, tr.shape[0])
+
+
+@njit(cache=True)
+def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
@@ -333,52 +377,38 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
     request (or the queue's), and whether a switch starts this step: go (GO_PENDING: the
     pending request's sync point passed go_late s ago; GO_LOOP: the clip is connected to
     itself, entering at go_entry) and prep (blend source to prepare, else -1).
-    pend (N, 5) int: active, state, clip, settings row, loop; pend_late (N,) armed flag."""
-    queue_state = state_clip.shape[0]
+    pend (N, 5) int: active, state, clip, settings row, loop; pend_armed (N,): clip time has
+    passed since the request."""
     for n in range(go.shape[0]):
-        go[n], prep[n] = GO_NONE, -1
-        c0 = slot_clip[n, 0]
-        done = (slot_loop[n, 0] == 0
-                and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
-        bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
-        conds_out[n] = bits
-        s_now = state[n]
-        if s_now == queue_state:
-            heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
-        else:
-            travel = _direction(c0, n, ct, src_f, src_w)
-            if slot_clip[n, 1] != EMPTY:
-                d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
-                travel += weight[n] * wrap_angle(d1 - travel)
-            target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
-                                     root_yaw[n], travel, steering)
-            heading_step_out[n], heading_rate[n] = heading_step(
-                wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
-                steering[ST_MAX_RATE], dt)
-        _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queue_head,
-                 queue_len, st, tr, tr_from, tr_min, state_clip)
-        if pend[n, 0]:
-            ok, excess = _sync_excess(n, pend, pend_late, slot_clip, slot_time, slot_loop,
-                                      weight, last_times, ct, downs, st, src_f, src_w, src_seg,
-                                      src_period)
-            pend_late[n] = 1
-            if ok:
-                go[n], go_late[n] = GO_PENDING, excess
-                c = pend[n, 2]
-                if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
-                    prep[n] = -2 - c
-                continue
-        _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
-                  ct, st, tr.shape[0])
+        _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
+                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering, src_f, src_w,
+                src_seg, src_period, dt)
+
+
+@njit(cache=True, parallel=True)
+def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
+                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
+                src_f, src_w, src_seg, src_period, dt):
+    """`decide_into` over characters in parallel (rows are independent)."""
+    for n in prange(go.shape[0]):
+        _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
+                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering, src_f, src_w,
+                src_seg, src_period, dt)
 
 
 @njit(cache=True, inline="always")
-def _request(n, pend, pend_late, state, clip, settings, loop):
+def _request(n, pend, pend_armed, state, clip, settings, loop):
     """Ask for a switch (replacing a different pending one); armed once time has passed."""
     if pend[n, 0] and pend[n, 1] == state and pend[n, 2] == clip:
         return
     pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = 1, state, clip, settings, loop
-    pend_late[n] = 0
+    pend_armed[n] = 0
 
 
 @njit(cache=True, inline="always")
@@ -404,7 +434,7 @@ def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip):
 
 
 @njit(cache=True, inline="always")
-def _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queue_head,
+def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
              queue_len, st, tr, tr_from, tr_min, state_clip):
     """Stage 3: queued clips first (input is ignored meanwhile), else the machine's rules."""
     queue_state, queue_set = state_clip.shape[0], tr.shape[0] + 1
@@ -412,15 +442,15 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queu
     if s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state):
         if not pend[n, 0]:
             if queue_len[n] > 0:
-                _request(n, pend, pend_late, queue_state, _pop(n, queue, queue_head, queue_len),
+                _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
                          queue_set, 0)
             else:
                 r = resume[n]
-                _request(n, pend, pend_late, r, state_clip[r], queue_set, 1)
+                _request(n, pend, pend_armed, r, state_clip[r], queue_set, 1)
         return
     if queue_len[n] > 0:
         resume[n] = s_now
-        _request(n, pend, pend_late, queue_state, _pop(n, queue, queue_head, queue_len),
+        _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
                  queue_set, 0)
         return
     t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip)
@@ -428,11 +458,11 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_late, queue, queu
         pend[n, 0] = 0
     else:
         target = tr[t, TR_TARGET]
-        _request(n, pend, pend_late, target, state_clip[target], tr[t, TR_SETTINGS], 1)
+        _request(n, pend, pend_armed, target, state_clip[target], tr[t, TR_SETTINGS], 1)
 
 
 @njit(cache=True, inline="always")
-def _sync_excess(n, pend, pend_late, slot_clip, slot_time, slot_loop, weight, last_times, ct,
+def _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop, weight, last_times, ct,
                  downs, st, src_f, src_w, src_seg, src_period):
     """(ok, seconds): whether the pending request's sync point passed in the clip shown most
     during the last step, and how long ago. Only time after the request counts (armed)."""
@@ -440,7 +470,7 @@ def _sync_excess(n, pend, pend_late, slot_clip, slot_time, slot_loop, weight, la
     sync = st[settings, S_SYNC]
     if sync == SYNC_NONE or sync == SYNC_PHASE:
         return True, 0.0
-    if not pend_late[n]:
+    if not pend_armed[n]:
         return False, 0.0
     s = dominant(n, slot_clip, weight)
     c = slot_clip[n, s]
@@ -599,7 +629,8 @@ def _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip, slot_time
         duration = st[settings, S_DURATION]
         if duration == WINDOW:
             duration = fade[n, 1]
-        fade[n, 0], fade[n, 1], fade[n, 2], fade[n, 3], fade[n, 4] = 1.0, duration, 0.0, 1.0 - w, 0.0
+        fade[n, 0], fade[n, 1], fade[n, 2] = 1.0, duration, 0.0
+        fade[n, 3], fade[n, 4] = 1.0 - w, 0.0
         fade_curve[n] = int(st[settings, S_CURVE])
         weight[n] = fade_weight(duration, fade_curve[n], 1.0 - w, 0.0)
         return True
@@ -642,17 +673,42 @@ def contacts_into(out, slot_clip, slot_time, weight, ct, contact_rows, clip_star
 
 
 @njit(cache=True)
-def publish_into(time_in_state, last_delta, delta, fade, slot_clip, slot_time, slot_loop,
-                 slot_rate, weight, last_times, dt):
+def inputs_into(out_move, out_run, out_facing, move, run, facing):
+    """Copy one step's input in, move clamped to unit length; False if a move is not finite
+    or a facing infinite (NaN facing is "none")."""
+    ok = True
+    for n in range(out_move.shape[0]):
+        x, z = move[n, 0], move[n, 1]
+        if not (math.isfinite(x) and math.isfinite(z)) or math.isinf(facing[n]):
+            ok = False
+        m = math.hypot(x, z)
+        if m > 1.0:
+            x, z = x / m, z / m
+        out_move[n, 0], out_move[n, 1] = x, z
+        out_run[n], out_facing[n] = run[n], facing[n]
+    return ok
+
+
+@njit(cache=True)
+def publish_into(contacts, planted, time_in_state, last_delta, delta, fade, slot_clip,
+                 slot_time, slot_loop, slot_rate, weight, last_times, reported, dt):
     """End of the step: where the slots' times ended, a completed fade leaves slot 1 alone in
-    slot 0, the state's clock and the last root step."""
+    slot 0, the state's clock and the last root step; the reported contacts (N, 2) and
+    whether any foot was planted this step (planted (N, 2): newly in contact)."""
+    any_planted = False
     for n in range(weight.shape[0]):
+        for f in range(2):
+            now = reported[n, f]
+            planted[n, f] = now and not contacts[n, f]
+            any_planted |= planted[n, f]
+            contacts[n, f] = now
         last_times[n, 0, 1], last_times[n, 1, 1] = slot_time[n, 0], slot_time[n, 1]
         if fade[n, 0] != 0.0 and fade[n, 2] >= fade[n, 1] - 1e-9:
             _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight,
                            fade[:, 0])
         time_in_state[n] += dt
         last_delta[n, 0], last_delta[n, 1], last_delta[n, 2] = delta[n, 0], delta[n, 1], delta[n, 2]
+    return any_planted
 
 
 @njit(cache=True)
