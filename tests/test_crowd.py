@@ -204,3 +204,19 @@ def test_wrapping_a_seamless_loop_is_the_clip_connected_to_itself(library):
     expect = np.array([p1[0] + co * p2[0] + si * p2[1], p1[1] - si * p2[0] + co * p2[1], p1[2] + p2[2]])
     assert np.allclose(delta[0], expect, atol=1e-12)
     assert delta[0, 2] == pytest.approx(info.turn_rate * dt, rel=0.05)
+
+
+def test_threads_do_not_change_a_bit(library):
+    """A crowd large enough for the parallel kernels gives the same bits on 1 and 2 threads,
+    and the same as stepping serially (rows are independent: no reduction across them)."""
+    n, steps = 300, 240
+    move, run, facing, _ = random_inputs(n, steps, 1 / 60, seed=3)
+    out = []
+    for threads in (1, 2):
+        crowd = Crowd(library, n, threads=threads)
+        assert crowd.parallel == (threads > 1)
+        for k in range(steps):
+            crowd.step(move[k], run[k], facing[k])
+        out.append((crowd.positions.copy(), crowd.rotations.copy(), crowd.contacts.copy()))
+    for a, b in zip(*out):
+        assert np.array_equal(a, b)

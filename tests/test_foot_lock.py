@@ -322,8 +322,8 @@ def test_a_batch_locks_each_character_as_alone(parallel):
     n, rng = 64, np.random.default_rng(11)
     which, start = rng.integers(0, len(clips), n), rng.integers(0, 40, n)
     turn = rng.normal(0.0, 0.02, n)
-    batch, lock = Buffers(n, lib.skeleton.num_joints), FootLock.from_library(lib, n)
-    alone = [(Buffers(1, lib.skeleton.num_joints), FootLock.from_library(lib)) for _ in range(n)]
+    batch, lock = CrowdState(n, lib.skeleton.num_joints), FootLock.from_library(lib, n)
+    alone = [(CrowdState(1, lib.skeleton.num_joints), FootLock.from_library(lib)) for _ in range(n)]
     for k in range(40):
         contacts = np.zeros((n, 2), np.bool_)
         for i in range(n):

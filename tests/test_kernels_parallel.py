@@ -8,8 +8,8 @@ import numba
 import numpy as np
 import pytest
 
-from locomotion.control.bank import ClipBank
-from locomotion.control.playback import Buffers
+from locomotion.control.store import ClipStore
+from locomotion.control.state import CrowdState
 from locomotion.ik.foot_lock import FootLock
 from locomotion.kernels import fk as F
 from locomotion.kernels.chunks import CHUNK
@@ -28,7 +28,7 @@ class Batch:
     def __init__(self, bank, lock, seed):
         rng = np.random.default_rng(seed)
         self.bank, self.lock, self.rng = bank, lock, rng
-        b = self.b = Buffers(N, bank.skeleton.num_joints)
+        b = self.b = CrowdState(N, bank.skeleton.num_joints)
         b.slot_clip[:] = rng.integers(0, len(bank.infos), (N, 2))
         b.slot_clip[::3, 1] = -1
         b.slot_time[:] = rng.uniform(0.0, 0.6, (N, 2))
@@ -100,7 +100,7 @@ def played():
     lib = ClipLibrary.builtin()
     lock = FootLock.from_library(lib, num_characters=N)
     lock.warm_up(parallel=True)
-    batch = Batch(ClipBank(lib), lock, seed=7)
+    batch = Batch(ClipStore.of(lib), lock, seed=7)
     for _ in range(40):
         batch.step()
     return batch

@@ -4,8 +4,8 @@ Each skip gives the same bits as the work it skips."""
 import numpy as np
 import pytest
 
-from locomotion.control.bank import ClipBank
-from locomotion.control.playback import Buffers
+from locomotion.control.store import ClipStore
+from locomotion.control.state import CrowdState
 from locomotion.ik.foot_lock import FootLock
 from locomotion.kernels import pipeline as P
 from locomotion.kernels.fk import fk_into
@@ -22,7 +22,7 @@ def library():
 
 @pytest.fixture(scope="module")
 def bank(library):
-    return ClipBank(library)
+    return ClipStore.of(library)
 
 
 def _bits(a):
@@ -30,9 +30,9 @@ def _bits(a):
 
 
 def _sampled(bank, n, seed):
-    """Buffers of n characters with both slots sampled from random clips at random times."""
+    """Crowd state of n characters with both slots sampled from random clips at random times."""
     rng = np.random.default_rng(seed)
-    b = Buffers(n, bank.skeleton.num_joints)
+    b = CrowdState(n, bank.skeleton.num_joints)
     b.slot_clip[:] = rng.integers(0, len(bank.infos), (n, 2))
     b.slot_time[:] = rng.uniform(0.0, 0.6, (n, 2))
     P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
