@@ -73,6 +73,7 @@ class App:
         self.running = True
         self.timing = Timing() if timing else None
         self.target = None
+        self.render_seconds = 0.0   # the last draw's wall time (the crowd mode shows it)
         self.mode_names = [m.name for m in MODES]
         self._modes = {}
         self.scene = self.view = None
@@ -95,6 +96,8 @@ class App:
     def switch(self, name):
         if name not in self.mode_names:
             raise ValueError(f"unknown mode {name!r} (modes: {', '.join(self.mode_names)})")
+        if getattr(self, "mode_name", None) in self._modes:
+            self.mode.leave()
         self.mode_name = name
         if name not in self._modes:
             self._modes[name] = MODES[self.mode_names.index(name)](self)
@@ -150,6 +153,7 @@ class App:
         if n == MAX_STEPS_PER_FRAME:
             self.accumulator = min(self.accumulator, self.step_dt)
         self.accumulator = max(self.accumulator, 0.0)
+        self.mode.end_frame(n)
         alpha = min(1.0, self.accumulator / self.step_dt)
         self.scene = self.mode.scene(alpha)
         self.view = self.camera_between(alpha)
@@ -211,8 +215,13 @@ class App:
         return blocks
 
     def draw(self, fbo=None):
+        """Renders the frame into `fbo` (default: the offscreen target) and waits for the GL
+        to finish it, so `render_seconds` is what the frame cost (HUD included)."""
         fbo = fbo if fbo is not None else self.target.fbo
+        t0 = time.perf_counter()
         self.renderer.render(fbo, self.view, self.scene.bodies, self.overlay(), self.hud_blocks())
+        self.ctx.finish()
+        self.render_seconds = time.perf_counter() - t0
 
     def image(self):
         """Renders into the offscreen target: (h, w, 3) uint8 RGB, top row first. The

@@ -97,6 +97,7 @@ class FollowCamera:
         self.focus_height, self.fov_y = float(focus_height), float(fov_y)
         self.follow_halflife, self.yaw_halflife, self.hold = follow_halflife, yaw_halflife, hold
         self.auto_behind = True
+        self.min_distance, self.max_distance = 1.0, 60.0   # the zoom's range
         self.focus = np.array([0.0, focus_height, 0.0])
         self._hold_left = 0.0
 
@@ -112,7 +113,8 @@ class FollowCamera:
         self._hold_left = self.hold
 
     def zoom(self, factor):
-        self.distance = float(np.clip(self.distance * factor, 1.0, 60.0))
+        self.distance = float(np.clip(self.distance * factor, self.min_distance,
+                                      self.max_distance))
 
     def update(self, target, heading_yaw=None, dt=1.0 / 60.0):
         goal = np.asarray(target, np.float64) + (0.0, self.focus_height, 0.0)
@@ -131,4 +133,7 @@ class FollowCamera:
     def camera(self):
         cp = np.cos(self.pitch)
         offset = np.array([np.sin(self.yaw) * cp, -np.sin(self.pitch), np.cos(self.yaw) * cp])
-        return Camera(self.focus - self.distance * offset, self.focus.copy(), self.fov_y)
+        # the far plane reaches well past the focus however far out the camera is zoomed
+        far = max(Camera.far, 3.0 * self.distance)
+        return Camera(self.focus - self.distance * offset, self.focus.copy(), self.fov_y,
+                      far=far)

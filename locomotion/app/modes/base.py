@@ -6,8 +6,9 @@ playback modes (ClipPlayer), a Controller's character (ControllerMode), and smal
 
 A mode is driven by the App in this order: `enter()` when it becomes active,
 `handle_event(e)` for each pygame event the App does not consume itself, `update(dt)` once per
-fixed 60 Hz step, `scene(alpha)` once per rendered frame (alpha in [0, 1] is how far the frame
-lies between the last two steps), `hud_lines()` for its HUD block. `state` and `clips` feed
+fixed 60 Hz step, `end_frame(n)` once per frame after its n steps, `scene(alpha)` once per
+rendered frame (alpha in [0, 1] is how far the frame lies between the last two steps),
+`hud_lines()` for its HUD block, and `leave()` when another mode takes over. `state` and `clips` feed
 the common HUD lines (state, active clips and weights).
 """
 from collections import deque
@@ -56,12 +57,19 @@ class Mode:
         if self.view_yaw is not None:
             self.app.camera.yaw = self.view_yaw
 
+    def leave(self):
+        """Undo what `enter` changed outside the mode (the camera, the renderer)."""
+
     def handle_event(self, event):
         """True when the event was used."""
         return False
 
     def update(self, dt):
         pass
+
+    def end_frame(self, steps):
+        """The frame's fixed steps are done (`steps` of them, 0 when the display is faster
+        than the simulation): per-frame bookkeeping such as profiler sums."""
 
     def scene(self, alpha):
         raise NotImplementedError
