@@ -78,7 +78,8 @@ def test_every_mode_renders_its_character_where_it_stands_with_a_hud(app):
         run(app, 0.25)
         img = app.image()
         mask = figure_mask(img)
-        assert mask.sum() > 150, f"{name}: no character pixels"
+        # the crowd's overview frames a whole field: its orange character 0 is small there
+        assert mask.sum() > (15 if name == "crowd" else 150), f"{name}: no character pixels"
         ys, xs = np.nonzero(mask)
         pos = app.mode.positions(1.0)
         hips = project(app, pos[app.body_root])[0]
@@ -460,3 +461,125 @@ def test_transition_t_cycles_the_mode_and_keeps_the_place(app):
     assert seen == ["machine", "overlap", "endpose", "inertialize"]
     press(app, pygame.K_t)
     assert m.transition_mode == "machine"
+
+
+# ------------------------------------------------------------------------- crowd
+def character_blobs(img, min_pixels=4):
+    """Coloured (saturated) pixels, the characters' (floor, sky, HUD text and panels are
+    grey), and how many separate blobs they make (pygame's connected components)."""
+    im = img.astype(np.int32)
+    mask = (im.max(-1) - im.min(-1)) > 60
+    surface = pygame.Surface(mask.shape[::-1], pygame.SRCALPHA)
+    pygame.surfarray.pixels_alpha(surface)[:] = mask.T * 255
+    blobs = pygame.mask.from_surface(surface).connected_components(min_pixels)
+    return mask, len(blobs)
+
+
+def test_crowd_draws_a_field_of_characters_and_plus_minus_change_the_count(library):
+    from locomotion.app.modes.crowd import COUNTS, DEFAULT_COUNT
+    app = fresh(library, "crowd")
+    m = app.mode
+    J = app.skeleton.num_joints
+    assert m.count == DEFAULT_COUNT == 100 and m.crowd.n == 100
+    run(app, 0.5)
+    assert app.scene.bodies[0].positions.shape == (100, J, 3)   # one instanced batch
+    many, many_blobs = character_blobs(app.image())
+    # every character is in the frame: the overview camera frames the field
+    px = project(app, m.crowd.positions[:, app.body_root])
+    assert ((px >= 0) & (px < SIZE)).all()
+    for k, expect in ((pygame.K_MINUS, 10), (pygame.K_KP_MINUS, 1), (pygame.K_MINUS, 1)):
+        press(app, k)
+        assert m.count == m.crowd.n == expect
+        assert m.crowd.positions.shape == (expect, J, 3)
+    run(app, 0.5)
+    one, one_blobs = character_blobs(app.image())
+    assert one_blobs <= 2 and one.sum() > 50          # one figure (an arm may part from it)
+    assert many_blobs > 40 and many.sum() > 3 * one.sum()
+    for k, expect in ((pygame.K_EQUALS, 10), (pygame.K_KP_PLUS, 100), (pygame.K_PLUS, 300)):
+        press(app, k)                                 # "+" is Shift+= on most keyboards
+        assert m.count == m.crowd.n == expect
+    assert COUNTS[-1] >= 1000
+    app.release()
+
+
+def test_crowd_characters_wander_over_the_field_and_stay_inside_it(library):
+    app = fresh(library, "crowd")
+    c = app.mode.crowd
+    start = c.root_position.copy()
+    seen = set()
+    for _ in range(8):
+        run(app, 0.5)
+        seen |= {c.state_names[s] for s in c.state}
+        r = np.hypot(c.root_position[:, 0], c.root_position[:, 2])
+        assert r.max() < app.mode.radius
+    moved = np.hypot(*(c.root_position - start)[:, [0, 2]].T)
+    assert np.mean(moved > 1.0) > 0.6                 # most have walked or run somewhere
+    assert {"idle", "walk", "run"} <= seen
+    # the leader's trail (F1) follows character 0
+    assert np.allclose(app.mode.trail[-1], c.root_position[0])
+    app.release()
+
+
+def test_crowd_input_is_seeded_and_piecewise_constant_for_one_to_three_seconds():
+    from locomotion.app.modes.crowd import Wander
+    n, dt = 50, STEP
+    a, b = Wander(n, 1e6), Wander(n, 1e6)            # a field too big to stray from
+    pos, heading = a.start()
+    np.testing.assert_array_equal(pos, b.start()[0])
+    moves = []
+    for _ in range(int(8.0 / dt)):
+        move, run_ = a(pos, heading, dt)
+        np.testing.assert_array_equal(move, b(pos, heading, dt)[0])
+        moves.append(np.c_[move, run_].copy())
+    changes = np.any(np.diff(np.array(moves), axis=0) != 0, axis=2)    # (steps - 1, n)
+    gaps = []
+    for k in range(n):
+        steps = np.flatnonzero(changes[:, k])
+        gaps += list(np.diff(np.r_[-1, steps]) * dt)  # the first input starts at step 0
+    # an input holds 1-3 s (a stop drawn after a stop shows no change: a longer gap)
+    assert min(gaps) > 1.0 - 1.5 * dt and 1.5 < np.median(gaps) < 3.0
+    kinds = np.array(moves)[:, :, :2]
+    assert (np.hypot(kinds[..., 0], kinds[..., 1]) == 0).any()      # some stop
+    assert np.array(moves)[:, :, 2].any()                           # some run
+
+
+def test_crowd_hud_shows_the_count_and_each_stage_in_ms_summed_over_the_frame(library):
+    from locomotion.control.crowd import STAGES
+    app = fresh(library, "crowd")
+    m = app.mode
+    app.image()
+    app.tick(3 * STEP)                                # one frame of three fixed steps
+    last = m.profile.last
+    assert m.profile.steps == 3 and app.render_seconds > 0 and last["render"] > 0
+    assert last["total"] > 0
+    assert sum(last[k] for k in STAGES) == pytest.approx(last["total"], rel=1e-6)
+    text = "\n".join(m.hud_lines())
+    assert "100 characters" in text and "render" in text and "3 steps" in text
+    for stage in STAGES + ("total",):
+        assert stage in text, stage
+    app.tick(0.0)                                     # a frame with no step costs nothing
+    assert m.profile.steps == 0 and m.profile.last["total"] == 0.0
+    # the block is drawn at the bottom left, one text row per line
+    img = app.image()
+    rows = text_rows(img[H // 2:, :W // 2], 0)
+    assert len(rows) >= len(m.hud_lines())
+    app.release()
+
+
+def test_crowd_overview_camera_is_the_modes_own(library):
+    app = fresh(library, "locomotion")
+    cam = app.camera
+    before = (cam.distance, cam.pitch, cam.max_distance, tuple(app.renderer.fog))
+    app.switch("crowd")
+    assert cam.distance > 1.5 * app.mode.radius and cam.pitch > 0.6
+    press(app, pygame.K_PLUS)
+    press(app, pygame.K_PLUS)                         # 1000: a field wider than 60 m
+    far = cam.distance
+    assert far > 60.0
+    app.handle_event(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=-1))
+    assert cam.distance > far                         # zooming out is not clamped back to 60
+    app.handle_event(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=3))
+    assert cam.distance < far
+    app.switch("locomotion")
+    assert (cam.distance, cam.pitch, cam.max_distance, tuple(app.renderer.fog)) == before
+    app.release()

@@ -1,5 +1,6 @@
 """Demo modes, in the order M cycles through them (the first is the default)."""
 from .ccd import CCDIK
+from .crowd import CrowdMode
 from .fk import ForwardKinematics
 from .keyframes import KeyframePlayback
 from .locomotion import Locomotion
@@ -9,4 +10,4 @@ from .posture_interp import PostureInterpolation
 from .transition import Transition
 
 MODES = [Locomotion, Playback, KeyframePlayback, ForwardKinematics, CCDIK, PostureInterpolation,
-         MotionInterpolation, Transition]
+         MotionInterpolation, Transition, CrowdMode]
