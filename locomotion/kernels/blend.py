@@ -15,7 +15,8 @@ import math
 from numba import njit
 
 from .quat import q_exp, q_log, q_mul, q_normalize, q_rotate, q_slerp
-from .sample import frame_and_alpha
+from .sample import frame_and_alpha, traj_segment
+from .spring import h_compose
 
 MEAN_ITERATIONS = 12   # Gauss-Newton steps for the log-map mean; 2-3 suffice for real postures
 MEAN_TOLERANCE = 1e-20  # squared step (half-angle rad): |step| < 1e-10 counts as converged
@@ -192,26 +193,6 @@ def clip_times_into(out_t, out_wrap, phase, knot_u, knot_t, synced, span_begin, 
 
 
 # ---------------------------------------------------------------- root motion
-@njit(cache=True, inline="always")
-def _traj_at(traj, first, count, t0, frame_time, t):
-    """Ground trajectory (x, z, unwrapped yaw) of a packed clip at local time t, lerped."""
-    f, a = frame_and_alpha(t - t0, frame_time, count, False)
-    r0, r1 = first + f, first + min(f + 1, count - 1)
-    return ((1.0 - a) * traj[r0, 0] + a * traj[r1, 0], (1.0 - a) * traj[r0, 1] + a * traj[r1, 1],
-            (1.0 - a) * traj[r0, 2] + a * traj[r1, 2])
-
-
-@njit(cache=True, inline="always")
-def _local_step(traj, first, count, t0, frame_time, ta, tb):
-    """Displacement from time ta to tb expressed in the facing frame at ta (x = left,
-    z = forward), and the yaw change."""
-    xa, za, ya = _traj_at(traj, first, count, t0, frame_time, ta)
-    xb, zb, yb = _traj_at(traj, first, count, t0, frame_time, tb)
-    dx, dz = xb - xa, zb - za
-    c, s = math.cos(ya), math.sin(ya)
-    return dx * c - dz * s, dx * s + dz * c, yb - ya
-
-
 @njit(cache=True)
 def root_motion_into(root_pos, root_yaw, traj, first, count, t0, frame_time, span_begin,
                      span_end, t_prev, t_new, wrap, weights):
@@ -228,16 +209,13 @@ def root_motion_into(root_pos, root_yaw, traj, first, count, t0, frame_time, spa
             w = weights[n, k]
             if w <= 0.0:
                 continue
-            if wrap[n, k]:
-                x1, z1, y1 = _local_step(traj, first[k], count[k], t0[k], frame_time[k],
-                                         t_prev[n, k], span_end[k])
-                x2, z2, y2 = _local_step(traj, first[k], count[k], t0[k], frame_time[k],
-                                         span_begin[k], t_new[n, k])
-                c, s = math.cos(y1), math.sin(y1)  # second part is in the frame at the seam
-                sx, sz, sy = x1 + x2 * c + z2 * s, z1 - x2 * s + z2 * c, y1 + y2
+            f, c, ft, z = first[k], count[k], frame_time[k], t0[k]   # clip time t is row t - z
+            if wrap[n, k]:   # the seam: the motion to the span's end, then on from its begin
+                x1, z1, y1 = traj_segment(traj, f, c, ft, t_prev[n, k] - z, span_end[k] - z)
+                x2, z2, y2 = traj_segment(traj, f, c, ft, span_begin[k] - z, t_new[n, k] - z)
+                sx, sz, sy = h_compose(x1, z1, y1, x2, z2, y2)
             else:
-                sx, sz, sy = _local_step(traj, first[k], count[k], t0[k], frame_time[k],
-                                         t_prev[n, k], t_new[n, k])
+                sx, sz, sy = traj_segment(traj, f, c, ft, t_prev[n, k] - z, t_new[n, k] - z)
             wsum += w
             dx, dz, dyaw = dx + w * sx, dz + w * sz, dyaw + w * sy
         if wsum <= 0.0:

@@ -36,27 +36,8 @@ from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
-from .sample import frame_and_alpha
-from .spring import h_compose, h_inverse, h_rotate, spring_decay_snap
-
-
-@njit(cache=True, inline="always")
-def traj_at(traj, first, count, frame_time, t):
-    """The motion root (x, z, yaw) of one clip at time t (clamped to the clip)."""
-    k, a = frame_and_alpha(t, frame_time, count, False)
-    r0, r1 = first + k, first + min(k + 1, count - 1)
-    return ((1.0 - a) * traj[r0, 0] + a * traj[r1, 0], (1.0 - a) * traj[r0, 1] + a * traj[r1, 1],
-            (1.0 - a) * traj[r0, 2] + a * traj[r1, 2])
-
-
-@njit(cache=True, inline="always")
-def traj_segment(traj, first, count, frame_time, ta, tb):
-    """Root motion from ta to tb as a horizontal transform in the frame at ta:
-    traj(ta)^-1 . traj(tb)."""
-    ax, az, ay = traj_at(traj, first, count, frame_time, ta)
-    bx, bz, by = traj_at(traj, first, count, frame_time, tb)
-    ix, iz, iy = h_inverse(ax, az, ay)
-    return h_compose(ix, iz, iy, bx, bz, by)
+from .sample import frame_and_alpha, traj_segment
+from .spring import h_compose, h_rotate, spring_decay_snap
 
 
 # ---------------------------------------------------------------- stage: root motion

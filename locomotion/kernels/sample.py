@@ -1,9 +1,11 @@
-"""Clip sampling and posture blending over a leading character axis."""
+"""Clip sampling (postures and root trajectories) and posture blending over a leading
+character axis."""
 import math
 
 from numba import njit
 
 from .quat import q_slerp
+from .spring import h_compose, h_inverse
 
 
 @njit(cache=True, inline="always")
@@ -26,6 +28,25 @@ def frame_and_alpha(t, frame_time, n_frames, loop):
     if k >= n_frames - 1:
         k = n_frames - 2
     return k, min(1.0, max(0.0, u - k))
+
+
+@njit(cache=True, inline="always")
+def traj_at(traj, first, count, frame_time, t):
+    """The motion root (x, z, yaw) of one clip at time t (clamped to the clip)."""
+    k, a = frame_and_alpha(t, frame_time, count, False)
+    r0, r1 = first + k, first + min(k + 1, count - 1)
+    return ((1.0 - a) * traj[r0, 0] + a * traj[r1, 0], (1.0 - a) * traj[r0, 1] + a * traj[r1, 1],
+            (1.0 - a) * traj[r0, 2] + a * traj[r1, 2])
+
+
+@njit(cache=True, inline="always")
+def traj_segment(traj, first, count, frame_time, ta, tb):
+    """Root motion from ta to tb as a horizontal transform in the frame at ta:
+    traj(ta)^-1 . traj(tb)."""
+    ax, az, ay = traj_at(traj, first, count, frame_time, ta)
+    bx, bz, by = traj_at(traj, first, count, frame_time, tb)
+    ix, iz, iy = h_inverse(ax, az, ay)
+    return h_compose(ix, iz, iy, bx, bz, by)
 
 
 @njit(cache=True)
