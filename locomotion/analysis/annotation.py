@@ -97,7 +97,7 @@ def analyse(clip, overrides=None):
     ground_m = o["ground"] if "ground" in o else C.ground_height(
         pos, feet, sites[:, _toe_sites(sk, feet)])
     traj = FT.ground_trajectory(pos, body_root(sk))
-    yaw = FT.facing_yaw(pos, lateral_pairs(sk, feet), dt)
+    yaw = FT.facing_yaw(pos, lateral_pairs(sk, feet, pos), dt, feet, contacts)
     loop = K.is_loop(pos, traj, yaw, dt, height)
     keys = np.asarray(o["key_times"], float).reshape(-1, 5) if "key_times" in o \
         else K.strides(contacts, dt, loop)

@@ -149,20 +149,34 @@ def side_pairs(skeleton):
     return partner
 
 
-def lateral_pairs(skeleton, feet):
-    """(left, right) joint pairs spanning the body sideways, used for facing: the legs' first
-    joints below the hips, and the uppermost paired joints of the upper body (shoulders)."""
+SPAN_SHARE = 0.05   # a left-right pair spans at least this share of the hips-to-ankle length
+
+
+def lateral_pairs(skeleton, feet, positions=None):
+    """(left, right) joint pairs spanning the body sideways, used for facing: down the legs
+    from the hips, the first pair of joints apart by a real span (CMU's LHipJoint/RHipJoint
+    sit on the hips, its upper legs do not), and of the upper body's name pairs the uppermost
+    that spans (shoulders, else upper arms). Spans are measured in `positions` (F, J, 3) when
+    given, else in the rest offsets; two joints on one point never make a pair."""
     hips = body_root(skeleton)
-    legs = [skeleton.chain(feet[s][0], hips)[1] for s in ("left", "right")]
-    pairs = [tuple(legs)] if legs[0] != legs[1] else []
-    leg_joints = set()
-    for s in ("left", "right"):
-        leg_joints.update(skeleton.chain(feet[s][0], hips)[1:])
+    legs = [skeleton.chain(feet[s][0], hips) for s in ("left", "right")]
+    pts = positions[0] if positions is not None else _rest_positions(skeleton)
+    leg_len = max(float(np.linalg.norm(pts[feet["left"][0]] - pts[hips])), 1e-9)
+
+    def spans(a, b):
+        return a != b and float(np.linalg.norm(pts[a] - pts[b])) > SPAN_SHARE * leg_len
+
+    pairs = []
+    for a, b in zip(legs[0][1:], legs[1][1:]):
+        if spans(a, b):
+            pairs.append((a, b))
+            break
+    leg_joints = set(legs[0][1:]) | set(legs[1][1:])
     partner = side_pairs(skeleton)
     best = None
     for j in range(skeleton.num_joints):
         p = int(partner[j])
-        if p == j or j in leg_joints or side_of(skeleton.names[j]) != "left":
+        if p == j or j in leg_joints or side_of(skeleton.names[j]) != "left" or not spans(j, p):
             continue
         depth = len(skeleton.chain(j))
         if best is None or depth < best[0]:
@@ -170,3 +184,10 @@ def lateral_pairs(skeleton, feet):
     if best is not None:
         pairs.append(best[1])
     return pairs
+
+
+def _rest_positions(skeleton):
+    pos = np.zeros((skeleton.num_joints, 3))
+    for j in range(1, skeleton.num_joints):
+        pos[j] = pos[skeleton.parents[j]] + skeleton.offsets[j]
+    return pos

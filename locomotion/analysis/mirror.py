@@ -104,7 +104,7 @@ def _mirror_plane(positions, skeleton, frame_time):
     """World reflection M and a point on the plane: through the hips' first ground position,
     containing up and the first facing direction."""
     feet = find_feet(skeleton, positions)
-    yaw = facing_yaw(positions, lateral_pairs(skeleton, feet), frame_time)
+    yaw = facing_yaw(positions, lateral_pairs(skeleton, feet, positions), frame_time)
     left = np.array([np.cos(yaw[0]), 0.0, -np.sin(yaw[0])])
     M = np.eye(3) - 2.0 * np.outer(left, left)
     c = positions[0, body_root(skeleton)].copy()
@@ -130,4 +130,5 @@ def mirror(clip):
     moving = sk.has_translation[1:]
     trans = np.where(moving[None, :, None], trans, clip.translations[:, 1:])
     pos = np.concatenate([root[:, None], trans], axis=1)
-    return Clip(sk, rot, pos, clip.frame_time, clip.name, clip.units, clip.up_axis)
+    return Clip(sk, rot, pos, clip.frame_time, clip.name, clip.units, clip.up_axis,
+                clip.unit_scale)

@@ -107,7 +107,7 @@ def unrolled(lclip):
     pos[:, 0] = carried(pos[:, 0])
     clip2 = type(clip)(clip.skeleton, np.concatenate([clip.rotations, rot]),
                        np.concatenate([clip.translations, pos]), clip.frame_time, clip.name,
-                       clip.units, clip.up_axis)
+                       clip.units, clip.up_axis, clip.unit_scale)
     contacts = np.asarray(lclip.ann.contacts)
     return replace(lclip, clip=clip2, traj_pos=np.concatenate([traj, carried(traj[1:])]),
                    traj_yaw=np.concatenate([yaw, yaw[1:] + turn]),

@@ -13,13 +13,13 @@ import numpy as np
 
 from .. import quat
 from ..errors import LocomotionError
-from ..model.clip import UNIT_SCALE, Clip, body_extent
+from ..model.clip import SCALED, UNIT_SCALE, Clip, body_extent
 from ..model.skeleton import Skeleton, body_root  # noqa: F401 (re-exported: callers import it from here)
 
 POSITION = ("Xposition", "Yposition", "Zposition")
 ROTATION = ("Xrotation", "Yrotation", "Zrotation")
 KEYWORDS = {"{", "}", "OFFSET", "CHANNELS", "JOINT", "End", "ROOT", "MOTION"}
-HUMAN_HEIGHT_M = 1.7
+HUMAN_EXTENT_M = (1.2, 2.0)   # an adult's bone length from ankle through the hips to the head joint
 
 
 class BVHError(LocomotionError):
@@ -234,20 +234,89 @@ def _to_clip(path, h, frame_time, data, name):
     skel = Skeleton(tuple(h.names), np.array(h.parents), offsets, tuple(h.channels),
                     np.array(h.site_parents, dtype=np.int32), np.array(h.site_offsets).reshape(-1, 3))
     clip = Clip(skel, rotations, translations, frame_time, name)
-    up, units = detect_axes_and_units(clip)
-    return Clip(skel, rotations, translations, frame_time, name, units, up)
+    up, units, scale = detect_axes_and_units(clip)
+    return Clip(skel, rotations, translations, frame_time, name, units, up, scale)
+
+
+def _subtree(skeleton, j):
+    inside = np.zeros(skeleton.num_joints, bool)
+    inside[j] = True
+    for k in range(j + 1, skeleton.num_joints):
+        inside[k] = inside[skeleton.parents[k]]
+    return np.flatnonzero(inside)
+
+
+def _leaves(skeleton, joints):
+    has_kids = np.zeros(skeleton.num_joints, bool)
+    has_kids[skeleton.parents[1:]] = True
+    return [int(j) for j in joints if not has_kids[j]]
+
+
+def _bones(translations, chain):
+    """Sum of bone lengths along a chain of joints (its first joint's own offset left out)."""
+    return float(sum(np.linalg.norm(translations[j]) for j in chain[1:]))
+
+
+def body_measure(skeleton, positions, translations):
+    """(up, length) from one frame: `up` the unit vector from the feet to the head, `length`
+    the bone length from the ankles through the hips to the head joint (pose-independent,
+    ~1.55 m for an adult). None when the hips have no spine branch besides the legs.
+
+    The spine is the hips' branch with the most joints; the others with two or more joints
+    are legs, their leaves the feet. Up points from the feet to the spine's centre; the head
+    is the spine's leaf furthest along it; an ankle ends the later of a leg's two longest
+    bones. Joints only: end sites of a face or a prop may reach further than the body does."""
+    b = body_root(skeleton)
+    branches = [_subtree(skeleton, k) for k in skeleton.children(b)]
+    if len(branches) < 3:
+        return None
+    spine = max(branches, key=len)
+    legs = [br for br in branches if br is not spine and len(br) >= 2]
+    feet = [j for br in legs for j in _leaves(skeleton, br)]
+    if not feet:
+        return None
+    v = positions[spine].mean(axis=0) - positions[feet].mean(axis=0)
+    n = float(np.linalg.norm(v))
+    if not n > 0:
+        return None
+    up = v / n
+    head = max(_leaves(skeleton, spine), key=lambda j: float(positions[j] @ up))
+    leg_lengths = []
+    for br in legs:
+        leaf = min(_leaves(skeleton, br), key=lambda j: float(positions[j] @ up))
+        chain = skeleton.chain(leaf, b)
+        bones = np.array([np.linalg.norm(translations[j]) for j in chain])
+        bones[0] = 0.0
+        ankle = chain[int(np.sort(np.argsort(bones)[-2:])[1])] if len(chain) >= 3 else leaf
+        leg_lengths.append(_bones(translations, skeleton.chain(ankle, b)))
+    return up, float(np.mean(leg_lengths)) + _bones(translations, skeleton.chain(head, b))
 
 
 def detect_axes_and_units(clip):
-    """Up axis: whichever of Y and Z spans the first frame most. Units: the one that makes the
-    height closest to a person's (log distance to 1.7 m) among m, cm and inches."""
-    ext = body_extent(clip)
-    up = "Y" if ext[1] >= ext[2] else "Z"
-    h = ext[1] if up == "Y" else ext[2]
-    if h <= 0:
-        return up, "m"
-    units = min(UNIT_SCALE, key=lambda u: abs(math.log(h * UNIT_SCALE[u] / HUMAN_HEIGHT_M)))
-    return up, units
+    """(up_axis, units, unit_scale). Up: Y or Z, whichever the body's feet-to-head direction
+    is nearest (the wider extent when the hierarchy shows no spine). Units: of UNIT_SCALE,
+    the one that makes the body's length (ankle to head joint, `body_measure`; the joints'
+    extent along up without one) most human: log distance to the middle of HUMAN_EXTENT_M.
+    When none lands inside that range, a plain scale to the middle (units "scaled")."""
+    sk = clip.skeleton
+    pos = clip.frames(0, 1).global_positions()[0]
+    m = body_measure(sk, pos, clip.translations[0])
+    if m is not None:
+        up = "Y" if abs(m[0][1]) >= abs(m[0][2]) else "Z"
+        h = m[1]
+    else:
+        ext = body_extent(clip)
+        up = "Y" if ext[1] >= ext[2] else "Z"
+        body = pos[body_root(sk):, 1 if up == "Y" else 2]
+        h = float(body.max() - body.min())
+    if not (h > 0 and math.isfinite(h)):
+        return up, "m", 0.0
+    lo, hi = HUMAN_EXTENT_M
+    mid = math.sqrt(lo * hi)
+    units = min(UNIT_SCALE, key=lambda u: abs(math.log(h * UNIT_SCALE[u] / mid)))
+    if lo <= h * UNIT_SCALE[units] <= hi:
+        return up, units, 0.0
+    return up, SCALED, mid / h
 
 
 def load(path, name=None):

@@ -7,7 +7,10 @@ from .. import quat
 from ..kernels.fk import end_sites_into, fk_into
 from .skeleton import Skeleton, _frozen, body_root
 
-UNIT_SCALE = {"m": 1.0, "cm": 0.01, "in": 0.0254}
+# Length units a BVH file may use, metres per file unit. "asf" is the ASF/AMC convention
+# (1/0.45 inch, ~5.64 cm) of CMU and the many datasets retargeted to its skeleton.
+UNIT_SCALE = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "asf": 0.0254 / 0.45}
+SCALED = "scaled"   # units of a clip given a plain scale (no named unit fits, or set by hand)
 
 
 @dataclass(frozen=True, eq=False)
@@ -18,7 +21,8 @@ class Clip:
     translations (F, J, 3) local joint translations: the offset, or the animated value where
                  the file animates that joint; translations[:, 0] is the root translation
     frame_time   seconds per frame; duration = (F - 1) * frame_time
-    units        'm' | 'cm' | 'in' as detected from the skeleton's height; up_axis 'Y' | 'Z'
+    units        a UNIT_SCALE key as detected from the body's size, or "scaled"; up_axis 'Y' | 'Z'
+    unit_scale   metres per file unit when set (> 0); else UNIT_SCALE[units]
     """
     skeleton: Skeleton
     rotations: np.ndarray
@@ -27,6 +31,7 @@ class Clip:
     name: str = ""
     units: str = "m"
     up_axis: str = "Y"
+    unit_scale: float = 0.0
 
     def __post_init__(self):
         J = self.skeleton.num_joints
@@ -40,6 +45,8 @@ class Clip:
         object.__setattr__(self, "rotations", rot)
         object.__setattr__(self, "translations", pos)
         object.__setattr__(self, "frame_time", float(self.frame_time))
+        if not (self.unit_scale > 0) and self.units not in UNIT_SCALE:
+            raise ValueError(f"clip {self.name}: units {self.units!r} need a unit_scale")
 
     @property
     def num_frames(self):
@@ -59,7 +66,16 @@ class Clip:
 
     @property
     def scale_to_metres(self):
-        return UNIT_SCALE[self.units]
+        return float(self.unit_scale) if self.unit_scale > 0 else UNIT_SCALE[self.units]
+
+    def with_units(self, units=None, scale_to_m=None, up_axis=None):
+        """The same data read in other units (a UNIT_SCALE key, or a plain scale) or up axis."""
+        if scale_to_m is not None:
+            units, scale = SCALED, float(scale_to_m)
+        else:
+            units, scale = (units or self.units), (0.0 if units else self.unit_scale)
+        return Clip(self.skeleton, self.rotations, self.translations, self.frame_time, self.name,
+                    units, up_axis or self.up_axis, scale)
 
     def global_transforms(self):
         """World rotations (F, J, 4) and positions (F, J, 3) of every frame, in file units."""
@@ -98,7 +114,7 @@ class Clip:
     def frames(self, start, stop):
         """Sub-clip of frames [start, stop)."""
         return Clip(self.skeleton, self.rotations[start:stop], self.translations[start:stop],
-                    self.frame_time, self.name, self.units, self.up_axis)
+                    self.frame_time, self.name, self.units, self.up_axis, self.unit_scale)
 
 
 def body_extent(clip, frame=0):
