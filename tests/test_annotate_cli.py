@@ -145,10 +145,11 @@ def test_library_json_and_progress(capsys, tmp_path, mocap_dir):
     code, out, err = _run(capsys, "library", tmp_path, "--json")
     assert code == 0 and err == ""                                   # 4 files: no progress
     lib = json.loads(out)
-    roles = {c["name"].split("_")[1]: c["role"] for c in lib["clips"]}
+    roles = {c["name"].split("_")[1]: c["role"] for c in lib["clips"] if not c["synthesized"]}
     assert roles == {"run": "run", "walk-turn-left": "turn_left",
                      "walk-turn-right": "turn_right", "walk": "walk"}
     assert all(c["mirrored_from"] is None for c in lib["clips"])
+    assert all(c["direction_class"] == "forward" and c["loopable"] for c in lib["clips"])
     code, out, err = _run(capsys, "library", mocap_dir, "--json")
-    assert code == 0 and len(json.loads(out)["clips"]) == 36
-    assert err.count("\n") == 36 and "36/36" in err                  # progress on stderr
+    assert code == 0 and len([c for c in json.loads(out)["clips"] if not c["synthesized"]]) == 36
+    assert err == ""                                 # progress only when stderr is a terminal

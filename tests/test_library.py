@@ -38,10 +38,13 @@ def _linked(tmp_path, pattern_list):
 
 
 def test_roles_come_from_features(lib):
-    assert len(lib.clips) == 36 and list(lib.clips) == sorted(lib.clips)
-    wrong = {n: c.role for n, c in lib.clips.items() if c.role != _truth(n)}
+    assert list(lib.clips) == sorted(lib.clips)
+    read = {n: c for n, c in lib.clips.items() if not c.synthesized}
+    assert len(read) == 36
+    wrong = {n: c.role for n, c in read.items() if c.role != _truth(n)}
     assert not wrong
-    assert set(lib.roles) == {"walk", "run", "turn_left", "turn_right"}
+    assert set(lib.roles) == {"idle", "walk", "run", "turn_left", "turn_right"}
+    assert lib.clips[lib.roles["idle"]].synthesized
     for role, name in lib.roles.items():
         assert lib.clips[name].role == role and lib.get(role) is lib.clips[name]
         assert lib.by_role(role) is lib.clips[name]

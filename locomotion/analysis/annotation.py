@@ -33,7 +33,8 @@ class Annotation:
     direction    travel direction relative to facing: 0 forward, +pi/2 left, +-pi backward
     cadence      steps per second (two per stride); stride_length metres per stride
     locomotion   a travelling or turning cycle of steps (False: stationary, e.g. idle)
-    flight       share of frames with both feet off the ground (> 0: a run)
+    flight       share of frames in sustained flight, both feet off (> 0: a run)
+    bounce       hips at mid-stance relative to the stance's ends, body heights (< 0: a run)
     body_height  metres, the clip's first-frame height
     loop         the last frame repeats the first (events are then found across the seam,
                  and a stride, the cycle and blend times may pass the duration D: t - D)
@@ -51,6 +52,7 @@ class Annotation:
     stride_length: float
     locomotion: bool
     flight: float = 0.0
+    bounce: float = 0.0
     body_height: float = 0.0
     frame_time: float = 1.0 / 30.0
     loop: bool = False
@@ -121,7 +123,9 @@ def analyse(clip, overrides=None):
         cadence=float(o.get("cadence", cadence)),
         stride_length=float(o.get("stride_length", stride)),
         locomotion=bool(o.get("locomotion", FT.is_locomotion(len(keys), speed, turn, height))),
-        flight=FT.flight_fraction(contacts), body_height=float(height), frame_time=dt, loop=loop,
+        flight=FT.flight_fraction(contacts, dt),
+        bounce=FT.stance_bounce(pos[:, body_root(sk), 1], contacts, loop, height),
+        body_height=float(height), frame_time=dt, loop=loop,
         overridden=tuple(sorted(o)))
     for a in (contacts, keys, traj, yaw):
         a.flags.writeable = False

@@ -5,6 +5,8 @@ planted and nearly still horizontally; "near" and "still" scale with the charact
 speeds are per second (differences over a fixed time span, so the frame rate does not change the
 thresholds), and flickers shorter than a fixed duration are cleaned away.
 """
+import math
+
 import numpy as np
 
 # Thresholds as fractions of the character's height (metres per metre of body height).
@@ -13,7 +15,7 @@ SPEED_TOLERANCE = 0.35      # body heights per second: ~0.6 m/s on a 1.7 m perso
 LANDING_SLIDE = 2.0         # at the floor a heel may move (1 + this) x SPEED_TOLERANCE
 GAP_FILL_S = 0.07           # a lift shorter than this inside a contact is noise
 MIN_CONTACT_S = 0.05        # a contact shorter than this is noise
-MIN_FLIGHT_S = 0.04         # both feet up for less than this is not a flight phase
+MIN_FLIGHT_S = 0.05         # both feet up for less than this (or 2 frames) is not a flight phase
 PLANTED_PERCENTILE = 5.0    # a joint's planted height: its low percentile over the clip
 SPEED_SPAN_S = 1.0 / 60.0   # half-width of the speed difference (>= 1 frame)
 
@@ -57,15 +59,21 @@ def clean(mask, frame_time):
     return mask
 
 
+def min_flight_frames(frame_time):
+    """Frames both feet must be up for a flight phase: at least MIN_FLIGHT_S and 2 frames, so
+    a 1-frame gap on a coarse frame grid (24 fps) is never flight."""
+    return max(2, int(math.ceil(MIN_FLIGHT_S / frame_time - 1e-9)))
+
+
 def bridge_short_flights(contacts, frame_time):
     """In place: both feet up for less than MIN_FLIGHT_S between one foot's lift and the other's
     strike is the frame grid, not a flight (a run's flight lasts ~0.1 s), and so is a lift on
     the very frame the other foot lands: the lifting foot is kept down through the other's
     landing frame, so a walk keeps (at least one frame of) double support."""
-    longest = int(MIN_FLIGHT_S / frame_time)
+    shortest = min_flight_frames(frame_time)
     F = contacts.shape[0]
     for s, e in runs(~contacts.any(axis=1)):
-        if 0 < s and e < F and e - s <= longest:
+        if 0 < s and e < F and e - s < shortest:
             lifted = 0 if contacts[s - 1, 0] else 1
             contacts[s:e + 1, lifted] = True
     prev, now = contacts[:-1], contacts[1:]

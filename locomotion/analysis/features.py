@@ -7,6 +7,8 @@ shoulders' counter-swing do not show as turning.
 """
 import numpy as np
 
+from .contacts import min_flight_frames, runs
+
 FACING_SMOOTH_S = 0.25      # Gaussian sigma of the facing smoothing
 STATIONARY_SPEED = 0.1      # body heights per second under which a clip is not travelling
 STATIONARY_TURN = 0.25      # rad/s under which a clip is not turning on the spot
@@ -116,11 +118,29 @@ def is_locomotion(num_strides, speed, turn_rate, body_height):
     return bool(num_strides > 0 and moving)
 
 
-def flight_fraction(contacts):
-    """Share of frames with both feet off the ground, between the first and last contact."""
+def flight_fraction(contacts, frame_time):
+    """Share of frames in sustained flight (both feet off for `contacts.min_flight_frames` or
+    more), between the first and last contact."""
     any_down = contacts.any(axis=1)
     idx = np.flatnonzero(any_down)
     if len(idx) < 2:
         return 0.0
     inside = ~any_down[idx[0]:idx[-1] + 1]
-    return float(inside.mean())
+    shortest = min_flight_frames(frame_time)
+    flying = sum(e - s for s, e in runs(inside) if e - s >= shortest)
+    return float(flying / len(inside))
+
+
+def stance_bounce(hip_height, contacts, loop, body_height):
+    """Median over interior stances of (hip height at mid-stance - mean of its ends), in body
+    heights: > 0 the body vaults over the stance leg (a walk), < 0 it sinks into it like a
+    spring (a run, with or without flight). 0 when no stance lies inside the clip."""
+    h, c = hip_height, contacts
+    if loop and len(h) > 2:   # a loop's stances may cross the seam: look at two periods
+        h, c = np.concatenate([h[:-1], h[:-1]]), np.concatenate([c[:-1], c[:-1]])
+    vals = []
+    for side in (0, 1):
+        for s, e in runs(c[:, side]):
+            if s > 0 and e < len(h) and e - s >= 3:
+                vals.append(h[(s + e - 1) // 2] - 0.5 * (h[s] + h[e - 1]))
+    return float(np.median(vals) / body_height) if vals and body_height > 0 else 0.0

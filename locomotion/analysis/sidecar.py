@@ -119,7 +119,8 @@ class _Reader:
         if not isinstance(obj, dict):
             self.fail("(top level)", "expected a JSON object")
         known = set(INFO_KEYS + NUMBER_KEYS) | {"feet", "contacts", "key_times", "cycle",
-                                                "blend", "locomotion", "role"}
+                                                "blend", "locomotion", "role", "units",
+                                                "scale_to_m"}
         for k in obj:
             if k not in known:
                 self.fail(k, f"unknown field (known: {', '.join(sorted(known))})")
@@ -147,6 +148,17 @@ class _Reader:
             o["locomotion"] = obj["locomotion"]
         if "role" in obj:
             o["role"] = self.role(obj["role"])
+        if "units" in obj:
+            from ..model.clip import UNIT_SCALE
+            if obj["units"] not in UNIT_SCALE:
+                self.fail("units", f"{json.dumps(obj['units'])[:40]} is not one of "
+                          f"{', '.join(UNIT_SCALE)}")
+            o["units"] = obj["units"]
+        if "scale_to_m" in obj:
+            v = self.number(obj["scale_to_m"], "scale_to_m")
+            if v <= 0 or "units" in obj:
+                self.fail("scale_to_m", "expected a positive number, and no 'units' beside it")
+            o["scale_to_m"] = v
         return o
 
     def role(self, v):
@@ -154,6 +166,17 @@ class _Reader:
         if v is not None and v not in ROLES:
             self.fail("role", f"{json.dumps(v)[:40]} is not one of {', '.join(ROLES)} or null")
         return v
+
+
+def apply_units(clip, overrides, manifest=None):
+    """The raw clip read in the units a sidecar (first) or the manifest sets, if any."""
+    for src in (overrides or {}, {"units": getattr(manifest, "units", None),
+                                  "scale_to_m": getattr(manifest, "scale_to_m", None)}):
+        if src.get("scale_to_m") is not None:
+            return clip.with_units(scale_to_m=src["scale_to_m"])
+        if src.get("units") is not None:
+            return clip.with_units(units=src["units"])
+    return clip
 
 
 def read_beside(bvh_path, clip):

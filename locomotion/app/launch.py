@@ -25,6 +25,8 @@ def build_parser():
     p.add_argument("--size", default=None, help="WxH (window default 1280x720, headless 640x360)")
     p.add_argument("--fps", type=float, default=None, help="GIF frame rate (default 30)")
     p.add_argument("--clips", default=None, help="folder of BVH clips (default: built-in assets)")
+    p.add_argument("--set", default=None, metavar="NAME",
+                   help="with --clips: load only this set of the folder's library.json")
     p.add_argument("--mode", choices=[m.name for m in MODES], default=None,
                    help="window: the mode to start in (default locomotion)")
     return p
@@ -41,7 +43,7 @@ def display_available():
 
 def _library(args):
     from ..library import ClipLibrary
-    return ClipLibrary.load(args.clips) if args.clips else ClipLibrary.builtin()
+    return ClipLibrary.load(args.clips, set=args.set) if args.clips else ClipLibrary.builtin()
 
 
 def run_headless(args):

@@ -61,10 +61,11 @@ def run(args):
     clip = bvh.load(args.file)
     side = sidecar.sidecar_path(args.file)
     overrides = sidecar.read_beside(args.file, clip)
+    clip = sidecar.apply_units(clip, overrides)
     if args.write:
         _check_writable(args.file)
     ann = analysis(clip, overrides)
-    role = overrides["role"] if "role" in overrides else classify(ann)
+    role = overrides["role"] if "role" in overrides else classify(ann, clip.num_frames)
     result = sidecar.to_json(ann, clip, role=role, file=args.file)
     if args.plot:
         plot(clip, ann, args.plot)

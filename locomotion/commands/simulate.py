@@ -8,6 +8,8 @@ from ..control.machine import MODES
 
 def add_arguments(p):
     p.add_argument("--clips", default=None, help="folder of BVH clips (default: the built-in assets)")
+    p.add_argument("--set", default=None, metavar="NAME",
+                   help="with --clips: load only this set of the folder's library.json")
     p.add_argument("--script", required=True, help='JSON {"duration": s, "events": [...]}')
     p.add_argument("--out", required=True, help="output trace .npz")
     p.add_argument("--hz", type=float, default=60.0, help="fixed step rate (default 60)")
@@ -27,7 +29,7 @@ def run(args):
         raise LocomotionError("--hz", f"must be between 1 and 1000, got {args.hz:g}")
     duration, events = sim.load_script(args.script)
     machine = Machine.load(args.machine)
-    library = ClipLibrary.load(args.clips) if args.clips else ClipLibrary.builtin()
+    library = ClipLibrary.load(args.clips, set=args.set) if args.clips else ClipLibrary.builtin()
     ctrl = Controller(library, hz=args.hz, machine=machine, transition=args.transition,
                       footlock=not args.no_footlock)
     trace = sim.run(ctrl, duration, events)
