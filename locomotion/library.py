@@ -199,13 +199,11 @@ class ClipLibrary:
         for i, f in enumerate(files):
             if bar:
                 bar.show(i, f.name)
-            c, lc = _load_one(f, man, cache, raw[0].skeleton if raw else None)
+            c, units, lc = _load_one(f, man, cache, raw[0].skeleton if raw else None)
             raw.append(c)
             if lc is not None:
                 clips.append(lc)
-                if lc.clip.units == SCALED and "units" not in lc.ann.overridden \
-                        and "scale_to_m" not in lc.ann.overridden and man.units is None \
-                        and man.scale_to_m is None:
+                if units == SCALED:
                     warnings.append(_warning(lc.name, "units", "no length unit makes this body "
                                              "human-sized: scaled to 1.55 m ankle to head; set "
                                              "units in a sidecar or the manifest"))
@@ -251,26 +249,35 @@ def _with(lc, **changes):
 
 
 def _load_one(f, man, cache, first_skeleton):
-    """(raw clip, LibraryClip or None when its skeleton differs from the first one's)."""
+    """(raw clip, the units it is read in, LibraryClip or None when its skeleton differs from
+    the first one's)."""
     key = library_cache.key(f, man.text) if cache else None
     hit = library_cache.get(key) if key else None
     if hit is not None:
-        raw_skeleton, overrides, prepared = hit
+        raw_skeleton, units, overrides, prepared = hit
         raw = _SkeletonOnly(raw_skeleton)
     else:
         raw = bvh.load(f)
         overrides = sidecar.read_beside(f, raw)
-        m = sidecar.apply_units(raw, overrides, man).to_metres_y_up()
-        prepared = prepare(m, overrides)
+        read_as = sidecar.apply_units(raw, overrides, man)
+        units = read_as.units
+        prepared = prepare(read_as.to_metres_y_up(), overrides)
         if key:
-            library_cache.put(key, (raw.skeleton, overrides, prepared))
+            library_cache.put(key, (raw.skeleton, units, overrides, prepared))
     if first_skeleton is not None and first_skeleton.same_topology(raw.skeleton) is not None:
-        return raw, None
+        return raw, units, None
     o = dict(overrides)
     pinned = man.pinned(f.name)
     if pinned and "role" not in o:
         o["role"] = pinned[0]
-    return raw, make_clip(f.stem, f, prepared[0], o, prepared=prepared)
+    units = units if read_as_detected(overrides, man) else None
+    return raw, units, make_clip(f.stem, f, prepared[0], o, prepared=prepared)
+
+
+def read_as_detected(overrides, man):
+    """Whether a clip's units came from detection (no sidecar or manifest sets them)."""
+    return not ({"units", "scale_to_m"} & set(overrides)) and man.units is None \
+        and man.scale_to_m is None
 
 
 class _SkeletonOnly:

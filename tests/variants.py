@@ -103,8 +103,11 @@ def cut(clip, seconds, start=0):
 def in_place(clip):
     """The clip with its horizontal root motion taken out (the body root stays over its first
     ground point; its height and all rotations are kept)."""
+    from locomotion.model.skeleton import body_root
     pos = clip.translations.copy()
-    pos[:, 0, [0, 2]] = pos[0, 0, [0, 2]]
+    b = body_root(clip.skeleton)
+    for j in range(b + 1):   # the dummy roots above the hips too
+        pos[:, j, [0, 2]] = pos[0, j, [0, 2]]
     return _again(clip, clip.rotations, pos)
 
 
@@ -112,3 +115,47 @@ def save(clip, folder, name):
     path = folder / f"{name}.bvh"
     bvh.save(clip, path)
     return path
+
+
+def insert_joint(clip, child, name):
+    """A zero-offset joint `name` put between joint `child` and its parent (CMU's LHipJoint,
+    LeftShoulder): it sits on the parent's point and does not rotate."""
+    sk = clip.skeleton
+    c = sk.index(child)
+    old = list(range(sk.num_joints))
+    order = old[:c] + [None] + old[c:]
+    new_index = {j: i for i, j in enumerate(order) if j is not None}
+    parents, offsets, channels, names = [], [], [], []
+    for i, j in enumerate(order):
+        if j is None:
+            p = int(sk.parents[c])
+            parents.append(new_index[p] if p >= 0 else -1)
+            offsets.append(np.zeros(3))
+            channels.append(("Zrotation", "Xrotation", "Yrotation"))
+            names.append(name)
+        else:
+            p = int(sk.parents[j])
+            parents.append(-1 if p < 0 else (new_index[c] - 1 if j == c else new_index[p]))
+            offsets.append(sk.offsets[j])
+            channels.append(sk.channels[j])
+            names.append(sk.names[j])
+    skel = Skeleton(tuple(names), np.array(parents), np.array(offsets), tuple(channels),
+                    np.array([new_index[int(p)] for p in sk.site_parents]), sk.site_offsets)
+    F = clip.num_frames
+    ident = np.zeros((F, 1, 4))
+    ident[..., 0] = 1.0
+    rot = np.concatenate([clip.rotations[:, :c], ident, clip.rotations[:, c:]], axis=1)
+    pos = np.concatenate([clip.translations[:, :c], np.zeros((F, 1, 3)),
+                          clip.translations[:, c:]], axis=1)
+    return _again(clip, rot, pos, skeleton=skel)
+
+
+def cmu_like(clip):
+    """Zero-offset joints above the upper legs and the shoulders, as on CMU's 31-joint
+    skeleton: each lateral pair of those is one point."""
+    for child, name in (("LeftUpLeg", "LHipJoint"), ("RightUpLeg", "RHipJoint"),
+                        ("LeftShoulder", "LeftClavicleJoint"),
+                        ("RightShoulder", "RightClavicleJoint")):
+        if child in clip.skeleton.names:
+            clip = insert_joint(clip, child, name)
+    return clip

@@ -30,35 +30,49 @@ TOE_DISAGREE = np.pi / 4   # facing further than this from where the toes point 
 
 
 def _toe_offset(raw_yaw, positions, feet, contacts):
-    """Mean angle from the body's facing to where the planted feet point (ankle to toe), or
-    0 when they agree within TOE_DISAGREE. A left-right line that is not lateral (mislabelled
-    sides, a prop joint) is caught here: a planted foot points forward on any skeleton."""
-    if not feet or contacts is None:
-        return 0.0
-    d, w = [], []
+    """Mean angle from a facing to where the planted feet point (ankle to toe), or None when
+    no foot is planted with a toe ahead of its ankle."""
+    d = []
     for i, s in enumerate(("left", "right")):
         toe = positions[:, feet[s][1]] - positions[:, feet[s][0]]
         ok = contacts[:, i] & (np.hypot(toe[:, 0], toe[:, 2]) > 1e-6)
         d.append(np.arctan2(toe[ok, 0], toe[ok, 2]) - raw_yaw[ok])
     d = np.concatenate(d)
     if len(d) == 0:
-        return 0.0
-    mean = float(np.arctan2(np.sin(d).mean(), np.cos(d).mean()))
-    return mean if abs(mean) > TOE_DISAGREE else 0.0
+        return None
+    return float(np.arctan2(np.sin(d).mean(), np.cos(d).mean()))
+
+
+def _yaw_of_span(span):
+    # forward = left x up = (-left.z, 0, left.x) for up = +Y
+    return np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
 
 
 def facing_yaw(positions, pairs, frame_time, feet=None, contacts=None):
-    """(F,) unwrapped facing yaw from (F, J, 3) Y-up positions and (left, right) joint pairs;
-    with `feet` ({side: (ankle, toe)}) and `contacts` (F, 2), checked against where the
-    planted feet point."""
-    span = np.zeros((positions.shape[0], 3))
+    """(F,) unwrapped facing yaw from (F, J, 3) Y-up positions and (left, right) joint pairs.
+
+    With `feet` ({side: (ankle, toe)}) and `contacts` (F, 2), each pair is checked against
+    where the planted feet point, which is forward on any skeleton: a pair whose facing is
+    backwards (sides mislabelled) is flipped, one more than TOE_DISAGREE off sideways (not a
+    left-right line) is dropped; with none left, the pairs' facing is turned onto the toes."""
+    spans = []
     for left, right in pairs:
         d = positions[:, left] - positions[:, right]
         d[:, 1] = 0.0
-        span += d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    # forward = left x up = (-left.z, 0, left.x) for up = +Y
-    raw = np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
-    raw = raw + _toe_offset(raw, positions, feet, contacts)
+        spans.append(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9))
+    if not spans:
+        return np.zeros(positions.shape[0])
+    checked = feet is not None and contacts is not None
+    kept = []
+    for d in spans if checked else ():
+        off = _toe_offset(_yaw_of_span(d), positions, feet, contacts)
+        if off is None or abs(off) <= TOE_DISAGREE:
+            kept.append(d)
+        elif abs(off) >= np.pi - TOE_DISAGREE:
+            kept.append(-d)
+    raw = _yaw_of_span(sum(kept) if kept else sum(spans))
+    if checked and not kept:
+        raw = raw + (_toe_offset(raw, positions, feet, contacts) or 0.0)
     return gaussian_smooth(raw, FACING_SMOOTH_S / frame_time)
 
 
