@@ -102,9 +102,21 @@ def make_clip(name, file, clip, overrides=None, mirrored_from=None, prepared=Non
     o = dict(overrides or {})
     clip, a, in_place = prepared or prepare(clip, o)
     role = o["role"] if "role" in o else classify(a.ann, clip.num_frames)
-    return LibraryClip(name, str(file), role, mirrored_from, clip, a.ann, a.traj_pos, a.traj_yaw,
+    traj_pos, traj_yaw = (a.traj_pos, a.traj_yaw) if role != "idle" else _still(a)
+    return LibraryClip(name, str(file), role, mirrored_from, clip, a.ann, traj_pos, traj_yaw,
                        direction_class(a.ann.direction), loopable(clip, a.ann), in_place,
                        synthesized, "role" in o)
+
+
+def _still(a):
+    """An idle's trajectory is one point, facing one way: its mean ground point and facing.
+    The body's sway on the spot stays in the pose, so the idle never moves the character."""
+    pos = np.repeat(a.traj_pos.mean(axis=0, keepdims=True), len(a.traj_pos), axis=0)
+    yaw = float(np.arctan2(np.sin(a.traj_yaw).mean(), np.cos(a.traj_yaw).mean()))
+    yaw = np.full(len(a.traj_yaw), yaw)
+    for x in (pos, yaw):
+        x.flags.writeable = False
+    return pos, yaw
 
 
 def _warning(clip, code, message):
