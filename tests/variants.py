@@ -10,7 +10,7 @@ import numpy as np
 from locomotion import quat
 from locomotion.io import bvh
 from locomotion.model import Clip, Skeleton
-from locomotion.synth import CATALOGUE
+from locomotion.synth import CATALOGUE, repeated
 from locomotion.synth.body import assemble
 from locomotion.synth.gait import GaitProgram
 
@@ -27,21 +27,8 @@ def diagonal_walk(degrees, repeats=3):
 
 
 def tile(clip, repeats):
-    """A loop (last frame = first frame moved by M) played `repeats` times in a row."""
-    if repeats <= 1:
-        return clip
-    q = quat.mul(clip.rotations[-1, 0], quat.inv(clip.rotations[0, 0]))
-    t = clip.translations[-1, 0] - quat.rotate(q, clip.translations[0, 0])
-    rots, poss = [clip.rotations], [clip.translations]
-    Q, T = q, t
-    for _ in range(repeats - 1):
-        rot, pos = clip.rotations[1:].copy(), clip.translations[1:].copy()
-        rot[:, 0] = quat.mul(Q, rot[:, 0])
-        pos[:, 0] = quat.rotate(Q, pos[:, 0]) + T
-        rots.append(rot)
-        poss.append(pos)
-        Q, T = quat.mul(q, Q), quat.rotate(q, T) + t
-    return _again(clip, np.concatenate(rots), np.concatenate(poss))
+    """A loop (last frame = first frame moved) played `repeats` times in a row."""
+    return repeated(clip, repeats) if repeats > 1 else clip
 
 
 def _again(clip, rot, pos, frame_time=None, skeleton=None):

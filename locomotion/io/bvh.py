@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import quat
 from ..errors import LocomotionError
+from ..kernels.text import parse_rows
 from ..model.clip import SCALED, UNIT_SCALE, Clip, body_extent
 from ..model.skeleton import Skeleton, body_root  # noqa: F401 (re-exported: callers import it from here)
 
@@ -171,7 +172,26 @@ def _motion(path, lines, start, n_channels):
         raise BVHError(path, i + 1, f"Frame Time: {v!r} is not a number") from None
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(path, i + 1, f"Frame Time: {v} must be positive and finite")
-    rows = [(n + 1, ln) for n, ln in enumerate(lines[i + 1:], i + 1) if ln.strip()]
+    data = _bulk(lines, i + 1, n_frames, n_channels)
+    if data is None:   # something unusual: the line-by-line reader names the culprit
+        data = _rows_one_by_one(path, lines, i + 1, frames_line, n_frames, n_channels)
+    return frame_time, data
+
+
+def _bulk(lines, start, n_frames, n_channels):
+    """The motion rows parsed in one pass over the block (`kernels.text`), or None when the
+    block has anything the fast reader does not take (then the slow path decides)."""
+    try:
+        raw = "\n".join(lines[start:]).encode("ascii")
+    except UnicodeEncodeError:
+        return None
+    data, _ = parse_rows(raw, n_frames, n_channels)
+    return data
+
+
+def _rows_one_by_one(path, lines, start, frames_line, n_frames, n_channels):
+    """Rows one line at a time: every malformed row is found and named by its line."""
+    rows = [(n + 1, ln) for n, ln in enumerate(lines[start:], start) if ln.strip()]
     if len(rows) < n_frames:
         raise BVHError(path, frames_line, f"Frames: declares {n_frames} frames but only {len(rows)} rows follow")
     rows = rows[:n_frames]  # trailing extra rows are ignored: exporters pad, the header is the contract
@@ -193,7 +213,7 @@ def _motion(path, lines, start, n_channels):
                     raise BVHError(path, n, f"{t!r} is not a number") from None
                 if not math.isfinite(x):
                     raise BVHError(path, n, f"{t!r} is not finite")
-    return frame_time, data
+    return data
 
 
 def _read_lines(path):

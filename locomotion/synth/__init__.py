@@ -113,6 +113,27 @@ def specs():
     return out
 
 
+def repeated(clip, repeats):
+    """A loop (last frame = first frame moved by the loop's root motion M) played `repeats`
+    times end to end, each pass carried on by M from where the last one ends."""
+    import numpy as np
+
+    from .. import quat
+    from ..model import Clip
+    q = quat.mul(clip.rotations[-1, 0], quat.inv(clip.rotations[0, 0]))
+    t = clip.translations[-1, 0] - quat.rotate(q, clip.translations[0, 0])
+    rots, poss, Q, T = [clip.rotations], [clip.translations], q, t
+    for _ in range(repeats - 1):
+        rot, pos = clip.rotations[1:].copy(), clip.translations[1:].copy()
+        rot[:, 0] = quat.mul(Q, rot[:, 0])
+        pos[:, 0] = quat.rotate(Q, pos[:, 0]) + T
+        rots.append(rot)
+        poss.append(pos)
+        Q, T = quat.mul(q, Q), quat.rotate(q, T) + t
+    return Clip(clip.skeleton, np.concatenate(rots), np.concatenate(poss), clip.frame_time,
+                clip.name, clip.units, clip.up_axis, clip.unit_scale)
+
+
 def write_all(folder):
     """Generate every clip into folder/NAME.bvh; returns the paths written."""
     from ..io import bvh
@@ -125,4 +146,4 @@ def write_all(folder):
     return paths
 
 
-__all__ = ["CATALOGUE", "NAMES", "build_skeleton", "generate", "specs", "write_all"]
+__all__ = ["CATALOGUE", "NAMES", "build_skeleton", "generate", "repeated", "specs", "write_all"]
