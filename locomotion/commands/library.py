@@ -15,6 +15,9 @@ def add_arguments(p):
     p.add_argument("--audit", action="store_true",
                    help="measure every transition of the state machine between the roles present")
     p.add_argument("--plot", metavar="OUT.png", help="with --audit: heat maps of the measures")
+    p.add_argument("--machine", metavar="M.json", help="with --audit: this state machine")
+    p.add_argument("--transition", choices=("overlap", "endpose", "inertialize"),
+                   help="with --audit: use this mode for every transition")
 
 
 def clip_summary(c):
@@ -33,7 +36,9 @@ def clip_summary(c):
 
 def _audit(args, lib):
     from ..audit import audit, plot, print_table
-    result = audit(lib)
+    from ..control.machine import Machine
+    machine = Machine.load(args.machine)
+    result = audit(lib, machine.with_mode(args.transition) if args.transition else machine)
     if args.plot:
         plot(result, args.plot)
     if args.json:
@@ -44,9 +49,10 @@ def _audit(args, lib):
 
 
 def run(args):
-    if args.plot and not args.audit:
-        from ..errors import LocomotionError
-        raise LocomotionError("--plot", "needs --audit")
+    for flag in ("plot", "machine", "transition"):
+        if getattr(args, flag) and not args.audit:
+            from ..errors import LocomotionError
+            raise LocomotionError(f"--{flag}", "needs --audit")
     lib = ClipLibrary.load(args.dir, set=args.set)
     if args.audit:
         return _audit(args, lib)
