@@ -176,3 +176,34 @@ def test_mocap_sets_by_style(tmp_path):
     read = [c for c in lib if not c.synthesized and not c.mirrored_from]
     assert len(read) == 4 and all("masculine" in c.name for c in read)
     assert {"walk", "run", "turn_left", "turn_right"} <= set(lib.roles)
+
+
+def test_run_demo_clips_take_a_set(folder):
+    from locomotion.app import launch
+    _manifest(folder, {"sets": {"fast": ["run*"]}})
+    args = launch.build_parser().parse_args(["--clips", str(folder), "--set", "fast"])
+    lib = launch._library(args)
+    assert {c.name for c in lib if not c.synthesized} == {"run"}
+
+
+class _Terminal:
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_progress_shows_only_on_a_terminal(folder, monkeypatch, capsys):
+    ClipLibrary.load(folder, cache=False)
+    assert capsys.readouterr().err == ""                  # not a terminal: nothing
+    term = _Terminal()
+    monkeypatch.setattr("sys.stderr", term)
+    ClipLibrary.load(folder, cache=False)
+    assert "4/4" in term.text and "[" in term.text and term.text.endswith("\n")
