@@ -45,7 +45,8 @@ from dataclasses import dataclass, replace
 from ..errors import LocomotionError
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
-         "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left", "back_diagonal_right", "turn_in_place_left", "turn_in_place_right")
+         "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
+         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right")
 CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
               "move_forward", "move_left", "move_right", "move_back", "clip_done")
 MODES = ("overlap", "endpose", "inertialize")
