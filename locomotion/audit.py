@@ -44,6 +44,7 @@ SPEED_SMOOTH_S = 0.1
 LIMITS = {"peak_accel_ratio": 1.5, "skate_cm_s": 15.0, "heading_settle_s": 1.5,
           "speed_settle_s": 1.5}
 MEASURES = tuple(LIMITS)
+UNREACHABLE = "unreachable"   # measure_pair: the scripted input never gets to the source
 
 
 def _dirs(heading):
@@ -55,7 +56,7 @@ def _dirs(heading):
 def state_input(state, heading):
     """(Input, target heading or None) that leads to a state, in the frame of `heading`."""
     f, left = _dirs(heading)
-    role = state.role or state.name
+    role = _role(state)
     table = {"idle": ((0.0, 0.0), False, None), "walk": (f, False, None),
              "run": (f, True, None), "turn_left": (left, False, None),
              "turn_right": (-left, False, None), "walk_back": (-f, False, heading),
@@ -69,6 +70,23 @@ def state_input(state, heading):
     if role == "idle":
         return inp, heading
     return inp, math.atan2(move[0], move[1])
+
+
+def _role(state):
+    """The role a state stands for: its own, "walk" for a blend space (forward input plays
+    it), else its name."""
+    return state.role or ("walk" if state.blend is not None else state.name)
+
+
+def _clips_of(library, state):
+    """Names of the library clips a state plays (a blend space: its members)."""
+    names = state.blend.clips if state.blend is not None else (state.role or state.clip,)
+    out = []
+    for n in names:
+        name = library.roles.get(n, n)
+        if name in library.clips:
+            out.append(name)
+    return out
 
 
 def _clip_peak(lc, hz):
@@ -133,9 +151,10 @@ def _reach(run, machine, source):
 
 
 def _cycle_s(library, state):
-    lc = library.by_role(state.role) if state.role else library.clips.get(state.clip)
-    if lc is None:
+    names = _clips_of(library, state)
+    if not names:
         return 1.0
+    lc = library.clips[names[0]]
     b, e = lc.ann.cycle[:2]
     return max(e - b, lc.clip.frame_time)
 
@@ -146,13 +165,13 @@ def _first(mask):
 
 
 def measure_pair(library, machine, source, target, phase, ctx):
-    """The four measures of one switch source -> target from one phase, or None when the
-    machine does not take it on this input."""
+    """The four measures of one switch source -> target from one phase; None when the
+    machine does not take it on this input, UNREACHABLE when it never gets to the source."""
     run = _Run(library, machine)
     if not _reach(run, machine, source):
-        return None
+        return UNREACHABLE
     st_a, st_b = machine.states[source], machine.states[target]
-    hold = TURN_SETTLE_S if (st_a.role or "").startswith("turn") else SETTLE_S
+    hold = TURN_SETTLE_S if _role(st_a).startswith("turn") else SETTLE_S
     run.hold(state_input(st_a, run.ctrl.heading)[0] if st_a.steer == "move" or
              st_a.role == "idle" else state_input(st_a, run.yaw[-1])[0],
              hold + phase * _cycle_s(library, st_a))
@@ -174,8 +193,7 @@ def measure_pair(library, machine, source, target, phase, ctx):
     window = slice(max(ks - 2, 0), min(ks + int(WINDOW_S * HZ), len(joints)))
     peak = float(_accel(joints[window], 1.0 / HZ).max()) if window.stop - window.start > 2 \
         else 0.0
-    names = [n for n in (library.roles.get(st_a.role), library.roles.get(st_b.role))
-             if n in library.clips]
+    names = _clips_of(library, st_a) + _clips_of(library, st_b)
     src_peak = max([ctx["peaks"][n] for n in names] + [1e-9])
     skate = contact_speed(joints[window], 1.0 / HZ, ctx["feet"], contacts[window],
                           horizontal=True)
@@ -183,8 +201,8 @@ def measure_pair(library, machine, source, target, phase, ctx):
     err = np.abs(np.remainder(yaw[after] - want_yaw + np.pi, 2 * np.pi) - np.pi)
     k_head = _first(err <= HEADING_TOL)
     speed = _speed(root)[after]
-    lc_b = library.by_role(st_b.role) if st_b.role else None
-    target_speed = 0.0 if (st_b.role == "idle" or lc_b is None) else lc_b.ann.speed
+    lc_b = library.by_role(_role(st_b))
+    target_speed = 0.0 if (_role(st_b) == "idle" or lc_b is None) else lc_b.ann.speed
     tol = max(SPEED_TOL * target_speed, SPEED_FLOOR)
     k_speed = _first(np.abs(speed - target_speed) <= tol)
     return {"peak_accel_ratio": peak / src_peak,
@@ -206,8 +224,7 @@ def _speed(root):
 def machine_pairs(machine, library):
     """(source, target) state pairs of the machine's transitions whose both ends the library
     can play, in the machine's order."""
-    playable = [n for n, s in machine.states.items()
-                if (s.role in library.roles if s.role else s.clip in library.clips)]
+    playable = [n for n, s in machine.states.items() if _clips_of(library, s)]
     pairs = []
     for tr in machine.transitions:
         sources = playable if "*" in tr.sources else [s for s in tr.sources if s in playable]
@@ -221,20 +238,24 @@ def audit(library, machine=None, phases=PHASES):
     """{"pairs": [...worst first], "warnings": [...]} for a ClipLibrary."""
     from .control.machine import Machine
     machine = machine if isinstance(machine, Machine) else Machine.load(machine)
-    if any(s.blend is not None for s in machine.states.values()):
-        raise LocomotionError("machine", "the audit plays single-clip states only")
     ref = library.by_role("walk") or next(iter(library.clips.values()))
-    ctx = {"peaks": {n: _clip_peak(c, HZ) for n, c in library.clips.items()
-                     if n in library.roles.values()},
+    ctx = {"peaks": {n: _clip_peak(c, HZ) for n, c in library.clips.items()},
            "feet": ((ref.ann.feet["left"]), (ref.ann.feet["right"]))}
-    pairs, warnings = [], list(library.warnings)
+    pairs, warnings, unreachable = [], list(library.warnings), set()
     for source, target in machine_pairs(machine, library):
-        results = [r for p in phases
-                   if (r := measure_pair(library, machine, source, target, p, ctx))]
+        results = []
+        for p in phases if source not in unreachable else ():
+            r = measure_pair(library, machine, source, target, p, ctx)
+            if r == UNREACHABLE:
+                unreachable.add(source)
+                break
+            if r is not None:
+                results.append(r)
         if not results:
             warnings.append({"clip": None, "code": "transition_not_taken",
-                             "message": f"{source} -> {target}: the scripted input never "
-                                        "took this transition"})
+                             "message": f"{source} -> {target}: never taken on the scripted "
+                                        "input (an earlier transition wins, or the source "
+                                        "state is never reached)"})
             continue
         row = {"from": source, "to": target, "phases": len(results)}
         for m in MEASURES:

@@ -96,3 +96,14 @@ def test_audit_flags_need_audit(bad_folder, capsys):
         assert main(["library", str(bad_folder), *flag]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "needs --audit" in err
+
+
+def test_audit_plays_blend_space_states(builtin_library):
+    from locomotion.control.machine import BLEND_PATH
+    machine = Machine.load(BLEND_PATH)
+    result = audit(builtin_library, machine, phases=(0.0,))
+    pairs = {(p["from"], p["to"]) for p in result["pairs"]}
+    assert {("idle", "locomote"), ("locomote", "idle"), ("locomote", "strafe_left")} <= pairs
+    shadowed = {w["message"].split(":")[0] for w in result["warnings"]
+                if w["code"] == "transition_not_taken"}
+    assert "idle -> walk" in shadowed         # `idle -> locomote` always wins first
