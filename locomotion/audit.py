@@ -295,21 +295,22 @@ def plot(result, path):
     from .fileio import atomic_path
     states = sorted({r["from"] for r in result["pairs"]} | {r["to"] for r in result["pairs"]})
     idx = {s: i for i, s in enumerate(states)}
-    fig, axes = plt.subplots(1, len(MEASURES), figsize=(5 * len(MEASURES), 4.6))
-    for ax, m in zip(axes, MEASURES):
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9.5), constrained_layout=True)
+    for ax, m in zip(axes.flat, MEASURES):
         grid = np.full((len(states), len(states)), np.nan)
         for r in result["pairs"]:
             grid[idx[r["from"]], idx[r["to"]]] = r[m]
         im = ax.imshow(grid / LIMITS[m], cmap="RdYlGn_r", vmin=0.0, vmax=2.0)
         for (i, j), v in np.ndenumerate(grid):
             if np.isfinite(v):
-                ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=7)
-        ax.set_xticks(range(len(states)), states, rotation=60, ha="right", fontsize=7)
-        ax.set_yticks(range(len(states)), states, fontsize=7)
-        ax.set_title(f"{m} (limit {LIMITS[m]:g})", fontsize=9)
-        ax.set_xlabel("to")
-        ax.set_ylabel("from")
-    fig.colorbar(im, ax=list(axes), shrink=0.7, label="share of the limit")
+                ax.text(j, i, f"{v:.2f}" if v < 10 else f"{v:.0f}", ha="center",
+                        va="center", fontsize=8)
+        ax.set_xticks(range(len(states)), states, rotation=45, ha="right", fontsize=8)
+        ax.set_yticks(range(len(states)), states, fontsize=8)
+        ax.set_title(f"{m} (limit {LIMITS[m]:g})", fontsize=10)
+        ax.set_xlabel("to", fontsize=9)
+        ax.set_ylabel("from", fontsize=9)
+    fig.colorbar(im, ax=list(axes.flat), shrink=0.6, label="share of the limit (red: bad)")
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=90)
     plt.close(fig)
