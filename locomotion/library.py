@@ -6,8 +6,18 @@ the features, missing mirror roles (turn_right from turn_left, strafe_right from
 An optional `library.json` manifest (see `manifest.py`) pins roles, excludes clips, sets units
 and names subsets (`load(DIR, set="proud")`). Gaits recorded in place get root motion from
 their planted feet (`in_place`). The analysis of each file is cached (`library_cache.py`), so
-loading a folder again is quick. `warnings` lists what a user should know: clips that fit no
-role or cannot loop, roles missing, ties, units guessed.
+loading a folder again is quick. `warnings` lists what a user should know, each
+{"clip": name or None, "code": str, "message": str}; the codes:
+    too_short          under MIN_ROLE_FRAMES frames: no role
+    no_role            fits no role (a sidecar set role null)
+    not_loopable       no full stride: a one-shot, loops only where nothing else can
+    role_not_loopable  a role whose best clip cannot loop (a looping state plays it with an
+                       inertialized seam)
+    tie                two clips fit a role equally; the file name chose
+    missing_roles      roles the default machine plays that no clip has
+    units              no length unit makes the body human-sized: a plain scale was used
+    synthesized_idle   no idle clip: one was made from a gait's double support
+(the audit adds transition_not_taken and bad_transition).
 """
 import pathlib
 import sys

@@ -88,7 +88,7 @@ def test_plot_and_text(bad_folder, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "from" in text and "run" in text and out.stat().st_size > 10000
     from PIL import Image
-    assert Image.open(out).size[0] > 1000
+    assert min(Image.open(out).size) > 600
 
 
 def test_audit_flags_need_audit(bad_folder, capsys):

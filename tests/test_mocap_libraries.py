@@ -239,6 +239,15 @@ def test_walks_stay_walks_and_runs_stay_runs_at_any_frame_rate(mocap_dir, fps, t
         assert lc.ann.flight == 0.0 and lc.ann.bounce > 0
 
 
+@pytest.mark.parametrize("cycle_frames,swing_frames", [(52, 21), (50, 20)])
+def test_a_quick_walk_is_not_a_run(cycle_frames, swing_frames):
+    """A brisk walk at 2.3-2.4 steps a second (CMU's walks reach 2.29) keeps double support
+    and vaults over the stance leg: a walk, whatever its cadence."""
+    lc = make_clip("w", "", V.gait("walk", 3, cycle_frames=cycle_frames,
+                                   swing_frames=swing_frames, speed=1.7))
+    assert lc.ann.cadence > 2.25 and lc.ann.bounce > 0 and lc.role == "walk"
+
+
 def test_one_frame_gaps_are_not_flight():
     from locomotion.analysis.features import flight_fraction
     c = np.ones((40, 2), bool)
