@@ -218,17 +218,22 @@ class ClipLibrary:
             progress = sys.stderr.isatty()
         bar = _Progress(len(files)) if progress else None
         raw, clips, warnings = [], [], []
-        for i, f in enumerate(files):
-            if bar:
-                bar.show(i, f.name)
-            c, units, lc = _load_one(f, man, cache, raw[0].skeleton if raw else None)
-            raw.append(c)
-            if lc is not None:
-                clips.append(lc)
-                if units == SCALED:
-                    warnings.append(_warning(lc.name, "units", "no length unit makes this body "
-                                             "human-sized: scaled to 1.55 m ankle to head; set "
-                                             "units in a sidecar or the manifest"))
+        try:
+            for i, f in enumerate(files):
+                if bar:
+                    bar.show(i, f.name)
+                c, units, lc = _load_one(f, man, cache, raw[0].skeleton if raw else None)
+                raw.append(c)
+                if lc is not None:
+                    clips.append(lc)
+                    if units == SCALED:
+                        warnings.append(_warning(lc.name, "units", "no length unit makes this "
+                                                 "body human-sized: scaled to 1.55 m ankle to "
+                                                 "head; set units in a sidecar or the manifest"))
+        except BaseException:
+            if bar:   # end the bar's line, so the error gets a line of its own
+                sys.stderr.write("\n")
+            raise
         if bar:
             bar.done()
         _check_skeletons(raw, files)

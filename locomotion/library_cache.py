@@ -1,8 +1,10 @@
 """The analysis cache of `ClipLibrary.load`: one pickle per BVH file, keyed by the file's
 content, its sidecar, the folder's manifest, the package version and the package's source
 (so a changed analysis never reads stale results). It lives in a user cache folder
-($XDG_CACHE_HOME/locomotion, else the temp folder's locomotion-cache), never beside the data.
-A damaged or unreadable entry is a miss; a cache that cannot be written is skipped.
+($XDG_CACHE_HOME/locomotion, else locomotion-cache-UID in the temp folder), never beside the
+data. Entries are pickles, so the folder must be the user's own and closed to others (made
+0700; one owned by someone else, or writable by others, is never read). A damaged or
+unreadable entry is a miss; a cache that cannot be written is skipped.
 """
 import hashlib
 import os
@@ -22,7 +24,18 @@ def folder():
     base = os.environ.get("XDG_CACHE_HOME")
     if base:
         return pathlib.Path(base) / "locomotion"
-    return pathlib.Path(tempfile.gettempdir()) / "locomotion-cache"
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return pathlib.Path(tempfile.gettempdir()) / f"locomotion-cache-{uid}"
+
+
+def _private(d):
+    """Whether folder d is ours and closed to others (a pickle from elsewhere runs code)."""
+    try:
+        st = os.stat(d)
+    except OSError:
+        return False
+    mine = not hasattr(os, "getuid") or st.st_uid == os.getuid()
+    return mine and not st.st_mode & 0o022
 
 
 def _source_fingerprint():
@@ -69,7 +82,10 @@ def _freeze(obj, seen=None):
 
 
 def get(k):
-    path = folder() / f"{k}.pickle"
+    d = folder()
+    if not _private(d):
+        return None
+    path = d / f"{k}.pickle"
     try:
         with open(path, "rb") as f:
             value = pickle.load(f)
@@ -83,7 +99,9 @@ def get(k):
 def put(k, value):
     d = folder()
     try:
-        d.mkdir(parents=True, exist_ok=True)
+        d.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if not _private(d):
+            return
         fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)

@@ -165,6 +165,17 @@ def test_the_cache_folder_defaults_to_the_temp_folder(monkeypatch):
     import tempfile
     monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
     assert library_cache.folder().parent == __import__("pathlib").Path(tempfile.gettempdir())
+    assert str(os.getuid()) in library_cache.folder().name
+
+
+def test_a_cache_folder_open_to_others_is_never_read(folder, cache_home):
+    ClipLibrary.load(folder)
+    d = cache_home / "locomotion"
+    assert (d.stat().st_mode & 0o777) == 0o700
+    k = library_cache.key(folder / "walk.bvh", "")
+    assert library_cache.get(k) is not None
+    d.chmod(0o777)
+    assert library_cache.get(k) is None
 
 
 @needs_mocap

@@ -13,6 +13,7 @@ import numpy as np
 from .. import quat
 from ..model import Clip
 from ..model.skeleton import body_root
+from .feet import side_of
 
 DURATION_S = 6.0
 BREATH_S = 3.0
@@ -43,7 +44,11 @@ def synthesize_idle(clip, ann, lateral_pairs, name="idle.synth"):
     if f is None or not lateral_pairs:
         return None
     hips = body_root(sk)
-    top = max(range(hips, sk.num_joints), key=lambda j: pos_ws[f, j, 1])
+    centre = [j for j in range(hips + 1, sk.num_joints)
+              if not any(side_of(sk.names[k]) for k in sk.chain(j, hips))]
+    if not centre:
+        return None
+    top = max(centre, key=lambda j: pos_ws[f, j, 1])   # the head: arms may be raised
     chain = [j for j in _spine(sk, top) if j != top]
     if not chain:
         return None
