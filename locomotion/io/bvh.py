@@ -253,8 +253,8 @@ def _to_clip(path, h, frame_time, data, name):
             rotations[:, j] = quat.from_euler(angles, "".join(c[0] for c in rot))
     skel = Skeleton(tuple(h.names), np.array(h.parents), offsets, tuple(h.channels),
                     np.array(h.site_parents, dtype=np.int32), np.array(h.site_offsets).reshape(-1, 3))
-    clip = Clip(skel, rotations, translations, frame_time, name)
-    up, units, scale = detect_axes_and_units(clip)
+    first = Clip(skel, rotations[:1], translations[:1], frame_time, name)  # detection reads frame 0
+    up, units, scale = detect_axes_and_units(first)
     return Clip(skel, rotations, translations, frame_time, name, units, up, scale)
 
 
