@@ -7,6 +7,8 @@ shoulders' counter-swing do not show as turning.
 """
 import numpy as np
 
+from .contacts import min_flight_frames, runs
+
 FACING_SMOOTH_S = 0.25      # Gaussian sigma of the facing smoothing
 STATIONARY_SPEED = 0.1      # body heights per second under which a clip is not travelling
 STATIONARY_TURN = 0.25      # rad/s under which a clip is not turning on the spot
@@ -24,15 +26,53 @@ def gaussian_smooth(x, sigma_frames):
     return np.convolve(pad, k, mode="valid")
 
 
-def facing_yaw(positions, pairs, frame_time):
-    """(F,) unwrapped facing yaw from (F, J, 3) Y-up positions and (left, right) joint pairs."""
-    span = np.zeros((positions.shape[0], 3))
+TOE_DISAGREE = np.pi / 4   # facing further than this from where the toes point is corrected
+
+
+def _toe_offset(raw_yaw, positions, feet, contacts):
+    """Mean angle from a facing to where the planted feet point (ankle to toe), or None when
+    no foot is planted with a toe ahead of its ankle."""
+    d = []
+    for i, s in enumerate(("left", "right")):
+        toe = positions[:, feet[s][1]] - positions[:, feet[s][0]]
+        ok = contacts[:, i] & (np.hypot(toe[:, 0], toe[:, 2]) > 1e-6)
+        d.append(np.arctan2(toe[ok, 0], toe[ok, 2]) - raw_yaw[ok])
+    d = np.concatenate(d)
+    if len(d) == 0:
+        return None
+    return float(np.arctan2(np.sin(d).mean(), np.cos(d).mean()))
+
+
+def _yaw_of_span(span):
+    # forward = left x up = (-left.z, 0, left.x) for up = +Y
+    return np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
+
+
+def facing_yaw(positions, pairs, frame_time, feet=None, contacts=None):
+    """(F,) unwrapped facing yaw from (F, J, 3) Y-up positions and (left, right) joint pairs.
+
+    With `feet` ({side: (ankle, toe)}) and `contacts` (F, 2), each pair is checked against
+    where the planted feet point, which is forward on any skeleton: a pair whose facing is
+    backwards (sides mislabelled) is flipped, one more than TOE_DISAGREE off sideways (not a
+    left-right line) is dropped; with none left, the pairs' facing is turned onto the toes."""
+    spans = []
     for left, right in pairs:
         d = positions[:, left] - positions[:, right]
         d[:, 1] = 0.0
-        span += d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    # forward = left x up = (-left.z, 0, left.x) for up = +Y
-    raw = np.unwrap(np.arctan2(-span[:, 2], span[:, 0]))
+        spans.append(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9))
+    if not spans:
+        return np.zeros(positions.shape[0])
+    checked = feet is not None and contacts is not None
+    kept = []
+    for d in spans if checked else ():
+        off = _toe_offset(_yaw_of_span(d), positions, feet, contacts)
+        if off is None or abs(off) <= TOE_DISAGREE:
+            kept.append(d)
+        elif abs(off) >= np.pi - TOE_DISAGREE:
+            kept.append(-d)
+    raw = _yaw_of_span(sum(kept) if kept else sum(spans))
+    if checked and not kept:
+        raw = raw + (_toe_offset(raw, positions, feet, contacts) or 0.0)
     return gaussian_smooth(raw, FACING_SMOOTH_S / frame_time)
 
 
@@ -92,11 +132,29 @@ def is_locomotion(num_strides, speed, turn_rate, body_height):
     return bool(num_strides > 0 and moving)
 
 
-def flight_fraction(contacts):
-    """Share of frames with both feet off the ground, between the first and last contact."""
+def flight_fraction(contacts, frame_time):
+    """Share of frames in sustained flight (both feet off for `contacts.min_flight_frames` or
+    more), between the first and last contact."""
     any_down = contacts.any(axis=1)
     idx = np.flatnonzero(any_down)
     if len(idx) < 2:
         return 0.0
     inside = ~any_down[idx[0]:idx[-1] + 1]
-    return float(inside.mean())
+    shortest = min_flight_frames(frame_time)
+    flying = sum(e - s for s, e in runs(inside) if e - s >= shortest)
+    return float(flying / len(inside))
+
+
+def stance_bounce(hip_height, contacts, loop, body_height):
+    """Median over interior stances of (hip height at mid-stance - mean of its ends), in body
+    heights: > 0 the body vaults over the stance leg (a walk), < 0 it sinks into it like a
+    spring (a run, with or without flight). 0 when no stance lies inside the clip."""
+    h, c = hip_height, contacts
+    if loop and len(h) > 2:   # a loop's stances may cross the seam: look at two periods
+        h, c = np.concatenate([h[:-1], h[:-1]]), np.concatenate([c[:-1], c[:-1]])
+    vals = []
+    for side in (0, 1):
+        for s, e in runs(c[:, side]):
+            if s > 0 and e < len(h) and e - s >= 3:
+                vals.append(h[(s + e - 1) // 2] - 0.5 * (h[s] + h[e - 1]))
+    return float(np.median(vals) / body_height) if vals and body_height > 0 else 0.0
