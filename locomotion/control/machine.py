@@ -174,11 +174,12 @@ class Machine:
         names = list(self.states)
         ids = {n: i for i, n in enumerate(names)}
         T = len(self.transitions)
-        settings = np.zeros((T + 2, KP.S_COLUMNS))
+        settings = np.zeros((T + 3, KP.S_COLUMNS))
         tr = np.zeros((T, KP.TR_COLUMNS), np.int64)
         tr_from = np.zeros((T, len(names)), np.uint8)
         tr_min = np.zeros(T)
-        for k, t in enumerate(self.transitions + (self.loop, self.queue)):
+        seam = replace(self.loop, mode="inertialize")
+        for k, t in enumerate(self.transitions + (self.loop, self.queue, seam)):
             settings[k] = _settings_row(t)
         for k, t in enumerate(self.transitions):
             tr[k, KP.TR_TARGET], tr[k, KP.TR_SETTINGS] = ids[t.target], k
@@ -214,7 +215,7 @@ class MachineTables:
     """A machine compiled for one library (see kernels/playback.py for the layouts)."""
     state_names: tuple     # state ids -> names; the last is the queue pseudo-state
     initial: int
-    settings: np.ndarray   # (T + 2, S_COLUMNS): the transitions, then LOOP, then QUEUE
+    settings: np.ndarray   # (T + 3, S_COLUMNS): the transitions, then loop, queue and seam
     tr: np.ndarray
     tr_from: np.ndarray
     tr_min: np.ndarray

@@ -5,8 +5,7 @@ Python readers (`infos`) and as frozen tables for the playback kernels (`table`,
 Built once per library (`ClipStore.of(library)`) and shared, frozen, by every controller and
 crowd on it: memory per character does not depend on the number of clips. Each clip is stored against its
 motion root (`connection.motion_root`), so the kernels place any clip anywhere with one
-horizontal transform. A library without an idle clip gets a held posture instead: the double
-support frame of its walk where the feet are closest, so stopping still has somewhere to go.
+horizontal transform. (A library without an idle clip has a synthesized one, library.py.)
 """
 import weakref
 from dataclasses import dataclass
@@ -20,7 +19,6 @@ from ..kernels import playback as KP
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
-HELD_IDLE = "idle.held"  # name of the synthesised idle posture
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +39,7 @@ class ClipInfo:
     turn_rate: float      # rad/s of the motion root over the cycle
     direction: float      # travel direction relative to facing (0 forward, +pi/2 left)
     locomotion: bool
+    loopable: bool = True  # a full stride: loops by crossfade; else by an inertialized seam
 
     @property
     def duration(self):
@@ -123,14 +122,6 @@ class ClipStore:
             poss.append(pos)
             trajs.append(root)
         self.roles = dict(library.roles)
-        if "idle" not in self.roles:
-            entry = self._held_idle(library, len(infos), infos, rots, poss)
-            if entry is not None:
-                infos.append(entry[0])
-                rots.append(entry[1])
-                poss.append(entry[2])
-                trajs.append(np.zeros((2, 3)))
-                self.roles["idle"] = HELD_IDLE
         self.infos = tuple(infos)
         self.index = {c.name: c.index for c in infos}
         counts = np.array([c.num_frames for c in infos], np.int64)
@@ -158,6 +149,7 @@ class ClipStore:
             row[KP.C_FRAME_TIME], row[KP.C_DURATION] = c.frame_time, c.duration
             row[KP.C_CYCLE_BEGIN], row[KP.C_CYCLE_END] = c.cycle
             row[KP.C_SEAMLESS], row[KP.C_LOCOMOTION] = c.seamless, c.locomotion
+            row[KP.C_LOOPABLE] = c.loopable
             for k, mark in enumerate(KP.MARKS):
                 row[KP.C_BEGIN + k] = c.blend[mark]
             if c.phase_keys is not None:
@@ -197,29 +189,9 @@ class ClipStore:
         blend = {k: min(max(float(v), 0.0), duration) for k, v in ann.blend.items()}
         info = ClipInfo(index, lc.name, lc.role, dt, F, (b, e), seamless, blend,
                         _phase_keys(ann), frozen(_downs(ann.contacts, dt)),
-                        frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion))
+                        frozen(ann.contacts, bool), speed, turn, direction, bool(ann.locomotion),
+                        bool(getattr(lc, "loopable", True)))
         return info, rot, pos, root
-
-    def _held_idle(self, library, index, infos, rots, poss):
-        """A two-frame still clip of the walk's most upright double-support posture."""
-        walk = library.by_role("walk")
-        if walk is None:
-            return None
-        w = infos[list(library.clips).index(walk.name)]
-        rot, pos = rots[w.index], poss[w.index]
-        fb, fe = (int(round(t / w.frame_time)) for t in w.cycle)
-        both = [f for f in range(fb, fe + 1) if w.contacts[f].all()]
-        if not both:
-            return None
-        world = walk.clip.global_positions()
-        la, ra = self.feet_of(walk)
-        gap = [np.hypot(*(world[f, la] - world[f, ra])[[0, 2]]) for f in both]
-        f = both[int(np.argmin(gap))]
-        info = ClipInfo(index, HELD_IDLE, "idle", w.frame_time, 2, (0.0, w.frame_time), True,
-                        {"begin": 0.0, "blend_end": 0.0, "blend_begin": w.frame_time,
-                         "end": w.frame_time}, None, frozen(np.zeros(0)),
-                        frozen(np.ones((2, 2), bool), bool), 0.0, 0.0, 0.0, False)
-        return info, np.repeat(rot[f:f + 1], 2, 0), np.repeat(pos[f:f + 1], 2, 0)
 
     @staticmethod
     def feet_of(lc):

@@ -9,7 +9,9 @@ Tables (shared, frozen; built by control/store.py and control/machine.py):
   downs (D,)           every clip's foot-plant times
   st (X, S_COLUMNS)    transition settings: mode, duration (WINDOW: the clips' blend
                        windows), curve, sync, halflife; rows 0..T-1 the machine's
-                       transitions, then the loop's and the queue's
+                       transitions, then the loop's, the queue's and the seam's (the loop
+                       inertialized: a clip without a full stride loops by a jump whose
+                       difference decays, since no crossfade can hide it)
   tr (T, TR_COLUMNS)   per transition: target state, required and forbidden condition bits,
                        settings row; tr_from (T, states) the source-state mask; tr_min (T,)
   state_clip (states,) what plays a state (clip index, blend-source code, or EMPTY when the
@@ -40,8 +42,8 @@ MARKS = ("begin", "blend_end", "blend_begin", "end")
 # clip table columns
 (C_FRAME_TIME, C_DURATION, C_CYCLE_BEGIN, C_CYCLE_END, C_SEAMLESS, C_LOCOMOTION, C_BEGIN,
  C_BLEND_END, C_BLEND_BEGIN, C_END, C_HAS_PHASE, C_R0, C_L0, C_R1, C_DIRECTION, C_DOWNS_AT,
- C_DOWNS_N) = range(17)
-C_COLUMNS = 17
+ C_DOWNS_N, C_LOOPABLE) = range(18)
+C_COLUMNS = 18
 # settings columns
 S_MODE, S_DURATION, S_CURVE, S_SYNC, S_HALFLIFE = range(5)
 S_COLUMNS = 5
@@ -216,6 +218,13 @@ def loop_mark(begin, end, duration, window):
     both instances play the same gait phase during the blend, centred as the frames allow."""
     a = max(0.0, min(max(0.5 * window, window - (duration - end)), begin))
     return end - a, begin - a
+
+
+@njit(cache=True, inline="always")
+def _loop_settings(c, ct, loop_set):
+    """The loop's settings row for clip c: the seam's (inertialized) for a clip that cannot
+    loop by crossfade."""
+    return loop_set if ct[c, C_LOOPABLE] != 0.0 else loop_set + 2
 
 
 @njit(cache=True, inline="always")
@@ -514,7 +523,8 @@ def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, l
     if fade[n, 0] != 0.0 or slot_loop[n, 0] == 0 or _seamless(c, ct):
         return
     b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
-    leave, enter = loop_mark(b, e, ct[c, C_DURATION], _loop_window(c, ct, st, loop_set))
+    leave, enter = loop_mark(b, e, ct[c, C_DURATION],
+                             _loop_window(c, ct, st, _loop_settings(c, ct, loop_set)))
     t0, t = last_times[n, 0, 0], slot_time[n, 0]
     if t >= leave:
         go[n] = GO_LOOP
@@ -545,9 +555,11 @@ def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, stat
                 changed[n], prev_state[n] = 1, state[n]
             state[n], time_in_state[n] = new_state, 0.0
         elif go[n] == GO_LOOP:
-            _begin(n, slot_clip[n, 0], loop_set, go_late[n], 1, True, go_entry[n], True, rec,
-                   enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop, slot_rate,
-                   weight, last_times, ct, st, src_f, src_w, src_seg, src_period, loop_set)
+            c = slot_clip[n, 0]
+            _begin(n, c, _loop_settings(c, ct, loop_set), go_late[n], 1, True, go_entry[n],
+                   True, rec, enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                   slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
+                   loop_set)
 
 
 @njit(cache=True, inline="always")
@@ -569,7 +581,8 @@ def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, sr
     t += late / _seconds_per_unit(c, n, t, src_f, src_w, src_seg)
     b, e = _cycle(c, ct, src_period)
     if not _seamless(c, ct):
-        leave, _ = loop_mark(b, e, ct[c, C_DURATION], _loop_window(c, ct, st, loop_set))
+        leave, _ = loop_mark(b, e, ct[c, C_DURATION],
+                             _loop_window(c, ct, st, _loop_settings(c, ct, loop_set)))
         period = e - b
         if t >= leave and t - period >= 0.0 and period > 0.0:
             t -= period
