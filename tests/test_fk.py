@@ -216,7 +216,7 @@ def test_clip_global_positions_are_deterministic(walk_file):
 
 # ---------------------------------------------------------------- benchmark plumbing
 def test_bench_numpy_baseline_computes_the_same_fk():
-    from locomotion.bench import fk_numpy
+    from locomotion.bench.numpy_pipeline import fk_numpy
     rng = np.random.default_rng(4)
     parents, rot, pos = random_chain(rng, 30, 14)
     want_r, want_p = np.empty_like(rot), np.empty_like(pos)

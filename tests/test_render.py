@@ -268,7 +268,7 @@ def test_render_benchmark_prints_one_json_object(off):
 
 
 def test_benchmark_crowd_is_a_grid_of_walkers(skeleton):
-    from locomotion.render.bench import crowd
+    from locomotion.bench.render import crowd
     poses = np.stack([walk_pose(skeleton, t) for t in np.linspace(0, 1, 9)])
     c = crowd(poses, 3, 10, root=0, spacing=2.0)
     assert c.shape == (10,) + poses.shape[1:]

@@ -1,26 +1,26 @@
-"""Interpolation benchmark (`python -m locomotion.bench interp`): per-step cost of a synchronised
-blend for 1 and many characters, the N-way kernel alone, and blend-space weights."""
+"""Interpolation benchmark (`python -m locomotion.bench interp [--json] [--quick]`): per-step
+cost of a synchronised blend for 1 and many characters, the N-way kernel alone, and
+blend-space weights."""
 import numpy as np
 
-from ..bench import REPO, latency_us, throughput
+from . import latency_us, mocap_take, throughput
 
 
 def _clips():
     """Walk and run from the shared mocap when present, else the built-in clips."""
     from ..io import bvh
     from ..library import ClipLibrary, make_clip
-    mocap = REPO.parent / "shared" / "mocap" / "bandai-namco-2"
     names = ("dataset-2_walk_normal_001", "dataset-2_run_normal_001", "dataset-2_walk_active_001")
-    if all((mocap / f"{n}.bvh").exists() for n in names):
-        return "mocap", [make_clip(n, mocap / f"{n}.bvh", bvh.load(mocap / f"{n}.bvh").to_metres_y_up())
-                         for n in names]
+    paths = [mocap_take(n) for n in names]
+    if all(paths):
+        return "mocap", [make_clip(n, p, bvh.load(p).to_metres_y_up()) for n, p in zip(names, paths)]
     lib = ClipLibrary.builtin()
     return "built-in", [lib.get(r) for r in ("walk", "run", "walk_back")]
 
 
 def run(quick):
     from ..kernels.blend import nway_into
-    from .interp import BlendSet
+    from ..blend.interp import BlendSet
     source, clips = _clips()
     obj, lines = {"source": source}, [f"interpolation on {source} clips ({', '.join(c.name for c in clips)})"]
     for K in (2, 3):

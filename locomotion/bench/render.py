@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ..bench import MOCAP_WALK, REPO
+from . import MOCAP_WALK, REPO
 
 SIZE = (1280, 720)
 
@@ -65,9 +65,9 @@ class _Scene:
     """The benchmark's character, renderer and framebuffers; draw_* render frame i."""
 
     def __init__(self):
-        from .figure import Figure
-        from .gl import RenderTarget, create_context
-        from .renderer import Renderer
+        from ..render.figure import Figure
+        from ..render.gl import RenderTarget, create_context
+        from ..render.renderer import Renderer
         self.label, self.skeleton, self.positions = walk_positions()
         self.figure = Figure.from_skeleton(self.skeleton)
         self.hips = int(self.figure.spheres[0])
@@ -77,9 +77,9 @@ class _Scene:
         self.gif_target = RenderTarget(self.ctx, (640, 360), samples=4)
 
     def draw_one(self, i, extras=False, fbo=None):
-        from .camera import FollowCamera
-        from .debug_draw import DebugDraw
-        from .renderer import Bodies
+        from ..render.camera import FollowCamera
+        from ..render.debug_draw import DebugDraw
+        from ..render.renderer import Bodies
         k = i % len(self.positions)
         p = self.positions[k]
         cam = FollowCamera()
@@ -95,8 +95,8 @@ class _Scene:
                              overlay, hud)
 
     def draw_crowd(self, i, n=100):
-        from .camera import FollowCamera
-        from .renderer import Bodies
+        from ..render.camera import FollowCamera
+        from ..render.renderer import Bodies
         cam = FollowCamera(distance=26.0, pitch=0.55)
         cam.snap(np.zeros(3), 0.3)
         bodies = [Bodies(self.figure, crowd(self.positions, i, n, self.hips))]

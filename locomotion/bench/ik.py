@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from ..bench import MOCAP_WALK, REPO, latency_us, throughput
+from . import MOCAP, MOCAP_WALK, REPO, latency_us, throughput
 
 
 def _walk():
@@ -31,7 +31,7 @@ def _joint(sk, *names):
 
 def _legs_case(clip, n, rng):
     """LegIK job for n characters at spread-out frames, targets near the animated ankles."""
-    from .two_bone import LegIK, legs_of
+    from ..ik.two_bone import LegIK, legs_of
     sk = clip.skeleton
     R, X = clip.global_transforms()
     ankles = [_joint(sk, "Foot_L", "LeftFoot"), _joint(sk, "Foot_R", "RightFoot")]
@@ -83,7 +83,7 @@ def legs_figures(clip, quick):
 def ccd_figures(clip, quick):
     from .. import quat
     from ..kernels.fk import fk_into
-    from .ccd import CCDChain
+    from ..ik.ccd import CCDChain
     sk = clip.skeleton
     hand = _joint(sk, "Hand_L", "LeftHand")
     foot = _joint(sk, "Foot_L", "LeftFoot")
@@ -135,55 +135,48 @@ def ccd_figures(clip, quick):
     return out
 
 
-class _Timed:
-    """The controller's foot lock with each stage-11 call timed (ns); it reports the lock's
-    state as the controller's contacts, as the lock itself does."""
+def _timed_foot_lock(ctrl):
+    """Make ctrl.step record the foot-lock stage's seconds of every step (read from the
+    controller's crowd: `Crowd.stage_seconds`); returns the list it fills."""
+    spent, step = [], ctrl.step
 
-    def __init__(self, lock):
-        self.lock, self.ns = lock, []
-
-    @property
-    def locked(self):
-        return self.lock.locked
-
-    def __call__(self, bufs, contacts, dt):
-        t0 = time.perf_counter_ns()
-        self.lock(bufs, contacts, dt)
-        self.ns.append(time.perf_counter_ns() - t0)
+    def timed(inp=None):
+        pose = step(inp)
+        spent.append(ctrl.crowd.stage_seconds["foot_lock"])
+        return pose
+    ctrl.step = timed
+    return spent
 
 
 def footlock_figures(quick):
     """Foot locking inside the controller (on by default; built-in clips and the mocap when
-    present, transition-stress script): the stage-11 call per character per step (look-ahead
-    + pivot + lock + drop + two-bone legs, Python call included), and the skate, in-contact
-    speed and largest transition acceleration against --no-footlock."""
+    present, transition-stress script): the foot-lock stage per character per step (look-ahead
+    + pivot + lock + drop + two-bone legs, as `Crowd.stage_seconds` times it), and the skate
+    and in-contact speed against --no-footlock."""
     from ..analysis import skate as SK
     from ..control import simulate as sim
     from ..control.controller import Controller
     from ..control.scripts import transition_stress_script
     from ..library import ClipLibrary
-    from .foot_lock import FootLock
     seconds = 10.0 if quick else 30.0
     duration, events = sim.parse_script(transition_stress_script(seconds, 0))
     libs = [("builtin", ClipLibrary.builtin)]
-    if MOCAP_WALK.is_file():
-        libs.append(("mocap", lambda: ClipLibrary.load(MOCAP_WALK.parent)))
+    if MOCAP.is_dir():
+        libs.append(("mocap", lambda: ClipLibrary.load(MOCAP)))
     out = {}
     for name, load in libs:
         lib = load()
         fig = {}
         for on in (False, True):
             ctrl = Controller(lib, footlock=on)
-            if on:
-                timed = ctrl.foot_lock = _Timed(ctrl.foot_lock)
+            spent = _timed_foot_lock(ctrl)
             tr = sim.run(ctrl, duration, events)
             report = SK.trace_report(tr, SK.library_ground(lib))
             fig["on" if on else "off"] = {"skate_cm_s": report["skate"]["mean"],
                                           "contact_cm_s": report["in_contact"]["mean"]}
-        ns = np.array(timed.ns[10:]) / 1e3
-        fig["us_per_character_step"] = {"median": float(np.median(ns)),
-                                        "p99": float(np.percentile(ns, 99))}
-        assert isinstance(timed.lock, FootLock)
+        us = np.array(spent[10:]) * 1e6
+        fig["us_per_character_step"] = {"median": float(np.median(us)),
+                                        "p99": float(np.percentile(us, 99))}
         out[name] = fig
     return out
 
@@ -214,7 +207,7 @@ def run(quick):
     lines.append(f"foot locking in the controller (transition-stress script, "
                  f"{'10' if quick else '30'} s, seed 0):")
     for name, f in fl.items():
-        lines += [f"  {name}: stage 11 per character per step, Python call included: median "
+        lines += [f"  {name}: foot-lock stage per character per step: median "
                   f"{f['us_per_character_step']['median']:.2f} us, p99 "
                   f"{f['us_per_character_step']['p99']:.2f} us   [target < 20 us]",
                   f"  {name}: skate {f['on']['skate_cm_s']:.1f} cm/s (--no-footlock "
