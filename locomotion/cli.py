@@ -17,6 +17,7 @@ COMMANDS = {
     "library": "list a folder of clips with their roles and features",
     "simulate": "run the controller on a scripted input and write a trace",
     "interpolate": "blend synchronised clips with fixed or scheduled weights",
+    "profile": "frame times of a crowd of 1 to thousands of characters, per stage",
 }
 
 
