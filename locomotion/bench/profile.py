@@ -31,7 +31,7 @@ NUMPY_FRAMES = 30
 NUMPY_N = 1000
 OUTSIDE_METHOD = ("wall time of Crowd.step minus the time inside every Python->numba call "
                   "(each dispatcher the runtime modules call wrapped by a timer, in a "
-                  f"separate run of {OUTSIDE_FRAMES} steps) minus the timers' own overhead "
+                  "separate run of {} steps) minus the timers' own overhead "
                   "(calls x {:.2f} us, measured on a jitted no-op)")
 
 
@@ -74,9 +74,9 @@ def numpy_n(characters):
 def _record(crowd, inp, frames, progress):
     """(frames, len(KEYS)) stage seconds of `frames` steps."""
     rec = np.empty((frames, len(KEYS)))
-    st = crowd.stage_seconds
     for k in range(frames):
         crowd.step(*inp())
+        st = crowd.stage_seconds
         rec[k] = [st[s] for s in KEYS]
         progress.tick()
     return rec
@@ -180,5 +180,6 @@ def profile(library, characters, frames, threads=None, machine=None, seed=0):
             "numpy_ratio": ref["numpy_pipeline_ms"] / ref["numba_pipeline_ms"],
             "numpy_ratio_characters": at,
             "numpy_ratio_stages": list(NP.STAGES),
-            "outside_kernels_method": OUTSIDE_METHOD.format(overhead * 1e6),
+            "outside_kernels_method": OUTSIDE_METHOD.format(min(frames, OUTSIDE_FRAMES),
+                                                            overhead * 1e6),
             "timer_overhead_us_per_call": overhead * 1e6}
