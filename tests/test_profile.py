@@ -131,7 +131,8 @@ def test_plot_writes_a_png(capsys, tmp_path):
         assert im.size[0] > im.size[1] > 200
     missing = tmp_path / "no" / "such" / "folder" / "p.png"
     code, out, err = _run(capsys, "profile", "--characters", "1", "--frames", "5", "--plot", missing)
-    assert code == 2 and err.startswith("error: ") and not missing.exists()
+    assert code == 2 and err.startswith(f"error: {missing}: ") and err.count("\n") == 1
+    assert not missing.exists()
     assert [p.name for p in tmp_path.iterdir()] == ["profile.png"]
 
 
