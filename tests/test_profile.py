@@ -158,7 +158,7 @@ def test_kernel_calls_time_every_kernel_a_crowd_step_calls(builtin_library):
     for _ in range(30):
         crowd.step(*inp())
     real = P.sample_slots_into
-    with KernelCalls() as kc:
+    with KernelCalls(crowd.k) as kc:
         assert kc.wrapped > 10
         t0 = time.perf_counter()
         for _ in range(5):

@@ -1,13 +1,15 @@
 """Time spent inside numba kernels, to tell the Python around them apart.
 
-    with KernelCalls() as calls:
+    with KernelCalls(crowd.k) as calls:
         crowd.step(move, run)
     calls.seconds, calls.count, calls.by_name     # inside jitted calls (dispatch included)
 
 While active, every numba dispatcher that the runtime's Python modules call is wrapped by a
 timer: dispatchers bound to module-level names (`from ..kernels.fk import fk_into`) and those
 reached through a kernel module (`P.sample_slots_into` where `P` is `kernels.pipeline`; the
-module name is pointed at a proxy whose dispatchers are wrapped). The runtime modules are
+module name is pointed at a proxy whose dispatchers are wrapped), and those held in the
+namespaces passed in (a Crowd picks its serial or parallel kernels once, into `crowd.k`).
+The runtime modules are
 every loaded `locomotion.*` module outside `locomotion.kernels` and `locomotion.bench`.
 Jitted code calling jitted code is untouched (it was compiled against the real dispatchers),
 so only Python -> numba calls are timed. On exit every name is restored. Each wrapper adds
@@ -42,9 +44,10 @@ class _KernelModule:
 class KernelCalls:
     """Context manager timing every Python -> numba call of the runtime (see module doc)."""
 
-    def __init__(self):
+    def __init__(self, *namespaces):
         self._acc = {}           # name: [seconds, calls]
         self._patched = []
+        self._namespaces = namespaces
 
     @property
     def seconds(self):
@@ -95,6 +98,11 @@ class KernelCalls:
                     continue
                 self._patched.append((module, name, value))
                 setattr(module, name, new)
+        for space in self._namespaces:
+            for name, value in list(vars(space).items()):
+                if isinstance(value, Dispatcher):
+                    self._patched.append((space, name, value))
+                    setattr(space, name, self._wrap(value.py_func.__name__, value))
         return self
 
     def __exit__(self, *exc):

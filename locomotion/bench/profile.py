@@ -87,7 +87,7 @@ def _outside(crowd, inp, frames, progress, overhead):
     kernel calls per step."""
     clock = time.perf_counter
     outside, calls = np.empty(frames), np.empty(frames)
-    with KernelCalls() as kc:
+    with KernelCalls(crowd.k) as kc:
         for k in range(frames):
             move, run = inp()
             inside, count = kc.seconds, kc.count
