@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .chunks import chunk_rows, num_chunks
 from .spring import smoothstep, spring_follow, wrap_angle
 
 EMPTY = -1
@@ -333,47 +334,48 @@ def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
 
 # ---------------------------------------------------------------- stage 2-4a: decide
 @njit(cache=True)
-def _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                src_f, src_w, src_seg, src_period, dt):
-    """One character of `decide_into`."""
+                src_f, src_w, src_seg, src_period, dt, start, stop):
+    """Characters [start, stop) of `decide_into`."""
     queue_state = state_clip.shape[0]
-    go[n], prep[n] = GO_NONE, -1
-    c0 = slot_clip[n, 0]
-    done = (slot_loop[n, 0] == 0
-            and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
-    bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
-    conds_out[n] = bits
-    s_now = state[n]
-    if s_now == queue_state:
-        heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
-    else:
-        travel = _direction(c0, n, ct, src_f, src_w)
-        if slot_clip[n, 1] != EMPTY:
-            d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
-            travel += weight[n] * wrap_angle(d1 - travel)
-        target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
-                                 root_yaw[n], travel, steering)
-        heading_step_out[n], heading_rate[n] = heading_step(
-            wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
-            steering[ST_MAX_RATE], dt)
-    _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
-             queue_len, st, tr, tr_from, tr_min, state_clip)
-    if pend[n, 0]:
-        ok, excess = _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop,
-                                  weight, last_times, ct, downs, st, src_f, src_w, src_seg,
-                                  src_period)
-        pend_armed[n] = 1
-        if ok:
-            go[n], go_late[n] = GO_PENDING, excess
-            c = pend[n, 2]
-            if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
-                prep[n] = -2 - c
-            return
-    _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
-              ct, st, tr.shape[0])
+    for n in range(start, stop):
+        go[n], prep[n] = GO_NONE, -1
+        c0 = slot_clip[n, 0]
+        done = (slot_loop[n, 0] == 0
+                and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
+        bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
+        conds_out[n] = bits
+        s_now = state[n]
+        if s_now == queue_state:
+            heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
+        else:
+            travel = _direction(c0, n, ct, src_f, src_w)
+            if slot_clip[n, 1] != EMPTY:
+                d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
+                travel += weight[n] * wrap_angle(d1 - travel)
+            target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
+                                     root_yaw[n], travel, steering)
+            heading_step_out[n], heading_rate[n] = heading_step(
+                wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
+                steering[ST_MAX_RATE], dt)
+        _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
+                 queue_len, st, tr, tr_from, tr_min, state_clip)
+        if pend[n, 0]:
+            ok, excess = _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop,
+                                      weight, last_times, ct, downs, st, src_f, src_w, src_seg,
+                                      src_period)
+            pend_armed[n] = 1
+            if ok:
+                go[n], go_late[n] = GO_PENDING, excess
+                c = pend[n, 2]
+                if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
+                    prep[n] = -2 - c
+                continue
+        _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
+                  ct, st, tr.shape[0])
 
 
 @njit(cache=True)
@@ -388,12 +390,11 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
     itself, entering at go_entry) and prep (blend source to prepare, else -1).
     pend (N, 5) int: active, state, clip, settings row, loop; pend_armed (N,): clip time has
     passed since the request."""
-    for n in range(go.shape[0]):
-        _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
-                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
-                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
-                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering, src_f, src_w,
-                src_seg, src_period, dt)
+    _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
+                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
+                 facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
+                 src_f, src_w, src_seg, src_period, dt, 0, go.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -403,12 +404,15 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, dt):
     """`decide_into` over characters in parallel (rows are independent)."""
-    for n in prange(go.shape[0]):
-        _decide(n, go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
-                queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
-                slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
-                ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering, src_f, src_w,
-                src_seg, src_period, dt)
+    n = go.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
+                     pend_armed, queue, queue_head, queue_len, conds_out,
+                     heading_step_out, heading_rate, fade, slot_clip, slot_time,
+                     slot_loop, weight, last_times, root_yaw, move, run, facing, ct,
+                     downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
+                     src_f, src_w, src_seg, src_period, dt, start, stop)
 
 
 @njit(cache=True, inline="always")

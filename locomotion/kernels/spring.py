@@ -15,7 +15,7 @@ import math
 from numba import njit
 
 LN2 = 0.6931471805599453
-SNAP = 1e-9   # a decaying value (and its rate) below this is exactly 0: no subnormal tails
+SNAP = 1e-5   # a decaying value (and its rate) below this is exactly 0: no subnormal tails
 
 
 @njit(cache=True, inline="always")
