@@ -164,12 +164,18 @@ def test_per_character_state_is_small_and_controllers_share_the_store(library):
 def test_after_a_long_run_offsets_are_zero_or_above_the_snap_threshold(library):
     crowd = Crowd(library, 16)
     inputs = random_inputs(16, 60 * 60, 1 / 60, seed=5)
+    tiny = np.finfo(np.float64).tiny
+    s = crowd.s
     for k in range(60 * 60):
         crowd.step(*(a[k] for a in inputs[:3]))
+        if k % 300 == 299:    # in play: nothing subnormal, no pair left decaying below SNAP
+            for x, v in ((s.off_rot, s.off_rot_vel), (s.off_pos, s.off_pos_vel)):
+                x, v = np.abs(x), np.abs(v)
+                assert not (((x > 0) & (x < tiny)) | ((v > 0) & (v < tiny))).any()
+                assert not ((x < SNAP) & (v < SNAP) & ((x > 0) | (v > 0))).any()
     stop = np.zeros((16, 2))
     for _ in range(20 * 60):                 # a long stand: every offset decays away
         crowd.step(stop, np.zeros(16, bool))
-    s = crowd.s
     for name in ("off_rot", "off_rot_vel", "off_pos", "off_pos_vel", "root_off", "root_off_vel"):
         a = np.abs(getattr(s, name))
         assert (a[a != 0.0] >= SNAP).all(), name

@@ -86,6 +86,38 @@ def test_a_short_sprint_is_not_idle_and_the_idle_stands_still(tmp_path, with_idl
     assert settled.sum() > 150 and steps[settled].max() <= 0.02
 
 
+def test_a_clip_without_a_full_stride_loops_by_an_inertialized_seam(tmp_path):
+    """The library's only run is a 0.7 s sprint, too short to loop by crossfade: the run state
+    plays it again and again, each time jumping back to its start with the difference
+    decaying, so the character keeps its speed and no joint pops at a seam."""
+    V.save(V.gait("walk", 3), tmp_path, "walk")
+    V.save(_sprint(), tmp_path, "sprint")
+    lib = ClipLibrary.load(tmp_path, cache=False)
+    # the seam itself (foot locking's reaction to the jump is not what this measures)
+    tr = _run(lib, {"duration": 6, "events": [{"t": 0, "move": [0, 1], "run": True}]},
+              footlock=False)
+    running = (tr["state"] == "run") & (tr["t"] > 1.5)
+    assert running.sum() > 200
+    step = np.linalg.norm(np.diff(tr["root_pos"][:, [0, 2]], axis=0), axis=1) * HZ
+    speed = lib.clips["sprint"].ann.speed
+    assert np.abs(step[running[1:]] - speed).max() < 0.05 * speed       # never stalls
+    # the sprint looped several times: its playing time went back to its start
+    ctrl = Controller(lib, hz=HZ, footlock=False)
+    local = []
+    for _ in range(240):
+        ctrl.step(((0.0, 1.0), True))
+        local.append(next(t for name, t, _ in ctrl.active_clips if name == "sprint")
+                     if any(name == "sprint" for name, _, _ in ctrl.active_clips) else np.nan)
+    local = np.array(local)
+    assert (np.diff(local[~np.isnan(local)]) < -0.3).sum() >= 3
+    # no pop: joints move per step no more than 1.5x the most they move inside the clip
+    joints = tr["joints"][running]
+    moved = np.linalg.norm(np.diff(joints, axis=0), axis=2).max()
+    clip = lib.clips["sprint"].clip
+    own = np.linalg.norm(np.diff(clip.global_positions(), axis=0), axis=2).max()
+    assert moved <= 1.5 * own / (clip.frame_time * HZ)
+
+
 def test_the_synthesized_idle_loops_with_planted_feet(tmp_path):
     V.save(V.gait("walk", 3), tmp_path, "walk")
     lib = ClipLibrary.load(tmp_path, cache=False)

@@ -4,8 +4,8 @@ built-in clips for 10 simulated minutes of seeded random input (starts, stops, t
 Figures: the step cost (median ms) over the first and the last simulated minute and their
 ratio (a subnormal slowdown, or anything else that builds up, shows as a ratio above 1);
 traced Python memory and the process's resident memory after the first and the last minute;
-NaN and error counts; and how many inertialization offsets are left between 0 and the snap
-threshold at the end (should be none: decayed offsets are exactly 0). `--quick` runs 100
+NaN counts; and at the end, how many inertialization (offset, rate) pairs are left nonzero
+with both below the snap threshold, and how many values are subnormal (both should be 0). `--quick` runs 100
 characters for 2 simulated minutes.
 """
 import time
@@ -45,9 +45,12 @@ def run(quick):
             marks[(k + 1) // per_minute] = (tracemalloc.get_traced_memory()[0], _rss_mb())
     tracemalloc.stop()
     s = crowd.s
-    offsets = np.concatenate([np.abs(getattr(s, a)).ravel() for a in
-                              ("off_rot", "off_rot_vel", "off_pos", "off_pos_vel")])
-    tiny = int(((offsets > 0.0) & (offsets < SNAP)).sum())
+    x = np.concatenate([np.abs(s.off_rot).ravel(), np.abs(s.off_pos).ravel()])
+    v = np.concatenate([np.abs(s.off_rot_vel).ravel(), np.abs(s.off_pos_vel).ravel()])
+    # a decaying (offset, rate) pair both below the snap threshold must be exactly 0
+    stuck = int(((x < SNAP) & (v < SNAP) & ((x > 0.0) | (v > 0.0))).sum())
+    tiny = np.finfo(np.float64).tiny
+    subnormal = int((((x > 0.0) & (x < tiny)) | ((v > 0.0) & (v < tiny))).sum())
     first = float(np.median(cost[:per_minute])) * 1e3
     last = float(np.median(cost[-per_minute:])) * 1e3
     (py0, rss0), (py1, rss1) = marks[1], marks[minutes]
@@ -55,12 +58,13 @@ def run(quick):
            "first_minute_ms": first, "last_minute_ms": last, "last_over_first": last / first,
            "traced_kb_first": py0 / 1e3, "traced_kb_last": py1 / 1e3,
            "rss_mb_first": rss0, "rss_mb_last": rss1, "nan_steps": nan_steps,
-           "offsets_below_snap": tiny, "offsets_zero_share": float(np.mean(offsets == 0.0))}
+           "offsets_stuck_below_snap": stuck, "offsets_subnormal": subnormal,
+           "offsets_zero_share": float(np.mean((x == 0.0) & (v == 0.0)))}
     lines = [f"soak: {n} characters, {minutes} simulated minutes at {hz} Hz ({cost.size} steps)",
              f"  step median: first minute {first:.2f} ms, last minute {last:.2f} ms "
              f"(last / first {last / first:.3f}; target within 10 %)",
              f"  memory: traced Python {py0 / 1e3:.0f} -> {py1 / 1e3:.0f} kB, resident "
              f"{rss0:.0f} -> {rss1:.0f} MB after the first / last minute",
-             f"  NaN steps {nan_steps}; offsets between 0 and the snap threshold: {tiny} "
-             f"({100 * obj['offsets_zero_share']:.0f} % exactly 0)"]
+             f"  NaN steps {nan_steps}; offset pairs left below the snap threshold: {stuck}, "
+             f"subnormal values: {subnormal} ({100 * obj['offsets_zero_share']:.0f} % exactly 0)"]
     return obj, lines

@@ -159,7 +159,7 @@ class BlendSet:
         w = self.check_weights(np.ones((n, K)) if weights is None else weights, n)
         clip_times_into(s.times, s.wrap, s.phase, self.knot_u, self.knot_t, self.synced,
                         self.span_begin, self.span_end, 0.0)
-        self._pose(s, w)
+        self.pose_checked(s, w)
         return s
 
     def check_weights(self, weights, n):
@@ -177,24 +177,26 @@ class BlendSet:
         """Advance every character of `state` by dt seconds with weights (N, K) (or (K,) for
         all), which may differ from the previous step's; poses, root and contacts update."""
         w = self.check_weights(weights, state.phase.shape[0])
-        self._advance(state, w, float(dt))
-        self._pose(state, w)
+        self.advance_checked(state, w, float(dt))
+        self.pose_checked(state, w)
 
     def advance(self, state, weights, dt):
         """Only the timing and root part of `step`: phase, clip times, root_pos / root_yaw.
         A caller that places the root itself overwrites those, then calls `pose`."""
-        self._advance(state, self.check_weights(weights, state.phase.shape[0]), float(dt))
+        self.advance_checked(state, self.check_weights(weights, state.phase.shape[0]), float(dt))
 
     def pose(self, state, weights):
         """Only the posture part of `step`: sample, blend, place on state.root_*, contacts."""
-        self._pose(state, self.check_weights(weights, state.phase.shape[0]))
+        self.pose_checked(state, self.check_weights(weights, state.phase.shape[0]))
 
     def warm_up(self):
         """Compile (or load from the cache) every kernel once, so none compiles mid-frame."""
         s = self.new_state(1)
         self.step(s, np.ones(len(self.names)), 1.0 / 60.0)
 
-    def _advance(self, state, w, dt):
+    def advance_checked(self, state, w, dt):
+        """`advance` with weights already checked: (n, K) contiguous float64, finite, >= 0
+        (what `check_weights` returns); for callers that step every frame."""
         state.prev_times[:] = state.times
         advance_phase_into(state.phase, w, self.knot_u, self.knot_t, self.synced, dt)
         clip_times_into(state.times, state.wrap, state.phase, self.knot_u, self.knot_t,
@@ -203,7 +205,8 @@ class BlendSet:
                          self.t0, self.frame_time, self.span_begin, self.span_end,
                          state.prev_times, state.times, state.wrap, w)
 
-    def _pose(self, s, w):
+    def pose_checked(self, s, w):
+        """`pose` with weights already checked (see `advance_checked`)."""
         sample_packed_into(s.clip_rot, s.clip_pos, self.frames_rot, self.frames_pos, self.first,
                            self.count, self.t0, self.frame_time, s.times, w)
         nway_into(s.rot, s.pos, s.clip_rot, s.clip_pos, w)

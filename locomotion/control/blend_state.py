@@ -253,7 +253,7 @@ class BlendSource:
         comes with the first step: a source is only held, end-pose, after it has played.)"""
         sub = sr.take(rows)
         sub.phase = np.ascontiguousarray(phase, np.float64)
-        self.set._advance(sub, w, 0.0)             # clip times at the phase, nothing moves
+        self.set.advance_checked(sub, w, 0.0)             # clip times at the phase, nothing moves
         self._pose(sub, w)
         sr.put(rows, sub)
 
@@ -288,7 +288,7 @@ class BlendSource:
         phase and last root step.)"""
         sub = sr.take(rows)
         sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set._advance(sub, w, dt)
+        self.set.advance_checked(sub, w, dt)
         sr.delta[rows] = np.column_stack([sub.root_pos[:, 0], sub.root_pos[:, 2], sub.root_yaw])
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
@@ -309,7 +309,7 @@ class BlendSource:
             for name in _STATE_FIELDS:
                 setattr(part, name, getattr(sub, name)[go])
             part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
-            self.set._advance(part, w[go], dt)
+            self.set.advance_checked(part, w[go], dt)
             delta[go] = np.column_stack([part.root_pos[:, 0], part.root_pos[:, 2], part.root_yaw])
             part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
             self._pose(part, w[go])
@@ -318,7 +318,7 @@ class BlendSource:
 
     def _pose(self, sub, w):
         sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set._pose(sub, w)
+        self.set.pose_checked(sub, w)
 
     # ---------------------------------------------------------------- what readers show
     def label(self, w):

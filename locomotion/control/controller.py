@@ -118,8 +118,7 @@ class Controller:
         self._move[0] = i.move
         self._run[0] = i.run
         self._facing[0] = math.nan if i.facing is None else i.facing
-        c = self.crowd
-        c._step(self._move, self._run, self._facing)
+        self.crowd.step(self._move, self._run, self._facing)
         self.steps += 1
         self.time = self.steps * self.dt
         self._emit()
