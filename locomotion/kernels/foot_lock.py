@@ -36,7 +36,6 @@ import math
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
-from .fk import FMA
 from .ik import legs_ik_rows
 from .spring import h_rotate, smoothstep, spring_decay_snap
 from .quat import q_rotate
@@ -290,7 +289,7 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
     pole[n, leg, 2] = oz + s * fz
 
 
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
@@ -374,7 +373,7 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         start, stop)
 
 
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
                      delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
                      start, stop):

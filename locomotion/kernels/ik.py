@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from .fk import FMA, fk_joint, fk_pose
+from .fk import fk_joint, fk_pose
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
 from .spring import smoothstep
 
@@ -393,7 +393,7 @@ def _post_mul(rot_ls, n, j, d):
     rot_ls[n, j, 0], rot_ls[n, j, 1], rot_ls[n, j, 2], rot_ls[n, j, 3] = q
 
 
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
                  foot_weight, legs, knee_axis, soften, min_rest, start, stop):
     """`legs_ik_into` for characters [start, stop) (also the foot lock's last stage)."""

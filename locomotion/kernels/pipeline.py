@@ -35,7 +35,6 @@ import math
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
-from .fk import FMA
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
 from .sample import frame_and_alpha, traj_segment
 from .spring import h_compose, h_rotate, spring_decay_snap
@@ -143,7 +142,7 @@ def integrate_root_into_par(root_pos, root_yaw, root_off, root_off_vel, delta, h
 
 
 # ---------------------------------------------------------------- stage: sample and blend
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
                        slot_clip, slot_time, start, stop):
     for n in range(start, stop):
@@ -181,7 +180,7 @@ def sample_slots_into_par(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_f
                            slot_clip, slot_time, start, stop)
 
 
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, start, stop):
     for n in range(start, stop):
         if slot_clip[n, 1] == -1:
@@ -289,7 +288,7 @@ def _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
     return True
 
 
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                             pose_rot, pose_pos, halflife, dt, start, stop):
     for n in range(start, stop):

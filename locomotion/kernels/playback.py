@@ -30,7 +30,6 @@ import numpy as np
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
-from .fk import FMA
 from .spring import smoothstep, spring_follow, wrap_angle
 
 EMPTY = -1
@@ -334,7 +333,7 @@ def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
 
 
 # ---------------------------------------------------------------- stage 2-4a: decide
-@njit(cache=True, fastmath=FMA)
+@njit(cache=True)
 def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
