@@ -69,24 +69,3 @@ def run(quick):
              f"library of {count} clips: first load {cold:.2f} s, second (cached) {warm:.3f} s: "
              f"{obj['folder_speedup']:.1f}x faster"]
     return obj, lines
-
-
-# ---------------------------------------------------------------- entry point
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m locomotion.bench", description=__doc__.splitlines()[0])
-    parser.add_argument("name", choices=sorted(BENCHMARKS), help="; ".join(
-        f"{k}: {h}" for k, (_, h) in sorted(BENCHMARKS.items())))
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--quick", action="store_true", help="fewer repeats (smoke test, noisy figures)")
-    args = parser.parse_args(argv)
-    obj, lines = BENCHMARKS[args.name][0](args.quick)
-    if args.json:
-        from .commands import print_json
-        print_json(obj)
-    else:
-        print("\n".join(lines))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

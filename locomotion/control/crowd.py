@@ -213,13 +213,13 @@ class Crowd:
         s.root_yaw[rows] = yaw
         s.state[rows] = s.resume[rows] = t.initial
         clip = int(t.state_clip[t.initial])
-        if clip <= -2:
+        if clip <= -2:        # a blend space: prepared at rest, entered at its begin
             k = -2 - clip
-            src = self.sources[k]
-            w = np.zeros((R, len(src.set.names)))
-            src.prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R))
+            w = self._weights(k, rows)
+            self.sources[k].prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R))
             s.src_w[rows, k, :w.shape[1]] = w
             begin = self._source_begin(k, rows)
+            self.sources[k].enter(self.rows[k], rows, w, begin)
         else:
             c = self.store.infos[clip]
             begin = c.blend["begin"] if c.locomotion else c.cycle[0]
@@ -228,10 +228,6 @@ class Crowd:
         s.slot_loop[rows, 0] = 1
         s.last_times[rows, 0, 0] = begin
         s.last_times[rows, 0, 1] = begin
-        if clip <= -2:
-            k = -2 - clip
-            self.sources[k].enter(self.rows[k], rows, s.src_w[rows, k, :len(
-                self.sources[k].set.names)], s.slot_time[rows, 0])
         self._pose_rows(rows)
         if self.foot_lock is not None:
             self.foot_lock.reset(rows)
