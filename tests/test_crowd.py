@@ -3,6 +3,7 @@ validation, footsteps, memory, and the pipeline's batch kernels."""
 import math
 import tracemalloc
 
+import numba
 import numpy as np
 import pytest
 
@@ -212,6 +213,7 @@ def test_wrapping_a_seamless_loop_is_the_clip_connected_to_itself(library):
     assert delta[0, 2] == pytest.approx(info.turn_rate * dt, rel=0.05)
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread here")
 def test_threads_do_not_change_a_bit(library):
     """A crowd large enough for the parallel kernels gives the same bits on 1 and 2 threads,
     and the same as stepping serially (rows are independent: no reduction across them)."""

@@ -108,6 +108,8 @@ def played():
 
 @pytest.fixture(params=[1, 2], ids=["1 thread", "2 threads"])
 def threads(request):
+    if request.param > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"numba has {numba.config.NUMBA_NUM_THREADS} thread(s) here")
     before = numba.get_num_threads()
     numba.set_num_threads(request.param)
     yield request.param
