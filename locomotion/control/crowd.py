@@ -39,7 +39,7 @@ from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
 from .machine import Machine
-from .state import QUEUE_SIZE, CrowdState
+from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
 
 MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
@@ -447,14 +447,14 @@ class Crowd:
         rate, loop, w = s.slot_rate[rows], s.slot_loop[rows], s.weight[rows]
         J = self.skeleton.num_joints
         R = len(rows)
-        now_rot, now_pos = _identity((R, 2, J)), np.zeros((R, 2, J, 3))
+        now_rot, now_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         P.sample_slots_into(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, times)
         ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
         P.root_motion_into(ahead_delta, ahead_time, times, clip, rate, loop, w, store.traj,
                            store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap,
                            dt)
-        next_rot, next_pos = _identity((R, 2, J)), np.zeros((R, 2, J, 3))
+        next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, ahead_time)
         for k, src in enumerate(self.sources):
@@ -464,17 +464,15 @@ class Crowd:
                 continue
             first = np.argmax(held_slot[sel], 1)
             r = rows[sel]
-            sw = s.src_w[r, k, :len(src.set.names)]
-            rot, pos, delta = src.peek(self.rows[k], r, sw, rate[sel, first] == 0.0, dt)
-            share = np.where(held_slot[sel, 1], np.where(clip[sel, 1] == -1, 1.0, w[sel]), 0.0) + \
-                np.where(held_slot[sel, 0], np.where(clip[sel, 1] == -1, 1.0, 1.0 - w[sel]), 0.0)
-            ahead_delta[sel] += share[:, None] * delta
+            rot, pos, delta = src.peek(self.rows[k], r, self._weights(k, r),
+                                       rate[sel, first] == 0.0, dt)
+            ahead_delta[sel] += _share(held_slot[sel], clip[sel, 1] == -1, w[sel])[:, None] * delta
             st = self.rows[k].state
             for slot in (0, 1):
                 m = held_slot[sel, slot]
                 now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
                 next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
-        dst_rot, dst_pos = _identity((R, J)), np.zeros((R, J, 3))
+        dst_rot, dst_pos = identity((R, J)), np.zeros((R, J, 3))
         P.blend_slots_into(dst_rot, dst_pos, now_rot, now_pos, clip, w)
         s.dst_rot[rows], s.dst_pos[rows] = dst_rot, dst_pos
         P.blend_slots_into(dst_rot, dst_pos, next_rot, next_pos, clip, w)
@@ -567,10 +565,7 @@ class Crowd:
             for slot in (0, 1):
                 m = held_slot[:, slot]
                 s.slot_time[rows[m], slot] = phase[m]
-            single = s.slot_clip[rows, 1] == -1
-            wm = s.weight_mid[rows]
-            share = (np.where(held_slot[:, 0], np.where(single, 1.0, 1.0 - wm), 0.0)
-                     + np.where(held_slot[:, 1], np.where(single, 1.0, wm), 0.0))
+            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
             s.delta[rows] += share[:, None] * self.rows[k].delta[rows]
 
     def _pose_sources(self):
@@ -600,10 +595,12 @@ def _kernels(parallel):
         record=pick(P, "inertialize_record_into"))
 
 
-def _identity(shape):
-    q = np.zeros(shape + (4,))
-    q[..., 0] = 1.0
-    return q
+def _share(held_slot, single, weight):
+    """(R,) share of a blend source in its rows' crossfade: held_slot (R, 2) which slots hold
+    it, single (R,) slot 1 empty (slot 0 then counts fully), weight (R,) slot 1's weight."""
+    w0 = np.where(single, 1.0, 1.0 - weight)
+    w1 = np.where(single, 1.0, weight)
+    return np.where(held_slot[:, 0], w0, 0.0) + np.where(held_slot[:, 1], w1, 0.0)
 
 
 def _readonly(a):

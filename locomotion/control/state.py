@@ -18,7 +18,8 @@ import numpy as np
 QUEUE_SIZE = 16    # clips a character can have queued at once
 
 
-def _identity(shape):
+def identity(shape):
+    """Identity quaternions (..., 4), w x y z."""
     q = np.zeros(shape + (4,))
     q[..., 0] = 1.0
     return q
@@ -47,18 +48,18 @@ class CrowdState:
         self.delta = np.zeros((n, 3))
         self.last_delta = np.zeros((n, 3))
         # postures
-        self.slot_rot, self.slot_pos = _identity((n, 2, J)), np.zeros((n, 2, J, 3))
-        self.blend_rot, self.blend_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.slot_rot, self.slot_pos = identity((n, 2, J)), np.zeros((n, 2, J, 3))
+        self.blend_rot, self.blend_pos = identity((n, J)), np.zeros((n, J, 3))
         self.off_rot, self.off_rot_vel = np.zeros((n, J, 3)), np.zeros((n, J, 3))
         self.off_pos, self.off_pos_vel = np.zeros((n, J, 3)), np.zeros((n, J, 3))
-        self.rel_rot, self.rel_pos = _identity((n, J)), np.zeros((n, J, 3))
-        self.prev_rel_rot, self.prev_rel_pos = _identity((n, J)), np.zeros((n, J, 3))
-        self.local_rot, self.local_pos = _identity((n, J)), np.zeros((n, J, 3))
-        self.world_rot, self.world_pos = _identity((n, J)), np.zeros((n, J, 3))
-        self.prev_world_rot, self.prev_world_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.rel_rot, self.rel_pos = identity((n, J)), np.zeros((n, J, 3))
+        self.prev_rel_rot, self.prev_rel_pos = identity((n, J)), np.zeros((n, J, 3))
+        self.local_rot, self.local_pos = identity((n, J)), np.zeros((n, J, 3))
+        self.world_rot, self.world_pos = identity((n, J)), np.zeros((n, J, 3))
+        self.prev_world_rot, self.prev_world_pos = identity((n, J)), np.zeros((n, J, 3))
         # what a switch is inertialized towards: the new motion now and one step on
-        self.dst_rot, self.dst_pos = _identity((n, J)), np.zeros((n, J, 3))
-        self.dst_next_rot, self.dst_next_pos = _identity((n, J)), np.zeros((n, J, 3))
+        self.dst_rot, self.dst_pos = identity((n, J)), np.zeros((n, J, 3))
+        self.dst_next_rot, self.dst_next_pos = identity((n, J)), np.zeros((n, J, 3))
         # playback
         self.state = np.zeros(n, np.int64)
         self.time_in_state = np.zeros(n)
