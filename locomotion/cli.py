@@ -37,9 +37,21 @@ def _available():
     return found
 
 
+def version():
+    """The installed distribution's version; this source's own when it is not installed (run
+    from a checkout)."""
+    from importlib import metadata
+    try:
+        return metadata.version("locomotion")
+    except metadata.PackageNotFoundError:
+        from . import __version__
+        return __version__
+
+
 def build_parser():
     parser = _Parser(prog="python -m locomotion",
                      description="Character locomotion: clips, analysis, controller and blending tools.")
+    parser.add_argument("--version", action="version", version=f"locomotion {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, (mod, help_) in _available().items():
         p = sub.add_parser(name, help=help_, description=help_)

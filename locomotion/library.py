@@ -20,7 +20,6 @@ loading a folder again is quick. `warnings` lists what a user should know, each
 (the audit adds transition_not_taken and bad_transition).
 """
 import pathlib
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,12 +33,16 @@ from .analysis.in_place import is_in_place, with_root_motion
 from .analysis.roles import (MIN_ROLE_FRAMES, MIRROR_ROLE, ROLES, classify, direction_class,
                              representatives)
 from .errors import LocomotionError
+from .progress import Progress
 from .io import bvh
 from .model import Clip
 from .model.clip import SCALED
 from .model.skeleton import body_root
 
-ASSETS = pathlib.Path(__file__).resolve().parent.parent / "assets"
+# the built-in clips: inside the package when it is installed from a wheel or sdist (setup.py
+# copies them in), else the checkout's assets/, where the generator writes them
+_PACKAGED = pathlib.Path(__file__).resolve().parent / "assets"
+ASSETS = _PACKAGED if _PACKAGED.is_dir() else _PACKAGED.parent.parent / "assets"
 MIRROR_SUFFIX = ".mirror"
 SYNTH_IDLE = "idle.synth"
 MACHINE_ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
@@ -214,14 +217,11 @@ class ClipLibrary:
         if not files:
             raise LocomotionError(man.path or folder, f"set {set!r} selects no .bvh files"
                                   if set else "the manifest excludes every clip")
-        if progress is None:
-            progress = sys.stderr.isatty()
-        bar = _Progress(len(files)) if progress else None
+        bar = Progress(len(files), "library", enabled=progress)
         raw, clips, warnings = [], [], []
-        try:
-            for i, f in enumerate(files):
-                if bar:
-                    bar.show(i, f.name)
+        with bar:
+            for f in files:
+                bar.tick(0, f.name)
                 c, units, lc = _load_one(f, man, cache, raw[0].skeleton if raw else None)
                 raw.append(c)
                 if lc is not None:
@@ -230,12 +230,7 @@ class ClipLibrary:
                         warnings.append(_warning(lc.name, "units", "no length unit makes this "
                                                  "body human-sized: scaled to 1.55 m ankle to "
                                                  "head; set units in a sidecar or the manifest"))
-        except BaseException:
-            if bar:   # end the bar's line, so the error gets a line of its own
-                sys.stderr.write("\n")
-            raise
-        if bar:
-            bar.done()
+                bar.tick()
         _check_skeletons(raw, files)
         pins = {r: _stem(f) for r, f in man.roles.items() if _stem(f) in {c.name for c in clips}}
         return cls(clips[0].clip.skeleton, clips, pins, warnings)
@@ -312,23 +307,6 @@ class _SkeletonOnly:
 
     def __init__(self, skeleton):
         self.skeleton = skeleton
-
-
-class _Progress:
-    WIDTH = 30
-
-    def __init__(self, total):
-        self.total = total
-
-    def show(self, i, name):
-        k = int(self.WIDTH * i / max(self.total, 1))
-        sys.stderr.write(f"\rlibrary [{'#' * k}{'.' * (self.WIDTH - k)}] {i + 1}/{self.total} "
-                         f"{name[:40]:40s}")
-        sys.stderr.flush()
-
-    def done(self):
-        sys.stderr.write(f"\rlibrary [{'#' * self.WIDTH}] {self.total}/{self.total}{' ' * 42}\n")
-        sys.stderr.flush()
 
 
 __all__ = ["ClipLibrary", "LibraryClip"]

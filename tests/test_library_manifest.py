@@ -217,4 +217,5 @@ def test_progress_shows_only_on_a_terminal(folder, monkeypatch, capsys):
     term = _Terminal()
     monkeypatch.setattr("sys.stderr", term)
     ClipLibrary.load(folder, cache=False)
-    assert "4/4" in term.text and "[" in term.text and term.text.endswith("\n")
+    assert "100%" in term.text and "library [" in term.text and "idle.bvh" in term.text
+    assert term.text.endswith("\r")                   # the line is cleared for what follows

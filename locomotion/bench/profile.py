@@ -15,13 +15,13 @@ traffic does not land in another's figures):
      (milliseconds) lands in one stage of a frame: the median of each stage skips it where
      the median of a frame's sum would not.
 """
-import sys
 import time
 
 import numpy as np
 
 from . import KEYS, RandomInput
 from . import numpy_pipeline as NP
+from ..progress import Progress
 from .kernel_calls import KernelCalls, wrapper_overhead
 
 FRAME_BUDGET_S = 1.0 / 60.0      # 16.7 ms
@@ -33,31 +33,6 @@ OUTSIDE_METHOD = ("wall time of Crowd.step minus the time inside every Python->n
                   "(each dispatcher the runtime modules call wrapped by a timer, in a "
                   "separate run of {} steps) minus the timers' own overhead "
                   "(calls x {:.2f} us, measured on a jitted no-op)")
-
-
-class Progress:
-    """A one-line bar on stderr, only when stderr is a terminal."""
-
-    def __init__(self, total, stream=None):
-        self.stream = stream or sys.stderr
-        self.on = self.stream.isatty()
-        self.total, self.done, self.label, self._shown = max(total, 1), 0, "", 0.0
-
-    def tick(self, k=1, label=None):
-        self.done += k
-        self.label = label or self.label
-        now = time.monotonic()
-        if self.on and (now - self._shown > 0.1 or self.done >= self.total):
-            f = min(1.0, self.done / self.total)
-            bar = "#" * int(30 * f)
-            self.stream.write(f"\rprofile {self.label:<14} [{bar:<30}] {f:4.0%}")
-            self.stream.flush()
-            self._shown = now
-
-    def close(self):
-        if self.on:
-            self.stream.write("\r" + " " * 60 + "\r")
-            self.stream.flush()
 
 
 def _pct(a):
@@ -168,7 +143,7 @@ def profile(library, characters, frames, threads=None, machine=None, seed=0):
     at = numpy_n(characters)
     overhead = wrapper_overhead()
     progress = Progress(sum(int(round(WARMUP_S * 60)) + frames + min(frames, OUTSIDE_FRAMES)
-                            for n in characters) + min(frames, NUMPY_FRAMES))
+                            for n in characters) + min(frames, NUMPY_FRAMES), "profile")
     try:
         results = [profile_one(library, n, frames, threads, machine, seed, progress, n == at,
                                overhead) for n in characters]
