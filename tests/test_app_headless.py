@@ -1,5 +1,5 @@
-"""Headless scripted runs: GIF frame count / size / timing, the contact sheet, the run being
-the simulated one step for step, and the run_demo.py command line (with no display)."""
+"""Headless scripted runs: GIF and MP4 frame count / size / timing, the contact sheet, the run
+being the simulated one step for step, and the run_demo.py command line (with no display)."""
 import json
 import os
 import subprocess
@@ -51,6 +51,20 @@ def gif_frames(path):
         return im.size, frames, durations
 
 
+def mp4_frames(path):
+    """(size, fps, codec, frames) of an MP4, decoded by the video extra's own ffmpeg."""
+    import imageio_ffmpeg
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    w, h = meta["size"]
+    frames = [np.frombuffer(b, np.uint8).reshape(h, w, 3) for b in reader]
+    return (w, h), meta["fps"], meta["codec"], frames
+
+
+needs_video = pytest.mark.skipif(not H.mp4_available(),
+                                 reason="the video extra (imageio-ffmpeg) is not installed")
+
+
 def orange(img):
     img = img.astype(int)
     return (img[..., 0] - img[..., 2] > 70) & (img[..., 0] > 120)
@@ -99,16 +113,73 @@ def test_run_demo_headless_script_writes_gif_and_sheet_and_prints_both(tmp_path)
 def test_run_demo_without_display_runs_the_tour(tmp_path):
     r = demo("--size", "96x64", "--fps", "4", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    gif, png = tmp_path / "out" / "demo_tour.gif", tmp_path / "out" / "demo_tour.png"
-    assert os.path.join("out", "demo_tour.gif") in r.stdout and os.path.join("out", "demo_tour.png") in r.stdout
-    size, frames, _ = gif_frames(gif)
+    video = H.default_out()          # an MP4 with the video extra, else a GIF
+    png = tmp_path / "out" / "demo_tour.png"
+    assert video in r.stdout and os.path.join("out", "demo_tour.png") in r.stdout
+    assert ("MP4" if video.endswith(".mp4") else "GIF") in r.stdout
+    if video.endswith(".mp4"):
+        size, _, _, frames = mp4_frames(tmp_path / video)
+    else:
+        size, frames, _ = gif_frames(tmp_path / video)
     assert len(frames) == int(H.TOUR["duration"] * 4) and size == (96, 64)
     assert png.exists()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
+        [os.path.basename(video), "demo_tour.png"])      # no temporary file left behind
+
+
+@needs_video
+def test_an_mp4_decodes_to_one_non_blank_frame_per_tick_and_beats_the_gif(tmp_path, app):
+    duration, events = sim.parse_script(SCRIPT)
+    frames = H.script_frames(app, duration, events, fps=10)
+    mp4, gif = str(tmp_path / "walk.mp4"), str(tmp_path / "walk.gif")
+    H.write_outputs(frames, mp4, 10)
+    H.write_outputs(frames, gif, 10)
+    size, fps, codec, decoded = mp4_frames(mp4)
+    assert size == (160, 120) and fps == 10 and codec == "h264" and len(decoded) == 15
+    # the character is in every frame, the view moves, and each frame is close to its source
+    assert all(orange(f).sum() > 20 for f in decoded)
+    assert np.abs(decoded[0].astype(int) - decoded[-1]).sum(-1).mean() > 5
+    assert all(np.abs(d.astype(int) - f).mean() < 6 for d, f in zip(decoded, frames))
+    assert os.path.getsize(gif) >= 3 * os.path.getsize(mp4)
+
+
+@needs_video
+def test_odd_sized_frames_become_an_even_sized_mp4(tmp_path):
+    frames = [np.full((33, 45, 3), (200, 90, 20), np.uint8) for _ in range(4)]
+    H.write_outputs(frames, str(tmp_path / "odd.mp4"), 8)
+    size, _, _, decoded = mp4_frames(tmp_path / "odd.mp4")
+    assert size == (46, 34) and len(decoded) == 4
+    assert np.abs(decoded[2].astype(int) - (200, 90, 20)).max() < 12
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["odd.mp4", "odd.png"]
+
+
+def test_mp4_without_the_video_extra_is_an_error_naming_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)     # as if not installed
+    monkeypatch.chdir(tmp_path)
+    assert H.default_out() == H.TOUR_GIF
+    assert launch.main(["--headless", "--out", "x.mp4"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --out: ") and ".[video]" in err[0], err
+    assert not any(tmp_path.rglob("*"))
+
+
+@needs_video
+def test_run_demo_json_summarises_what_it_wrote(tmp_path):
+    script = tmp_path / "s.json"
+    script.write_text(json.dumps(SCRIPT))
+    out = tmp_path / "o.mp4"
+    r = demo("--headless", "--script", str(script), "--out", str(out), "--size", "96x64",
+             "--fps", "8", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["out"] == str(out) and s["frames"] == 12 and s["size"] == [96, 64]
+    assert s["contact_sheet"] == str(tmp_path / "o.png") and s["format"] == "mp4"
+    assert len(mp4_frames(out)[3]) == 12 and os.path.exists(s["contact_sheet"])
 
 
 @pytest.mark.parametrize("args, where", [
     (["--size", "big"], "--size"),
-    (["--out", "x.mp4"], "--out"),
+    (["--out", "x.avi"], "--out"),
     (["--fps", "0"], "--fps"),
     (["--script", "missing.json"], "missing.json"),
     (["--bogus"], "arguments"),

@@ -1,5 +1,6 @@
 """Headless output: a scripted run of the locomotion mode rendered offscreen (EGL) into an
-animated GIF and a PNG contact sheet of evenly spaced frames.
+H.264 MP4 (with the `video` extra) or an animated GIF, and a PNG contact sheet of evenly
+spaced frames.
 
 The script is the simulate format ({"duration": s, "events": [{"t", "move", "run", ...}]});
 its inputs reach the controller at the same fixed steps as `python -m locomotion simulate`,
@@ -11,7 +12,9 @@ import os
 from ..control.simulate import check_queues, load_script, parse_script
 from ..control.controller import Input
 from ..errors import LocomotionError
-from ..render.offscreen import write_contact_sheet, write_gif
+from ..progress import Progress
+from ..render.offscreen import VIDEO_EXTRA, mp4_available, write_contact_sheet, write_gif, \
+    write_mp4
 from .demo import App
 
 DEFAULT_SIZE = (640, 360)
@@ -19,6 +22,8 @@ DEFAULT_FPS = 30
 CONTACT_FRAMES = 12
 MAX_FRAME_BYTES = 2 << 30      # a run's frames, all held in memory: ~100 s of 640x360 at 30 fps
 TOUR_GIF = os.path.join("out", "demo_tour.gif")
+TOUR_MP4 = os.path.join("out", "demo_tour.mp4")
+FORMATS = (".mp4", ".gif")
 
 # walk away from the camera, turn left, run, run a curve, stop: the README's main job
 TOUR = {"duration": 10.0, "events": [
@@ -47,6 +52,11 @@ class ScriptInput:
         return self.input
 
 
+def default_out():
+    """Where a run without --out goes: an MP4 when the video extra is installed, else a GIF."""
+    return TOUR_MP4 if mp4_available() else TOUR_GIF
+
+
 def contact_sheet_path(out):
     return os.path.splitext(out)[0] + ".png"
 
@@ -63,10 +73,10 @@ def parse_size(text):
 
 def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None, samples=4,
                   app=None, overlays=False, make_folder=False):
-    """Renders a script (a path, or a parsed (duration, events) pair) into OUT.gif and a
-    contact sheet OUT.png next to it; `overlays` shows the F1 debug overlays (root trail,
+    """Renders a script (a path, or a parsed (duration, events) pair) into OUT (.mp4 or
+    .gif) and a contact sheet OUT.png next to it; `overlays` shows the F1 debug overlays (root trail,
     foot contacts, velocity and heading); `make_folder` creates OUT's folder (once the input
-    is known good). Returns (gif path, png path, frames rendered). Bad input fails before
+    is known good). Returns (video path, png path, frames rendered). Bad input fails before
     anything is rendered and leaves no file."""
     check_output(out, fps)
     duration, events = load_script(script) if isinstance(script, (str, os.PathLike)) else script
@@ -87,8 +97,12 @@ def render_script(script, out, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None,
 
 
 def check_output(out, fps):
-    if not str(out).lower().endswith(".gif"):
-        raise LocomotionError("--out", f"{out}: only animated GIF output is supported (.gif)")
+    ext = os.path.splitext(str(out))[1].lower()
+    if ext not in FORMATS:
+        raise LocomotionError("--out", f"{out}: want an .mp4 (H.264) or .gif file")
+    if ext == ".mp4" and not mp4_available():
+        raise LocomotionError("--out", f"{out}: MP4 output needs the video extra "
+                              f"(imageio-ffmpeg): {VIDEO_EXTRA}")
     if not (isinstance(fps, (int, float)) and 1 <= fps <= 120):
         raise LocomotionError("--fps", f"must be between 1 and 120, got {fps!r}")
 
@@ -119,12 +133,14 @@ def frame_count(duration, fps, size):
 
 
 def write_outputs(frames, out, fps):
-    """The GIF, then its contact sheet; if the sheet cannot be written the GIF is removed
-    again, so a failed run leaves neither. Returns the sheet's path."""
+    """The video (MP4 or GIF by OUT's extension), then its contact sheet; if the sheet cannot
+    be written the video is removed again, so a failed run leaves neither. Returns the
+    sheet's path."""
     png = contact_sheet_path(out)
     labels = [f"t = {(k + 1) / fps:.2f} s" for k in range(len(frames))]
+    write = write_mp4 if str(out).lower().endswith(".mp4") else write_gif
     try:
-        write_gif(frames, out, fps)
+        write(frames, out, fps)
     except OSError as e:        # its filename is atomic_path's temporary name: name `out`
         raise LocomotionError(out, f"cannot write: {e.strerror or e}") from None
     try:
@@ -145,15 +161,17 @@ def script_frames(app, duration, events, fps):
     mode.source = ScriptInput(events)
     app.accumulator, app.steps = 0.0, 0
     app.snap_camera()
-    frames = []
-    for _ in range(frame_count(duration, fps, app.size)):
-        app.tick(1.0 / fps)
-        frames.append(app.image())
+    frames, n = [], frame_count(duration, fps, app.size)
+    with Progress(n, "render") as bar:
+        for _ in range(n):
+            app.tick(1.0 / fps)
+            frames.append(app.image())
+            bar.tick()
     return frames
 
 
-def tour(out=TOUR_GIF, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
+def tour(out=None, size=DEFAULT_SIZE, fps=DEFAULT_FPS, library=None):
     """The default ~10 s tour (walk, turn, run, stop) rendered headless, with the debug
-    overlays on so the root path and the planted feet show."""
-    return render_script(parse_script(TOUR), out, size, fps, library, overlays=True,
+    overlays on so the root path and the planted feet show; `out` defaults to default_out()."""
+    return render_script(parse_script(TOUR), out or default_out(), size, fps, library, overlays=True,
                          make_folder=True)

@@ -12,6 +12,8 @@ from ..blend.nway import check_weights
 from ..errors import LocomotionError
 from ..fileio import atomic_path
 from ..io import bvh
+from ..progress import Progress
+from . import print_json
 
 ALIGN = ("keys", "dtw")
 SYNC = ("auto", "all", "downs")
@@ -29,6 +31,7 @@ def add_arguments(p):
     p.add_argument("--sync", choices=SYNC, default="auto",
                    help="key events to synchronise (default auto: all four, or the foot-downs "
                         "when the clips order them differently, as walk and run do)")
+    p.add_argument("--json", action="store_true", help="print one JSON object: out, steps, weights")
 
 
 def parse_weights(text, count, where="--weights"):
@@ -105,11 +108,15 @@ def run(args):
                                   "L lift, L down, R lift)")
     align = "keys" if args.align == "keys" else ["keys"] + ["dtw"] * (K - 1)
     blend = BlendSet.from_library(clips, sync=args.sync, align=align, free_idle=False)
-    trace = play(blend, schedule, args.duration, args.hz)
+    with Progress(round(args.duration * args.hz), "interpolate") as bar:
+        trace = play(blend, schedule, args.duration, args.hz, bar)
     with atomic_path(args.out, suffix=".npz") as tmp:
         with open(tmp, "wb") as f:
             np.savez(f, **trace)
     T = len(trace["t"])
+    if args.json:
+        print_json({"out": args.out, "steps": T, "weights": weights_summary(schedule)})
+        return 0
     speed = np.linalg.norm(np.diff(trace["root_pos"][:, [0, 2]], axis=0), axis=1).sum() / max(
         trace["t"][-1] - trace["t"][0], 1e-9)
     print(f"wrote {args.out}: {T} steps at {args.hz:g} Hz, {K} clips, "
@@ -117,8 +124,17 @@ def run(args):
     return 0
 
 
-def play(blend, schedule, duration, hz):
-    """Step one character through the schedule; the trace dict (the `simulate` format)."""
+def weights_summary(schedule):
+    """The weights as given: one list per clip when fixed, else the schedule's entries."""
+    times, rows = schedule
+    if len(times) == 1:
+        return rows[0].tolist()
+    return [{"t": float(t), "weights": w.tolist()} for t, w in zip(times, rows)]
+
+
+def play(blend, schedule, duration, hz, progress=None):
+    """Step one character through the schedule; the trace dict (the `simulate` format).
+    `progress`: a `locomotion.progress.Progress` ticked once per step."""
     from ..kernels.fk import fk_into
     dt = 1.0 / hz
     T = max(int(round(duration * hz)), 1)
@@ -135,6 +151,8 @@ def play(blend, schedule, duration, hz):
         tr["root_pos"][k], tr["root_yaw"][k] = state.root_pos[0], state.root_yaw[0]
         tr["weights"][k], tr["contacts"][k] = w, state.contacts[0]
         clips.append("+".join(n for n, x in zip(blend.names, w) if x > 0))
+        if progress is not None:
+            progress.tick()
     names = blend.skeleton.names
     tr["joint_names"] = np.array(names, dtype=f"<U{max(len(n) for n in names)}")
     tr["state"] = np.full(T, "interpolate")

@@ -2,8 +2,12 @@
 [--transition overlap|endpose|inertialize] [--no-footlock] [--machine MACHINE.json]`:
 run the controller on a scripted input and write one trace row per fixed step
 (see `locomotion.control.simulate` for the script and trace formats)."""
+import numpy as np
+
 from ..errors import LocomotionError
 from ..control.machine import MODES
+from ..progress import Progress
+from . import print_json
 
 
 def add_arguments(p):
@@ -17,6 +21,7 @@ def add_arguments(p):
                    help="use this mode for every transition (default: the machine's settings)")
     p.add_argument("--no-footlock", action="store_true", help="skip the foot-lock stage")
     p.add_argument("--machine", default=None, help="state machine JSON (default: the built-in one)")
+    p.add_argument("--json", action="store_true", help="print one JSON object summarising the run")
 
 
 def run(args):
@@ -32,9 +37,29 @@ def run(args):
     library = ClipLibrary.load(args.clips, set=args.set) if args.clips else ClipLibrary.builtin()
     ctrl = Controller(library, hz=args.hz, machine=machine, transition=args.transition,
                       footlock=not args.no_footlock)
-    trace = sim.run(ctrl, duration, events)
+    with Progress(round(duration * args.hz), "simulate") as bar:
+        trace = sim.run(ctrl, duration, events, progress=bar)
     sim.save(trace, args.out)
-    T, J = trace["joints"].shape[:2]
-    states = list(dict.fromkeys(trace["state"].tolist()))
-    print(f"wrote {args.out}: {T} steps at {args.hz:g} Hz, {J} joints, states seen: {', '.join(states)}")
+    s = summary(trace, args.out, args.hz)
+    if args.json:
+        print_json(s)
+        return 0
+    J = trace["joints"].shape[1]
+    print(f"wrote {args.out}: {s['steps']} steps at {args.hz:g} Hz, {J} joints, states seen: "
+          f"{', '.join(s['states_visited'])}")
     return 0
+
+
+def summary(trace, out, hz):
+    """What --json prints: the run's size, the clips and states it went through (in order of
+    first use), the root's path length and the feet's horizontal speed while the trace marks
+    them in contact (null when it never does)."""
+    from ..analysis.skate import trace_contact_speed
+    T = len(trace["t"])
+    clips = [c for step in trace["clips"].tolist() for c in step.split(">") if c]
+    skate = trace_contact_speed(trace, horizontal=True).mean if T > 1 else float("nan")
+    return {"out": str(out), "steps": T, "duration": T / hz, "hz": hz,
+            "clips_used": list(dict.fromkeys(clips)),
+            "states_visited": list(dict.fromkeys(trace["state"].tolist())),
+            "distance_m": float(np.linalg.norm(np.diff(trace["root_pos"], axis=0), axis=1).sum()),
+            "skate_cm_s": 100.0 * skate}

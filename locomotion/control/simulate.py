@@ -91,8 +91,9 @@ def check_queues(controller, events):
             controller.store.find(q, f"events[{i}].queue")
 
 
-def run(controller, duration, events):
-    """Step the controller through a script; returns the trace dict (see module doc)."""
+def run(controller, duration, events, progress=None):
+    """Step the controller through a script; returns the trace dict (see module doc).
+    `progress`: a `locomotion.progress.Progress` ticked once per step."""
     check_queues(controller, events)
     dt = controller.dt
     T = int(round(duration / dt))
@@ -113,6 +114,8 @@ def run(controller, duration, events):
         _record(tr, k, controller)
         states.append(controller.state)
         clips.append(">".join(name for name, _, _ in controller.active_clips))
+        if progress is not None:
+            progress.tick()
     names = controller.skeleton.names
     tr["joint_names"] = np.array(names, dtype=f"<U{max(len(n) for n in names)}")
     tr["state"] = np.array(states, dtype=f"<U{max([len(s) for s in states] + [1])}")

@@ -1,8 +1,10 @@
 """Headless output: render a sequence of frames offscreen (EGL, no display) into RGB arrays,
-and write them as an animated GIF or a PNG contact sheet with Pillow, atomically.
+and write them as an animated GIF or a PNG contact sheet with Pillow, or an H.264 MP4 through
+imageio-ffmpeg (the `video` extra, which ships its own ffmpeg), atomically.
 
     frames = render_frames(follow_frames(figure, positions, yaws, dt), size=(640, 360))
     write_gif(frames, "out.gif", fps=30)
+    write_mp4(frames, "out.mp4", fps=30)
     write_contact_sheet(frames, "out.png", n=12)
 """
 import numpy as np
@@ -88,6 +90,52 @@ def write_gif(frames, path, fps=30):
     with atomic_path(path, suffix=".gif") as tmp:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
                        duration=_centiseconds(len(images), fps), loop=0, optimize=False)
+    return path
+
+
+VIDEO_EXTRA = "pip install -e '.[video]'"
+
+
+def mp4_available():
+    """Whether MP4 can be written: the `video` extra (imageio-ffmpeg) is installed."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def even_frame(frame):
+    """The frame with its last row / column repeated where the height / width is odd:
+    yuv420p subsamples colour 2x2, so H.264 in it needs even sizes."""
+    h, w = frame.shape[:2]
+    return np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge") if h % 2 or w % 2 \
+        else frame
+
+
+def write_mp4(frames, path, fps=30):
+    """An H.264 MP4 (yuv420p, plays in browsers, players and editors) of RGB frames, piped
+    to the ffmpeg that imageio-ffmpeg ships, written atomically. Odd sizes gain one row /
+    column (even_frame)."""
+    if not len(frames):
+        raise ValueError("write_mp4: no frames")
+    if fps <= 0:
+        raise ValueError(f"write_mp4: fps {fps} must be positive")
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise RuntimeError(f"MP4 output needs the video extra: {VIDEO_EXTRA}") from None
+    h, w = even_frame(frames[0]).shape[:2]
+    with atomic_path(path, suffix=".mp4") as tmp:
+        writer = imageio_ffmpeg.write_frames(tmp, (w, h), fps=float(fps), pix_fmt_in="rgb24",
+                                             pix_fmt_out="yuv420p", macro_block_size=2,
+                                             output_params=["-movflags", "+faststart"])
+        writer.send(None)
+        try:
+            for f in frames:
+                writer.send(np.ascontiguousarray(even_frame(f), dtype=np.uint8))
+        finally:
+            writer.close()
     return path
 
 
