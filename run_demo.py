@@ -1,7 +1,8 @@
 """Playable demo: `python run_demo.py` opens a window (keys: H in the window), or with no
 display renders the default tour headless and prints the files it wrote.
-`python run_demo.py --headless --script SCRIPT.json --out OUT.gif [--size WxH] [--fps N]`
-renders a scripted run offscreen (GIF + PNG contact sheet). See locomotion/app/launch.py."""
+`python run_demo.py --headless --script SCRIPT.json --out OUT.mp4|OUT.gif [--size WxH] [--fps N]
+[--json]` renders a scripted run offscreen (MP4 or GIF + PNG contact sheet). See
+locomotion/app/launch.py."""
 import os
 import sys
 

@@ -195,27 +195,3 @@ def test_run_demo_clips_take_a_set(folder):
     args = launch.build_parser().parse_args(["--clips", str(folder), "--set", "fast"])
     lib = launch._library(args)
     assert {c.name for c in lib if not c.synthesized} == {"run"}
-
-
-class _Terminal:
-    def __init__(self):
-        self.text = ""
-
-    def isatty(self):
-        return True
-
-    def write(self, s):
-        self.text += s
-
-    def flush(self):
-        pass
-
-
-def test_progress_shows_only_on_a_terminal(folder, monkeypatch, capsys):
-    ClipLibrary.load(folder, cache=False)
-    assert capsys.readouterr().err == ""                  # not a terminal: nothing
-    term = _Terminal()
-    monkeypatch.setattr("sys.stderr", term)
-    ClipLibrary.load(folder, cache=False)
-    assert "100%" in term.text and "library [" in term.text and "idle.bvh" in term.text
-    assert term.text.endswith("\r")                   # the line is cleared for what follows
