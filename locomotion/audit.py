@@ -312,5 +312,5 @@ def plot(result, path):
         ax.set_ylabel("from", fontsize=9)
     fig.colorbar(im, ax=list(axes.flat), shrink=0.6, label="share of the limit (red: bad)")
     with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=90)
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)

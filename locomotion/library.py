@@ -71,6 +71,12 @@ def _bvh_files(folder):
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".bvh" and p.is_file())
     if not files:
         raise LocomotionError(folder, "no .bvh files in this folder")
+    seen = {}
+    for p in files:   # clips are named by stem: walk.BVH and walk.bvh would be one clip
+        other = seen.setdefault(p.stem.lower(), p)
+        if other is not p:
+            raise LocomotionError(folder, f"{other.name} and {p.name} differ only in case: "
+                                  "rename one (clips are named by the file name)")
     return files
 
 
@@ -111,11 +117,12 @@ def make_clip(name, file, clip, overrides=None, mirrored_from=None, prepared=Non
     """Annotate one metres, Y-up clip into a LibraryClip (role from features unless given)."""
     o = dict(overrides or {})
     clip, a, in_place = prepared or prepare(clip, o)
-    role = o["role"] if "role" in o else classify(a.ann, clip.num_frames)
+    short = clip.num_frames < MIN_ROLE_FRAMES   # no role, whatever a sidecar or pin says
+    role = None if short else o["role"] if "role" in o else classify(a.ann, clip.num_frames)
     traj_pos, traj_yaw = (a.traj_pos, a.traj_yaw) if role != "idle" else _still(a)
     return LibraryClip(name, str(file), role, mirrored_from, clip, a.ann, traj_pos, traj_yaw,
                        direction_class(a.ann.direction), loopable(clip, a.ann), in_place,
-                       synthesized, "role" in o)
+                       synthesized, "role" in o and not short)
 
 
 def _still(a):
@@ -150,7 +157,8 @@ class ClipLibrary:
             if c.pinned and c.role is not None:
                 self.roles[c.role] = c.name
         for role, name in (pins or {}).items():
-            self.roles[role] = name
+            if self.clips[name].clip.num_frames >= MIN_ROLE_FRAMES:
+                self.roles[role] = name
         self.warnings += [w for role, w in rep_warnings if self.roles.get(role) == w["clip"]]
         self._fill_mirrors()
         self._add_idle()
@@ -281,16 +289,17 @@ def _load_one(f, man, cache, first_skeleton):
     key = library_cache.key(f, man.text) if cache else None
     hit = library_cache.get(key) if key else None
     if hit is not None:
-        raw_skeleton, units, overrides, prepared = hit
+        raw_skeleton, units, overrides, prepared, notes = hit
         raw = _SkeletonOnly(raw_skeleton)
     else:
-        raw = bvh.load(f)
+        raw, notes = bvh.read(f)
         overrides = sidecar.read_beside(f, raw)
         read_as = sidecar.apply_units(raw, overrides, man)
         units = read_as.units
         prepared = prepare(read_as.to_metres_y_up(), overrides)
         if key:
-            library_cache.put(key, (raw.skeleton, units, overrides, prepared))
+            library_cache.put(key, (raw.skeleton, units, overrides, prepared, notes))
+    bvh.warn_notes(notes)   # on a cache hit too: every load says so
     if first_skeleton is not None and first_skeleton.same_topology(raw.skeleton) is not None:
         return raw, units, None
     o = dict(overrides)

@@ -15,6 +15,7 @@ import tempfile
 import numpy as np
 
 from . import __version__
+from .validation import read_bytes
 
 _PACKAGE = pathlib.Path(__file__).resolve().parent
 _SOURCE = None
@@ -54,8 +55,8 @@ def key(path, manifest_text=""):
     h = hashlib.sha256(f"{__version__}\0{_source_fingerprint()}\0".encode())
     try:
         h.update(pathlib.Path(path).read_bytes())
-        side = pathlib.Path(os.fspath(path) + ".clip.json")
-        h.update(b"\0sidecar\0" + (side.read_bytes() if side.exists() else b""))
+        side = os.fspath(path) + ".clip.json"
+        h.update(b"\0sidecar\0" + (read_bytes(side) if os.path.lexists(side) else b""))
     except OSError:
         return None
     h.update(b"\0manifest\0" + manifest_text.encode())

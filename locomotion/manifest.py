@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from .analysis.roles import ROLES
 from .errors import LocomotionError
 from .model.clip import UNIT_SCALE
+from .validation import parse_json, read_text
 
 NAME = "library.json"
 FIELDS = ("roles", "exclude", "units", "scale_to_m", "sets")
@@ -72,12 +73,8 @@ def read(folder, files):
     path = os.path.join(os.fspath(folder), NAME)
     if not os.path.exists(path):
         return Manifest()
-    with open(path, encoding="utf-8") as f:
-        text = f.read()
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
+    text = read_text(path)
+    obj = parse_json(text, path)
     if not isinstance(obj, dict):
         _fail(path, "(top level)", "expected a JSON object")
     for k in obj:

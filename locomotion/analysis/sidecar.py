@@ -5,15 +5,18 @@ JSON units: seconds, metres (ground too), radians; contact ranges in frames, [st
 Feet are joint names (indices are accepted when reading).
 """
 import json
-import math
 import os
 
 from ..errors import LocomotionError
+from ..model.skeleton import body_root
+from ..validation import integer, load_json, number
 from .contacts import ranges
 
 INFO_KEYS = ("file", "frames", "frame_time", "flight", "body_height")
 NUMBER_KEYS = ("speed", "turn_rate", "direction", "cadence", "stride_length", "ground")
 BLEND_KEYS = ("begin", "blend_end", "blend_begin", "end")
+NUMBER_BOUNDS = {"speed": {"low": 0.0}, "cadence": {"low": 0.0}, "stride_length": {"low": 0.0},
+                 "ground": {"low": -1e3, "high": 1e3}}
 
 
 def sidecar_path(path):
@@ -47,17 +50,21 @@ class _Reader:
     def fail(self, field, what):
         raise LocomotionError(self.path, f"field '{field}': {what}")
 
-    def number(self, v, field):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.fail(field, f"expected a finite number, found {json.dumps(v)[:40]}")
-        return float(v)
+    def number(self, v, field, low=None, high=None, low_open=False):
+        try:
+            return number(v, field, low, high, low_open, what="a number")
+        except LocomotionError as e:
+            self.fail(field, e.what)
 
-    def time(self, v, field):
-        """Clip-local seconds; up to twice the duration, as a loop's stride may cross the seam."""
+    def time(self, v, field, span=2.0):
+        """Clip-local seconds; up to twice the duration (span 2), as a loop's stride may cross
+        the seam; cycle and blend times lie inside the clip (span 1), give or take a frame."""
         t = self.number(v, field)
-        if not (-1e-9 <= t <= 2 * self.clip.duration + 1e-6):
-            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s, or "
-                      f"up to twice that for a loop's stride across the seam)")
+        top = span * self.clip.duration + (self.clip.frame_time if span == 1.0 else 1e-6)
+        if not (-1e-9 <= t <= top):
+            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s"
+                      + (", or up to twice that for a loop's stride across the seam)"
+                         if span != 1.0 else ")"))
         return t
 
     def joint(self, v, field):
@@ -71,13 +78,32 @@ class _Reader:
         self.fail(field, f"expected a joint name or index, found {json.dumps(v)[:40]}")
 
     def feet(self, v):
+        """Two distinct joints per foot, the toe below the ankle on one chain, the feet on two
+        different legs: chains below the body root (the hips) that part at it, and lower than
+        it in the first frame."""
         if not isinstance(v, dict) or set(v) != {"left", "right"}:
             self.fail("feet", 'expected {"left": [ankle, toe], "right": [ankle, toe]}')
         out = {}
+        sk = self.clip.skeleton
+        names, root = sk.names, body_root(sk)
+        first = self.clip.frames(0, 1).global_positions()[0]
+        height = first[:, 1 if self.clip.up_axis == "Y" else 2]
+        legs = {}
         for s in ("left", "right"):
             if not isinstance(v[s], list) or len(v[s]) != 2:
                 self.fail(f"feet.{s}", "expected [ankle, toe]")
-            out[s] = tuple(self.joint(j, f"feet.{s}") for j in v[s])
+            ankle, toe = (self.joint(j, f"feet.{s}[{k}]") for k, j in enumerate(v[s]))
+            if toe == ankle or ankle not in _ancestors(sk.parents, toe):
+                self.fail(f"feet.{s}", f"{names[toe]} is not below {names[ankle]} on its chain "
+                          "(want [ankle, toe])")
+            up = _ancestors(sk.parents, ankle)
+            if root not in up or height[ankle] >= height[root] or height[toe] >= height[root]:
+                self.fail(f"feet.{s}", f"{names[ankle]} is not on a leg (a chain below "
+                          f"{names[root]}, lower than it)")
+            legs[s] = up[up.index(root) - 1] if up.index(root) else ankle
+            out[s] = (ankle, toe)
+        if legs["left"] == legs["right"]:
+            self.fail("feet", f"left and right are on one leg (both below {names[legs['left']]})")
         return out
 
     def contacts(self, v):
@@ -111,9 +137,30 @@ class _Reader:
     def timed(self, v, field, keys):
         if not isinstance(v, dict) or any(k not in v for k in keys):
             self.fail(field, f"expected an object with {', '.join(keys)}")
-        out = {k: (self.number(v[k], f"{field}.{k}") if k == "seam_error"
-                   else self.time(v[k], f"{field}.{k}")) for k in keys}
+        out = {k: (self.number(v[k], f"{field}.{k}", low=0.0) if k == "seam_error"
+                   else self.time(v[k], f"{field}.{k}", span=1.0)) for k in keys}
+        if not out[keys[0]] < out["end"]:
+            self.fail(field, f"expected {keys[0]} < end, found {out[keys[0]]} and {out['end']}")
         return out
+
+    def info(self, obj):
+        """The informational fields: typed, and `frames` must be the clip's."""
+        if "file" in obj and not isinstance(obj["file"], str):
+            self.fail("file", f"expected a file name, found {json.dumps(obj['file'])[:40]}")
+        if "frames" in obj:
+            try:
+                frames = integer(obj["frames"], "frames", 1)
+            except LocomotionError as e:
+                self.fail("frames", e.what)
+            if frames != self.clip.num_frames:
+                self.fail("frames", f"the sidecar is for {frames} frames, the clip has "
+                          f"{self.clip.num_frames}")
+        if "frame_time" in obj:
+            self.number(obj["frame_time"], "frame_time", low=0.0, low_open=True)
+        if "flight" in obj:
+            self.number(obj["flight"], "flight", low=0.0, high=1.0)
+        if "body_height" in obj:
+            self.number(obj["body_height"], "body_height", low=0.0, low_open=True)
 
     def read(self, obj):
         if not isinstance(obj, dict):
@@ -124,13 +171,11 @@ class _Reader:
         for k in obj:
             if k not in known:
                 self.fail(k, f"unknown field (known: {', '.join(sorted(known))})")
-        if "frames" in obj and obj["frames"] != self.clip.num_frames:
-            self.fail("frames", f"the sidecar is for {obj['frames']} frames, the clip has "
-                      f"{self.clip.num_frames}")
+        self.info(obj)
         o = {}
         for k in NUMBER_KEYS:
             if k in obj:
-                o[k] = self.number(obj[k], k)
+                o[k] = self.number(obj[k], k, **NUMBER_BOUNDS.get(k, {}))
         for k in ("feet", "contacts", "key_times"):
             if k in obj:
                 o[k] = getattr(self, k)(obj[k])
@@ -168,6 +213,15 @@ class _Reader:
         return v
 
 
+def _ancestors(parents, j):
+    """[parent of j, its parent, ... the root] (j itself excluded)."""
+    out = []
+    while parents[j] >= 0:
+        j = int(parents[j])
+        out.append(j)
+    return out
+
+
 def apply_units(clip, overrides, manifest=None):
     """The raw clip read in the units a sidecar (first) or the manifest sets, if any."""
     for src in (overrides or {}, {"units": getattr(manifest, "units", None),
@@ -188,9 +242,4 @@ def read_beside(bvh_path, clip):
 def read(path, clip):
     """Overrides from the sidecar at `path` for `clip` (LocomotionError on any bad field)."""
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            obj = json.load(f)
-    except json.JSONDecodeError as e:
-        raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
-    return _Reader(path, clip).read(obj)
+    return _Reader(path, clip).read(load_json(path))

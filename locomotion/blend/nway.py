@@ -13,14 +13,17 @@ from ..errors import LocomotionError
 from ..kernels.blend import nway_into
 
 
+MAX_WEIGHT = 1e6   # larger weights overflow their sum, or hide the others to 0
+
+
 def check_weights(weights, count, where="weights"):
     """Weights as float64 (K,): finite, >= 0, `count` of them, summing to a positive number.
     Returns them normalised to sum 1."""
     w = np.asarray(weights, dtype=np.float64).reshape(-1)
     if w.shape[0] != count:
         raise LocomotionError(where, f"{w.shape[0]} weights for {count} clips")
-    if not np.isfinite(w).all() or (w < 0).any():
-        raise LocomotionError(where, "weights must be finite and >= 0")
+    if not np.isfinite(w).all() or (w < 0).any() or (w > MAX_WEIGHT).any():
+        raise LocomotionError(where, f"weights must be finite, >= 0 and <= {MAX_WEIGHT:g}")
     total = float(w.sum())
     if not total > 0.0:
         raise LocomotionError(where, "weights must sum to a positive number")

@@ -11,7 +11,7 @@ from ..analysis import sidecar
 from ..analysis.plot import plot
 from ..analysis.roles import classify
 from ..errors import LocomotionError
-from ..fileio import atomic_write_text
+from ..fileio import atomic_write_text, check_output
 from ..io import bvh
 from . import print_json
 
@@ -25,15 +25,28 @@ def add_arguments(p):
     p.add_argument("--plot", metavar="OUT.png", help="draw feet, contacts, key times and cycle")
 
 
-def _check_writable(path):
-    """Refuse to put a sidecar next to someone else's files: the shared folder, read-only ones."""
+def _check_writable(path, side):
+    """Refuse to put a sidecar next to someone else's files: in the shared folder, in a folder
+    that is not the user's own or has no write bit, on a read-only file system, or over a
+    read-only sidecar. The clip's real folder counts (symlinks resolved), not the path given;
+    root passes os.access everywhere, so the permission bits and owner decide."""
     real = pathlib.Path(path).resolve()
+    folder = real.parent
     if SHARED.is_dir() and (real == SHARED or SHARED in real.parents):
         raise LocomotionError(path, f"refusing to write a sidecar into the shared, read-only "
                               f"folder {SHARED}: copy the clip to your own folder first")
-    # root passes os.access everywhere, so a folder without any write bit counts as read-only too
-    if not os.access(real.parent, os.W_OK) or not os.stat(real.parent).st_mode & 0o222:
-        raise LocomotionError(path, f"refusing to write a sidecar: {real.parent} is read-only")
+    st = os.stat(folder)
+    uid = os.geteuid() if hasattr(os, "geteuid") else st.st_uid
+    read_only_fs = hasattr(os, "statvfs") and os.statvfs(folder).f_flag & os.ST_RDONLY
+    if read_only_fs or not os.access(folder, os.W_OK) or not st.st_mode & 0o222 or (
+            st.st_uid != uid and uid != 0 and not st.st_mode & 0o020):
+        raise LocomotionError(path, f"refusing to write a sidecar: {folder} is read-only or "
+                              "not yours: copy the clip to your own folder first")
+    if os.path.lexists(side):
+        real_side = os.path.realpath(side)
+        if os.path.exists(real_side) and not os.stat(real_side).st_mode & 0o222:
+            raise LocomotionError(side, "the sidecar is read-only: make it writable (chmod u+w) "
+                                  "to replace it")
 
 
 def _text(result, side_used):
@@ -63,14 +76,16 @@ def run(args):
     overrides = sidecar.read_beside(args.file, clip)
     clip = sidecar.apply_units(clip, overrides)
     if args.write:
-        _check_writable(args.file)
+        _check_writable(args.file, side)
+    if args.plot:
+        check_output(args.plot, "--plot")
     ann = analysis(clip, overrides)
     role = overrides["role"] if "role" in overrides else classify(ann, clip.num_frames)
     result = sidecar.to_json(ann, clip, role=role, file=args.file)
     if args.plot:
         plot(clip, ann, args.plot)
     if args.write:
-        atomic_write_text(side, json.dumps(result, indent=1) + "\n")
+        atomic_write_text(side, json.dumps(result, indent=1) + "\n", where=side)
     if args.json:
         print_json(result)
     else:

@@ -1,7 +1,7 @@
 """`fk FILE --out P.npy [--end-sites]`: (F, J[+E], 3) float64 global positions, file units."""
 import numpy as np
 
-from ..fileio import atomic_path
+from ..fileio import atomic_path, check_output
 from ..io import bvh
 
 
@@ -12,8 +12,10 @@ def add_arguments(p):
 
 
 def run(args):
+    check_output(args.out)
     pos = bvh.load(args.file).global_positions(end_sites=args.end_sites)
     with atomic_path(args.out, suffix=".npy") as tmp:
-        np.save(tmp, np.ascontiguousarray(pos, dtype=np.float64))
+        with open(tmp, "wb") as f:   # a handle: np.save would add .npy to a device's name
+            np.save(f, np.ascontiguousarray(pos, dtype=np.float64))
     print(f"wrote {args.out}: {pos.shape[0]} frames x {pos.shape[1]} points")
     return 0

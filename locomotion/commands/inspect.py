@@ -18,7 +18,10 @@ def summary(clip):
 
 
 def run(args):
-    s = summary(bvh.load(args.file))
+    clip, notes = bvh.read(args.file)
+    bvh.warn_notes(notes)
+    s = summary(clip)
+    s["warnings"] = [f"{where}: {what}" for where, what in notes]
     if args.json:
         print_json(s)
         return 0

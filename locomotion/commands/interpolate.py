@@ -10,7 +10,8 @@ import numpy as np
 
 from ..blend.nway import check_weights
 from ..errors import LocomotionError
-from ..fileio import atomic_path
+from ..fileio import atomic_path, check_output
+from ..validation import number
 from ..io import bvh
 
 ALIGN = ("keys", "dtw")
@@ -89,16 +90,18 @@ def run(args):
     from ..blend.interp import BlendSet
     if len(args.files) < 2:
         raise LocomotionError("files", "interpolate needs at least two clips")
-    if not (1.0 <= args.hz <= 1000.0):
-        raise LocomotionError("--hz", f"must be between 1 and 1000, got {args.hz:g}")
-    if not (0.0 < args.duration <= 3600.0):
-        raise LocomotionError("--duration", f"must be in (0, 3600] seconds, got {args.duration:g}")
+    from ..control.crowd import check_rate
+    from ..control.simulate import check_work
+    check_rate(args.hz, "--hz")
+    number(args.duration, "--duration", 0.0, 3600.0, low_open=True, what="a time in seconds")
     K = len(args.files)
+    check_output(args.out)
     if args.weights is not None:
         schedule = np.zeros(1), parse_weights(args.weights, K)[None]
     else:
         schedule = parse_schedule(args.schedule, K)
     clips = load_clips(args.files)
+    check_work(args.duration, args.hz, clips[0].clip.skeleton.num_joints, K, "--duration")
     for f, lc in zip(args.files, clips):
         if len(lc.ann.key_times) == 0 and (args.align == "keys" or lc is clips[0]):
             raise LocomotionError(f, "no detectable key times (no full stride: R lift, R down, "

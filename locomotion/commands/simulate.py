@@ -2,7 +2,6 @@
 [--transition overlap|endpose|inertialize] [--no-footlock] [--machine MACHINE.json]`:
 run the controller on a scripted input and write one trace row per fixed step
 (see `locomotion.control.simulate` for the script and trace formats)."""
-from ..errors import LocomotionError
 from ..control.machine import MODES
 
 
@@ -25,8 +24,10 @@ def run(args):
     from ..control.machine import Machine
     from ..library import ClipLibrary
 
-    if not (1.0 <= args.hz <= 1000.0):
-        raise LocomotionError("--hz", f"must be between 1 and 1000, got {args.hz:g}")
+    from ..control.crowd import check_rate
+    from ..fileio import check_output
+    check_rate(args.hz, "--hz")
+    check_output(args.out)
     duration, events = sim.load_script(args.script)
     machine = Machine.load(args.machine)
     library = ClipLibrary.load(args.clips, set=args.set) if args.clips else ClipLibrary.builtin()

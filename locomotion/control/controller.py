@@ -36,9 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
-from .crowd import MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
+from ..validation import boolean, number, shown, vector
+from .crowd import MAX_MOVE, MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
 
-__all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE"]
+__all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE", "MAX_MOVE"]
 
 
 @dataclass(frozen=True)
@@ -50,25 +51,15 @@ class Input:
     facing: object = None
 
     def __post_init__(self):
-        try:
-            x, z = (float(v) for v in self.move)
-        except (TypeError, ValueError):
-            raise LocomotionError("move", f"must be two numbers (x, z), got {self.move!r}") from None
-        if not (math.isfinite(x) and math.isfinite(z)):
-            raise LocomotionError("move", "must be finite")
+        x, z = (float(v) for v in vector(self.move, 2, "move", MAX_MOVE, "two numbers (x, z)"))
         m = math.hypot(x, z)
         if m > 1.0:
             x, z = x / m, z / m
         object.__setattr__(self, "move", (x, z))
-        object.__setattr__(self, "run", bool(self.run))
+        object.__setattr__(self, "run", boolean(self.run, "run"))
         if self.facing is not None:
-            try:
-                f = float(self.facing)
-            except (TypeError, ValueError):
-                f = math.nan
-            if not math.isfinite(f):
-                raise LocomotionError("facing", f"must be a finite yaw in radians, got {self.facing!r}")
-            object.__setattr__(self, "facing", f)
+            object.__setattr__(self, "facing", number(self.facing, "facing",
+                                                      what="a yaw in radians"))
 
     @property
     def magnitude(self):
@@ -82,7 +73,7 @@ class Controller:
         c = self.crowd
         self.library, self.store, self.skeleton = library, c.store, c.skeleton
         self.machine, self.hz, self.dt = c.machine, c.hz, c.dt
-        self.footlock, self.foot_lock = c.footlock, c.foot_lock
+        self.foot_lock = c.foot_lock
         self._callbacks = {"state": [], "footstep": []}
         self._move, self._run, self._facing = np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1)
         self.reset()
@@ -113,6 +104,9 @@ class Controller:
     def step(self, inp=None):
         """One fixed step (the stages: control/crowd.py)."""
         if inp is not None:
+            if not isinstance(inp, (Input, tuple, list)):
+                raise LocomotionError("input", f"must be an Input or (move, run[, facing]), "
+                                      f"got {shown(inp)}")
             self.input = inp if isinstance(inp, Input) else Input(*inp)
         i = self.input
         self._move[0] = i.move
@@ -127,6 +121,15 @@ class Controller:
     def render_pose(self, alpha):
         p = self.crowd.render_pose(alpha)
         return WorldPose(p.positions[0], p.rotations[0])
+
+    @property
+    def footlock(self):
+        """Whether foot locking runs; set it back on and it starts from the current pose."""
+        return self.crowd.footlock
+
+    @footlock.setter
+    def footlock(self, on):
+        self.crowd.footlock = on
 
     @property
     def accumulator(self):

@@ -23,7 +23,6 @@ then the step is published (completed fades, clocks, contacts, footsteps, state 
 Selecting characters: methods that act on some characters take `i`, an int, a slice, an index
 array or a bool mask; array arguments are per selected row.
 """
-import math
 import time
 from types import SimpleNamespace
 
@@ -41,7 +40,10 @@ from .blend_state import SourceRows
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
+from ..validation import boolean, number, shown
 
+MAX_MOVE = 1e6            # a move component beyond this is an error, not a direction
+MAX_COORD = 1e9            # metres or radians: beyond this a position or yaw is nonsense
 MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
 PARALLEL_MIN = 256         # characters from which the prange twins beat thread dispatch
 STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
@@ -70,10 +72,7 @@ class FixedStep:
 
     def steps(self, frame_dt):
         """How many steps this frame runs."""
-        if not (isinstance(frame_dt, (int, float)) and not isinstance(frame_dt, bool)
-                and math.isfinite(frame_dt) and frame_dt >= 0):
-            raise LocomotionError("dt", f"must be a finite time >= 0, got {frame_dt!r}")
-        self.accumulator += frame_dt
+        self.accumulator += number(frame_dt, "dt", 0.0, what="a time in seconds")
         n = 0
         while self.accumulator >= self.dt and n < MAX_STEPS_PER_UPDATE:
             self.accumulator -= self.dt
@@ -88,10 +87,8 @@ class FixedStep:
         return self.accumulator / self.dt
 
 
-def check_rate(hz):
-    if not (isinstance(hz, (int, float)) and not isinstance(hz, bool) and 1 <= hz <= 1000):
-        raise LocomotionError("hz", f"must be a step rate between 1 and 1000, got {hz!r}")
-    return float(hz)
+def check_rate(hz, where="hz"):
+    return number(hz, where, 1.0, 1000.0, what="a step rate")
 
 
 class Crowd:
@@ -124,7 +121,7 @@ class Crowd:
             raise LocomotionError("machine.initial", f"the library has no clip for state "
                                   f"{self.machine.initial!r}")
         self._source_tables()
-        self.footlock = bool(footlock)
+        self._footlock = boolean(footlock, "footlock")
         # rows are independent, so the parallel twins give the same bits for any thread count
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
         self.k = _kernels(self.parallel)
@@ -201,10 +198,8 @@ class Crowd:
         ((3,) or (R, 3); y is ignored) and headings (scalar or (R,))."""
         rows = self._rows(i)
         R = len(rows)
-        pos = np.broadcast_to(np.asarray(position, np.float64), (R, 3)) if R else np.zeros((0, 3))
-        yaw = np.broadcast_to(np.asarray(heading, np.float64), (R,))
-        if not (np.isfinite(pos).all() and np.isfinite(yaw).all()):
-            raise LocomotionError("position", "position and heading must be finite")
+        pos = rows_of(position, (R, 3), "position", MAX_COORD)
+        yaw = rows_of(heading, (R,), "heading", MAX_COORD)
         s, t = self.s, self.tables
         fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K)
         for name, a in s.arrays():
@@ -290,6 +285,19 @@ class Crowd:
         who, foot, pos = [np.concatenate(parts) for parts in zip(*steps)]
         return who, foot, pos
 
+    @property
+    def footlock(self):
+        """Whether the foot-lock stage runs. Switched back on, it starts from the current
+        pose: locks held from before it was off would pull the feet back to where they were."""
+        return self._footlock
+
+    @footlock.setter
+    def footlock(self, on):
+        on = boolean(on, "footlock")
+        if on and not self._footlock and self.foot_lock is not None:
+            self.foot_lock.reset()
+        self._footlock = on
+
     # read-only outputs
     @property
     def positions(self):
@@ -329,15 +337,12 @@ class Crowd:
     def _inputs(self, move, run, facing):
         """Validated (N, 2) float, (N,) bool, (N,) float input arrays (NaN facing: none)."""
         N = self.n
-        m = np.asarray(move, np.float64)
-        if m.shape != (N, 2):
-            raise LocomotionError("move", f"must have shape ({N}, 2), got {m.shape}")
+        m = rows_of(move, (N, 2), "move", MAX_MOVE, broadcast=False)
         r = np.asarray(run)
         if r.shape != (N,) or r.dtype != np.bool_:
             raise LocomotionError("run", f"must be a ({N},) bool array")
-        f = self._no_facing if facing is None else np.asarray(facing, np.float64)
-        if f.shape != (N,):
-            raise LocomotionError("facing", f"must be ({N},) yaws in radians (NaN: none)")
+        f = self._no_facing if facing is None else rows_of(facing, (N,), "facing", MAX_COORD,
+                                                            broadcast=False, nan=True)
         return m, r, f
 
     def _step(self, move, run, facing):
@@ -581,6 +586,28 @@ class Crowd:
             for slot in (0, 1):
                 r = rows[held_slot[:, slot]]
                 s.slot_rot[r, slot], s.slot_pos[r, slot] = st.rot[r], st.pos[r]
+
+
+def rows_of(v, shape, where, bound, broadcast=True, nan=False):
+    """float64 array of `shape` from v (broadcast to it when `broadcast`): finite numbers
+    within +-bound (NaN allowed when `nan`), else a LocomotionError naming `where`."""
+    try:
+        a = np.asarray(v)
+        if a.dtype == object or a.dtype.kind not in "biuf" or a.dtype == np.bool_:
+            raise TypeError
+        a = a.astype(np.float64)
+        a = np.broadcast_to(a, shape) if broadcast else a
+    except (TypeError, ValueError, OverflowError):
+        raise LocomotionError(where, f"must be numbers of shape {shape}"
+                              f"{' (or broadcastable to it)' if broadcast else ''}, got "
+                              f"{shown(v)}") from None
+    if a.shape != shape:
+        raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
+    bad = ~(np.abs(a) <= bound) & ~(np.isnan(a) if nan else False)
+    if bad.any():
+        raise LocomotionError(where, f"must be finite numbers within +-{bound:g}, got "
+                              f"{shown(a[bad][0])}")
+    return a
 
 
 def _kernels(parallel):

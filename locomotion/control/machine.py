@@ -37,7 +37,6 @@ to the next rule (no strafe clips: the character turns and walks instead); a ble
 drops the clips the library lacks and is skipped when fewer than two remain.
 Validation happens once, on load, and every error names its field.
 """
-import json
 import math
 import pathlib
 from dataclasses import dataclass, replace
@@ -47,6 +46,7 @@ import numpy as np
 from ..errors import LocomotionError
 from ..kernels import playback as KP
 from ..model import frozen
+from ..validation import load_json, number, shown
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
@@ -60,6 +60,7 @@ STEERS = ("move", "facing")
 BLEND_PARAMS = ("speed", "turn_rate")
 BLEND_SYNCS = ("auto", "all", "downs")
 QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
+RESERVED_NAMES = (QUEUE_STATE, "*")   # no state may take these names
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 BLEND_PATH = pathlib.Path(__file__).with_name("blend_machine.json")   # walk/run as a blend space
 
@@ -125,11 +126,7 @@ class Machine:
     def load(cls, path=None):
         """Read and validate a machine file (default: the built-in default_machine.json)."""
         path = pathlib.Path(path) if path else DEFAULT_PATH
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as e:
-            raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
-        return cls.from_dict(data, where=path.name)
+        return cls.from_dict(load_json(path), where=path.name)
 
     @classmethod
     def default(cls):
@@ -141,8 +138,7 @@ class Machine:
         _unknown(data, ("initial", "defaults", "loop", "steering", "states", "transitions"), where)
         defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
         states = _states(data.get("states"), f"{where}:states")
-        initial = data.get("initial")
-        _expect(initial in states, f"{where}:initial", f"{initial!r} is not a state")
+        initial = _state_name(data.get("initial"), states, f"{where}:initial")
         raw = data.get("transitions")
         _expect(isinstance(raw, list), f"{where}:transitions", "must be a list")
         transitions = tuple(_transition(t, i, defaults, states, f"{where}:transitions[{i}]")
@@ -254,10 +250,7 @@ def _unknown(obj, allowed, where):
 
 
 def _number(v, where, low=0.0, strict=False):
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    _expect(ok and (v > low if strict else v >= low), where,
-            f"must be a number {'>' if strict else '>='} {low:g}, got {v!r}")
-    return float(v)
+    return number(v, where, low, low_open=strict)
 
 
 def _choice(v, options, where):
@@ -285,6 +278,10 @@ def _states(obj, where):
     states = {}
     for name, s in obj.items():
         f = f"{where}.{name}"
+        _expect(name not in RESERVED_NAMES, f, f"{name!r} is reserved (the queue pseudo-state and "
+                "the any-state wildcard): rename the state")
+        _expect(name.strip() == name and name, f, "a state name must be non-empty, without "
+                "leading or trailing spaces")
         _expect(isinstance(s, dict), f, "must be a JSON object")
         _unknown(s, ("role", "clip", "blend_space", "steer"), f)
         _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1, f,
@@ -296,6 +293,13 @@ def _states(obj, where):
         steer = _choice(s.get("steer", "move"), STEERS, f"{f}.steer")
         states[name] = State(name, role, clip, steer, blend)
     return states
+
+
+def _state_name(v, states, where):
+    """v if it names one of `states` (checked to be a string first: a list is no name)."""
+    _expect(isinstance(v, str), where, f"must be a state name (a string), got {shown(v)}")
+    _expect(v in states, where, f"{v!r} is not a state (states: {', '.join(states)})")
+    return v
 
 
 def _names(v, options, where, what, least):
@@ -330,16 +334,17 @@ def _transition(obj, index, defaults, states, where):
     sources = (src,) if isinstance(src, str) else tuple(src) if isinstance(src, list) else None
     _expect(bool(sources), f"{where}.from", "must be a state, a list of states or '*'")
     for i, s in enumerate(sources):
-        _expect(s == "*" and len(sources) == 1 or s in states,
-                f"{where}.from" + (f"[{i}]" if isinstance(src, list) else ""),
-                f"{s!r} is not a state")
-    target = obj.get("to")
-    _expect(target in states, f"{where}.to", f"{target!r} is not a state")
+        f = f"{where}.from" + (f"[{i}]" if isinstance(src, list) else "")
+        if not (s == "*" and len(sources) == 1):
+            _state_name(s, states, f)
+    target = _state_name(obj.get("to"), states, f"{where}.to")
     when = obj.get("when", [])
     _expect(isinstance(when, list), f"{where}.when", "must be a list of condition names")
     conds = []
     for i, c in enumerate(when):
-        name = c[1:] if isinstance(c, str) and c.startswith("!") else c
+        _expect(isinstance(c, str), f"{where}.when[{i}]",
+                f"must be a condition name (a string), got {shown(c)}")
+        name = c[1:] if c.startswith("!") else c
         _expect(name in CONDITIONS, f"{where}.when[{i}]",
                 f"unknown condition {c!r} (known: {', '.join(CONDITIONS)}, '!' negates)")
         conds.append((name, not c.startswith("!")))

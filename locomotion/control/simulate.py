@@ -11,26 +11,16 @@ weights (T, 2) of the two slots, contacts (T, 2) bool (left, right): the feet fo
 holds locked (the clip's contact labels with --no-footlock; `Controller.contacts`), feet (2,)
 ankle joint indices (left, right), height () m.
 """
-import json
-import math
-import pathlib
-
 import numpy as np
 
 from ..errors import LocomotionError
 from ..fileio import atomic_path
-from .controller import Input
+from ..validation import boolean, load_json, number, text, vector
+from .controller import MAX_MOVE, Input
 
 MAX_DURATION_S = 24 * 3600.0
+MAX_WORK_BYTES = 2 << 30   # a trace held in memory and written: refused beyond this
 EVENT_KEYS = ("t", "move", "run", "facing", "queue")
-
-
-def _number(v, where, low=None, high=None):
-    if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
-        raise LocomotionError(where, f"must be a number, got {v!r}")
-    if (low is not None and v < low) or (high is not None and v > high):
-        raise LocomotionError(where, f"must be within [{low:g}, {high:g}], got {v!r}")
-    return float(v)
 
 
 def parse_script(data):
@@ -42,7 +32,8 @@ def parse_script(data):
             raise LocomotionError(k, "unknown field (allowed: duration, events)")
     if "duration" not in data:
         raise LocomotionError("duration", "missing")
-    duration = _number(data["duration"], "duration", 0.0, MAX_DURATION_S)
+    duration = number(data["duration"], "duration", 0.0, MAX_DURATION_S, low_open=True,
+                      what="a time in seconds")
     events = data.get("events", [])
     if not isinstance(events, list):
         raise LocomotionError("events", "must be a list")
@@ -56,32 +47,43 @@ def parse_script(data):
                 raise LocomotionError(f"{f}.{k}", f"unknown field (allowed: {', '.join(EVENT_KEYS)})")
         if "t" not in e:
             raise LocomotionError(f"{f}.t", "missing")
-        t = _number(e["t"], f"{f}.t", 0.0, duration)
+        t = number(e["t"], f"{f}.t", 0.0, duration)
         if t < last:
             raise LocomotionError(f"{f}.t", f"events must be in time order ({t:g} < {last:g})")
         last = t
-        move = e.get("move", [0.0, 0.0])
-        if not (isinstance(move, list) and len(move) == 2):
-            raise LocomotionError(f"{f}.move", f"must be [x, z], got {move!r}")
-        x, z = (_number(v, f"{f}.move[{k}]") for k, v in enumerate(move))
-        run = e.get("run", False)
-        if not isinstance(run, bool):
-            raise LocomotionError(f"{f}.run", f"must be true or false, got {run!r}")
-        facing = _number(e["facing"], f"{f}.facing") if e.get("facing") is not None else None
+        x, z = vector(e.get("move", [0.0, 0.0]), 2, f"{f}.move", MAX_MOVE, "[x, z]")
+        run = boolean(e.get("run", False), f"{f}.run")
+        facing = number(e["facing"], f"{f}.facing") if e.get("facing") is not None else None
         queue = e.get("queue")
-        if queue is not None and not (isinstance(queue, str) and queue):
-            raise LocomotionError(f"{f}.queue", "must be a clip name or role")
+        if queue is not None:
+            text(queue, f"{f}.queue", "a clip name or role")
         out.append((t, Input((x, z), run, facing), queue))
     return duration, out
 
 
 def load_script(path):
-    path = pathlib.Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as e:
-        raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
-    return parse_script(data)
+    return parse_script(load_json(path))
+
+
+def trace_bytes(steps, joints, clips=2):
+    """Bytes of a trace of `steps` rows (held in memory, then about as much written)."""
+    row = 8 * (1 + 3 + 1 + 3 * joints + clips) + 2 + 3 * 32
+    return steps * row
+
+
+def check_work(duration, hz, joints, clips=2, where="duration"):
+    """The number of steps a run of `duration` s at `hz` takes, after refusing a run shorter
+    than one step or one whose trace would pass MAX_WORK_BYTES (the figure and a hint)."""
+    steps = int(round(duration * hz))
+    if steps < 1:
+        raise LocomotionError(where, f"{duration:g} s is shorter than one step at {hz:g} Hz "
+                              f"({1 / hz:.4g} s)")
+    need = trace_bytes(steps, joints, clips)
+    if need > MAX_WORK_BYTES:
+        raise LocomotionError(where, f"{duration:g} s at {hz:g} Hz is {steps} steps, a trace of "
+                              f"{need / 2**30:.1f} GB, more than the {MAX_WORK_BYTES >> 30} GB "
+                              "limit: lower --hz or shorten the script")
+    return steps
 
 
 def check_queues(controller, events):
@@ -95,8 +97,8 @@ def run(controller, duration, events):
     """Step the controller through a script; returns the trace dict (see module doc)."""
     check_queues(controller, events)
     dt = controller.dt
-    T = int(round(duration / dt))
     J = controller.skeleton.num_joints
+    T = check_work(duration, controller.hz, J)
     tr = {"t": np.zeros(T), "root_pos": np.zeros((T, 3)), "root_yaw": np.zeros(T),
           "joints": np.zeros((T, J, 3)), "weights": np.zeros((T, 2)),
           "contacts": np.zeros((T, 2), bool)}

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import LocomotionError
 from ..io.bvh import body_root
 from ..model import frozen
+from ..validation import text
 from ..kernels import playback as KP
 from . import connection
 
@@ -200,6 +201,7 @@ class ClipStore:
     # ---------------------------------------------------------------- lookups
     def find(self, name_or_role, field="clip"):
         """Clip index of a clip name or a role; LocomotionError naming `field` otherwise."""
+        text(name_or_role, field, "a clip name or role")
         if name_or_role in self.index:
             return self.index[name_or_role]
         if name_or_role in self.roles:

@@ -15,6 +15,7 @@ from .. import quat
 from ..errors import LocomotionError
 from ..kernels.text import parse_rows
 from ..model.clip import SCALED, UNIT_SCALE, Clip, body_extent
+from ..validation import read_bytes, warn
 from ..model.skeleton import Skeleton, body_root  # noqa: F401 (re-exported: callers import it from here)
 
 POSITION = ("Xposition", "Yposition", "Zposition")
@@ -152,7 +153,9 @@ def _header_value(lines, i, path, label):
 
 
 def _motion(path, lines, start, n_channels):
-    """Parse MOTION: lines[start] is the line after MOTION. Returns (frame_time, data (F, C))."""
+    """Parse MOTION: lines[start] is the line after MOTION. Returns (frame_time, data (F, C),
+    notes): rows after the declared count are ignored (exporters append keyframe indices, so
+    the header is the contract) but noted, as (line, what)."""
     i = start
     while i < len(lines) and not lines[i].strip():
         i += 1
@@ -175,7 +178,11 @@ def _motion(path, lines, start, n_channels):
     data = _bulk(lines, i + 1, n_frames, n_channels)
     if data is None:   # something unusual: the line-by-line reader names the culprit
         data = _rows_one_by_one(path, lines, i + 1, frames_line, n_frames, n_channels)
-    return frame_time, data
+    rows = sum(1 for ln in lines[i + 1:] if ln.strip())
+    notes = [] if rows == n_frames else [(frames_line, f"Frames: declares {n_frames} frames but "
+                                          f"{rows} rows follow: the last {rows - n_frames} are "
+                                          "ignored")]
+    return frame_time, data, notes
 
 
 def _bulk(lines, start, n_frames, n_channels):
@@ -218,9 +225,9 @@ def _rows_one_by_one(path, lines, start, frames_line, n_frames, n_channels):
 
 def _read_lines(path):
     try:
-        raw = open(path, "rb").read()
-    except OSError as e:
-        raise BVHError(path, 0, e.strerror or str(e)) from None
+        raw = read_bytes(path)
+    except LocomotionError as e:
+        raise BVHError(path, 0, e.what) from None
     if not raw.strip():
         raise BVHError(path, 1, "empty file")
     if b"\0" in raw[:65536]:
@@ -340,7 +347,21 @@ def detect_axes_and_units(clip):
 
 
 def load(path, name=None):
-    """Read a BVH file into a Clip (file units and axes; see Clip.to_metres_y_up)."""
+    """Read a BVH file into a Clip (file units and axes; see Clip.to_metres_y_up); what `read`
+    notes is issued as a LocomotionWarning (the CLI prints `warning: FILE:LINE: ...`)."""
+    clip, notes = read(path, name)
+    warn_notes(notes)
+    return clip
+
+
+def warn_notes(notes):
+    for where, what in notes:
+        warn(where, what)
+
+
+def read(path, name=None):
+    """(Clip, notes): notes are [("FILE:LINE", what)] of things read but not quite right (a
+    frame count that disagrees with the rows)."""
     path = str(path)
     lines = _read_lines(path)
     tk = _Tokens(path, lines)
@@ -361,9 +382,9 @@ def load(path, name=None):
     if tok != "MOTION":
         raise BVHError(path, line, f"expected 'MOTION', found {tok!r}")
     n_channels = sum(len(c) for c in h.channels)
-    frame_time, data = _motion(path, lines, tk.motion_line, n_channels)
+    frame_time, data, notes = _motion(path, lines, tk.motion_line, n_channels)
     stem = name or os.path.splitext(os.path.basename(path))[0]
-    return _to_clip(path, h, frame_time, data, stem)
+    return _to_clip(path, h, frame_time, data, stem), [(f"{path}:{n}", w) for n, w in notes]
 
 
 # ---------------------------------------------------------------- writer

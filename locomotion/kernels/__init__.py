@@ -9,3 +9,4 @@ have a `<name>_par` twin with the same signature that spreads the characters ove
 threads (chunks.py): the same bits for any thread count; worth it from about a hundred
 characters (fk at N = 100: 16 vs 14 us, N = 1: 0.8 vs 3.3 us on this 2-core machine).
 """
+from . import cache  # noqa: F401  (first: numba's cache folder, before any kernel compiles)
