@@ -103,3 +103,28 @@ def test_sidecar_round_trip_on_a_loop(clip, tmp_path):
     assert again.cycle == ann.cycle and again.blend == ann.blend
     for f in ("speed", "turn_rate", "direction", "cadence", "stride_length", "ground"):
         assert getattr(again, f) == getattr(ann, f), f
+
+
+def _footfalls(contact_ranges, frames):
+    """(strike frames, lift frames) of [start, end) ranges over a loop of `frames` frames; a
+    range cut by the seam (starting at 0 or ending at the last frame) has no event there."""
+    strikes = sorted(s for s, _ in contact_ranges if s != 0)
+    lifts = sorted(e for _, e in contact_ranges if e != frames)
+    return strikes, lifts
+
+
+def test_contact_starts_and_ends_match_the_generators_footfalls_to_one_frame(clip):
+    """Each strike (contact start) and lift (contact end) the generator made is detected
+    within one frame, and nothing else is."""
+    name, c, ann, spec = clip
+    if not spec["locomotion"]:
+        return
+    from locomotion.analysis.contacts import ranges
+    got = ranges(ann.contacts)
+    P = c.num_frames - 1
+    for side in ("left", "right"):
+        for want, have in zip(_footfalls(spec["contacts"][side], c.num_frames),
+                              _footfalls(got[side], c.num_frames)):
+            assert len(want) == len(have), (name, side, spec["contacts"][side], got[side])
+            d = np.abs(np.array(want) - np.array(have)) % P
+            assert np.minimum(d, P - d).max(initial=0) <= 1, (name, side, want, have)

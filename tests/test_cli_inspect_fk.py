@@ -83,7 +83,7 @@ def test_inspect_json_and_text_on_a_small_file(tmp_path, capsys):
     assert info == {"joints": 3, "names": ["Hips", "Spine", "Leg"], "parents": [-1, 0, 0],
                     "frames": 3, "frame_time": 0.04, "duration": pytest.approx(0.08),
                     "height": info["height"], "units": info["units"], "up_axis": info["up_axis"],
-                    "scale_to_m": info["scale_to_m"], "end_sites": 2}
+                    "scale_to_m": info["scale_to_m"], "end_sites": 2, "warnings": []}
     assert isinstance(info["scale_to_m"], float) and info["scale_to_m"] > 0
     code, out, _ = run_cli(capsys, "inspect", path)
     assert code == 0 and "3 joints" in out and "2 end sites" in out and "Spine" in out

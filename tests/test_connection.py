@@ -114,3 +114,25 @@ def test_dummy_root_is_folded_into_the_hips(walk_file):
     # the dummy joint now stands on the ground under the body, not at the file's origin
     assert np.allclose(wp[:, 0, 1], 0.0)
     assert np.linalg.norm(wp[:, 0, [0, 2]] - world[:, b, [0, 2]], axis=1).max() < 0.2
+
+
+def test_placement_of_a_tilted_root_applies_the_yaw_in_the_world():
+    """A root pitched 25 deg forward and rolled 10 deg, placed with yaw 1.1: the world
+    rotation is yaw . tilt (the yaw about the world's +Y, on the left). Applied on the wrong
+    side (tilt . yaw) the tilt would turn with it: no such tilt may survive."""
+    tilt = quat.mul(quat.from_euler(np.radians([[25.0, 10.0]]), "XZ")[0], np.array([1.0, 0, 0, 0]))
+    rel_rot = np.array([[tilt]])
+    rel_pos = np.array([[[0.1, 0.9, -0.2]]])
+    yaw = 1.1
+    rot, pos = C.place(rel_rot, rel_pos, [(0.5, -2.0, yaw)])
+    for v in np.eye(3):
+        local = quat.rotate(tilt, v)
+        x, z = C.rotate(yaw, local[0], local[2])
+        assert np.allclose(quat.rotate(rot[0, 0], v), (x, local[1], z), atol=1e-12)
+    # the body's up axis leans by the tilt alone, towards the yawed direction
+    up = quat.rotate(rot[0, 0], np.array([0.0, 1.0, 0.0]))
+    assert np.degrees(np.arccos(up[1])) == pytest.approx(
+        np.degrees(np.arccos(quat.rotate(tilt, np.array([0.0, 1.0, 0.0]))[1])))
+    # the root's ground offset turns with the yaw; its height is kept
+    x, z = C.rotate(yaw, 0.1, -0.2)
+    assert np.allclose(pos[0, 0], (0.5 + x, 0.9, -2.0 + z))

@@ -99,7 +99,7 @@ def test_input_is_validated_and_clamped():
     for bad in [("a", 1), (1,), (math.nan, 0)]:
         with pytest.raises(LocomotionError) as e:
             Input(bad)
-        assert e.value.where == "move"
+        assert e.value.where.startswith("move")     # "move" or "move[k]"
     with pytest.raises(LocomotionError):
         Input((0, 1), facing=math.inf)
 
@@ -142,3 +142,54 @@ def test_reset_starts_over(ctrl):
     ctrl.reset(position=(1.0, 5.0, 2.0), heading=1.0)
     assert ctrl.state == "idle" and ctrl.steps == 0
     assert np.allclose(ctrl.root_position, (1.0, 0.0, 2.0)) and ctrl.heading == 1.0
+
+
+def _entered(c, inp, state, steps):
+    """Step `c` with `inp` until `state` starts; seconds spent in the state before it."""
+    before, since = c.state, c.time
+    for _ in range(steps):
+        c.step(inp)
+        if c.state != before:
+            if c.state == state:
+                return c.time - since
+            before, since = c.state, c.time - c.dt
+    raise AssertionError(f"never entered {state}")
+
+
+@pytest.mark.parametrize("min_time", [0.25, 1.0])
+def test_min_time_holds_the_state_that_long(library, min_time):
+    """walk -> run waits until walk has lasted min_time: run is held from the start."""
+    from locomotion.control.machine import Machine
+    m = Machine.from_dict({
+        "initial": "idle",
+        "states": {"idle": {"role": "idle"}, "walk": {"role": "walk"}, "run": {"role": "run"}},
+        "transitions": [
+            {"from": "*", "to": "idle", "when": ["!moving"]},
+            {"from": "idle", "to": "walk", "when": []},
+            {"from": "walk", "to": "run", "when": ["run"], "min_time": min_time},
+        ]})
+    c = Controller(library, hz=60, machine=m)
+    go = Input((0, 1), run=True)
+    _entered(c, go, "walk", 30)
+    lasted = _entered(c, go, "run", 120)
+    assert min_time <= lasted + 1e-9 <= min_time + 2 * c.dt, lasted
+
+
+@pytest.mark.parametrize("side,move", [("left", (1.0, 0.0)), ("right", (-1.0, 0.0))])
+def test_a_sideways_input_plays_the_turn_of_its_side(ctrl, library, side, move):
+    """Walking along +Z, a move towards +X (positive yaw: the character's left) plays the
+    turn_left clip; towards -X turn_right; never the other one."""
+    for _ in range(90):
+        ctrl.step(Input((0, 1)))
+    assert ctrl.state == "walk"
+    seen, playing = [], []
+    for _ in range(60):
+        ctrl.step(Input(move))
+        seen.append(ctrl.state)
+        playing.append([n for n, _, _ in ctrl.active_clips])
+    other = "turn_right" if side == "left" else "turn_left"
+    assert f"turn_{side}" in seen and other not in seen, seen
+    k = seen.index(f"turn_{side}")
+    assert k < 20, seen                          # the turn starts promptly
+    clip = library.roles[f"turn_{side}"]
+    assert clip in playing[k] and library.roles[other] not in sum(playing, [])

@@ -128,3 +128,31 @@ def test_an_empty_second_slot_is_copied_whatever_it_holds(bank):
     assert np.isfinite(b.blend_rot).all()
     two = b.blend_pos[1::2]   # both slots: the crossfade
     assert np.allclose(two, 0.3 * b.slot_pos[1::2, 0] + 0.7 * b.slot_pos[1::2, 1])
+
+
+@pytest.mark.parametrize("halflives", [1, 2])
+def test_offsets_decay_as_the_closed_form_critically_damped_spring(halflives):
+    """An offset x0 at rest decays as x0 (1 + y t) exp(-y t), y = 2 ln 2 / halflife (an exact
+    critically damped spring): at one halflife 0.597 x0, at two 0.236 x0, for the posture
+    and the rotation offsets alike, whatever the step."""
+    h, dt = 0.2, 1 / 60
+    n, J = 1, 4
+    b = CrowdState(n, J)
+    b.halflife[:] = h
+    b.off_pos[0, 2] = (0.1, -0.05, 0.02)
+    b.off_rot[0, 1] = (0.3, 0.0, -0.1)
+    x0, r0 = b.off_pos[0, 2].copy(), b.off_rot[0, 1].copy()
+    pose_rot = np.zeros((n, J, 4))
+    pose_rot[..., 0] = 1.0
+    pose_pos = np.zeros((n, J, 3))
+    steps = int(round(halflives * h / dt))
+    for _ in range(steps):
+        P.inertialize_apply_into(b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
+                                 b.off_pos_vel, pose_rot, pose_pos, b.halflife, dt)
+    t = steps * dt
+    y = 2.0 * np.log(2.0) / h
+    share = (1.0 + y * t) * np.exp(-y * t)
+    assert share == pytest.approx({1: 0.5966, 2: 0.2358}[halflives], abs=1e-4)
+    assert np.allclose(b.off_pos[0, 2], share * x0, rtol=1e-12, atol=1e-15)
+    assert np.allclose(b.off_rot[0, 1], share * r0, rtol=1e-12, atol=1e-15)
+    assert np.allclose(b.rel_pos[0, 2], share * x0)          # added to the posture

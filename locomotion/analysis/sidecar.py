@@ -60,7 +60,7 @@ class _Reader:
         """Clip-local seconds; up to twice the duration (span 2), as a loop's stride may cross
         the seam; cycle and blend times lie inside the clip (span 1), give or take a frame."""
         t = self.number(v, field)
-        top = span * self.clip.duration + (self.clip.frame_time if span == 1.0 else 1e-6)
+        top = span * self.clip.duration + (self.clip.frame_time if span == 1.0 else 0.0) + 1e-6
         if not (-1e-9 <= t <= top):
             self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s"
                       + (", or up to twice that for a loop's stride across the seam)"
@@ -92,7 +92,7 @@ class _Reader:
         for s in ("left", "right"):
             if not isinstance(v[s], list) or len(v[s]) != 2:
                 self.fail(f"feet.{s}", "expected [ankle, toe]")
-            ankle, toe = (self.joint(j, f"feet.{s}[{k}]") for k, j in enumerate(v[s]))
+            ankle, toe = (self.joint(j, f"feet.{s}") for j in v[s])
             if toe == ankle or ankle not in _ancestors(sk.parents, toe):
                 self.fail(f"feet.{s}", f"{names[toe]} is not below {names[ankle]} on its chain "
                           "(want [ankle, toe])")

@@ -603,7 +603,9 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
                               f"{shown(v)}") from None
     if a.shape != shape:
         raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
-    bad = ~(np.abs(a) <= bound) & ~(np.isnan(a) if nan else False)
+    bad = ~(np.abs(a) <= bound)
+    if nan:
+        bad &= ~np.isnan(a)
     if bad.any():
         raise LocomotionError(where, f"must be finite numbers within +-{bound:g}, got "
                               f"{shown(a[bad][0])}")
