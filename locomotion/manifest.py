@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from .analysis.roles import ROLES
 from .errors import LocomotionError
 from .model.clip import UNIT_SCALE
-from .validation import parse_json, read_text
+from .validation import is_number, parse_json, read_text, shown
 
 NAME = "library.json"
 FIELDS = ("roles", "exclude", "units", "scale_to_m", "sets")
@@ -95,9 +95,8 @@ def read(folder, files):
         _fail(path, "units", f"{json.dumps(units)[:40]} is not one of {', '.join(UNIT_SCALE)}")
     scale = obj.get("scale_to_m")
     if scale is not None:
-        if isinstance(scale, bool) or not isinstance(scale, (int, float)) \
-                or not (math.isfinite(scale) and scale > 0):
-            _fail(path, "scale_to_m", f"expected a positive number, found {json.dumps(scale)[:40]}")
+        if not is_number(scale) or not (math.isfinite(float(scale)) and scale > 0):
+            _fail(path, "scale_to_m", f"expected a positive number, found {shown(scale)}")
         if units is not None:
             _fail(path, "scale_to_m", "give either units or scale_to_m, not both")
     sets = obj.get("sets", {})

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from locomotion.errors import LocomotionError
 from locomotion.render.offscreen import (_centiseconds, contact_indices, write_contact_sheet,
                                          write_gif)
 
@@ -85,11 +86,11 @@ def test_writers_reject_bad_input_and_leave_nothing_behind(tmp_path):
     with pytest.raises(Exception):
         write_gif(bad, tmp_path / "b.gif")
     assert os.listdir(tmp_path) == []                  # no partial output, no temp files
-    # a failure after the temporary file was written (the target is a folder) cleans up too
+    # a target that is a folder is refused before anything is written
     (tmp_path / "c.gif").mkdir()
     (tmp_path / "c.png").mkdir()
-    with pytest.raises(OSError):
+    with pytest.raises(LocomotionError, match="not a regular file"):
         write_gif(frames(2), tmp_path / "c.gif")
-    with pytest.raises(OSError):
+    with pytest.raises(LocomotionError, match="not a regular file"):
         write_contact_sheet(frames(2), tmp_path / "c.png")
     assert sorted(os.listdir(tmp_path)) == ["c.gif", "c.png"]

@@ -11,6 +11,7 @@ import os
 from ..control.simulate import check_queues, load_script, parse_script
 from ..control.controller import Input
 from ..errors import LocomotionError
+from ..fileio import check_output as check_writable
 from ..render.offscreen import write_contact_sheet, write_gif
 from .demo import App
 
@@ -95,14 +96,8 @@ def check_output(out, fps):
 
 def check_folder(out):
     """The outputs can be written, checked before any (slow) rendering."""
-    folder = os.path.dirname(os.path.abspath(out))
-    if not os.path.isdir(folder):
-        raise LocomotionError(out, "the output folder does not exist")
-    if not os.access(folder, os.W_OK):
-        raise LocomotionError(out, "the output folder is not writable")
     for path in (out, contact_sheet_path(out)):
-        if os.path.isdir(path):
-            raise LocomotionError(path, "is a folder")
+        check_writable(path, "--out")
 
 
 def frame_count(duration, fps, size):
@@ -129,6 +124,9 @@ def write_outputs(frames, out, fps):
         raise LocomotionError(out, f"cannot write: {e.strerror or e}") from None
     try:
         write_contact_sheet(frames, png, CONTACT_FRAMES, labels=labels)
+    except LocomotionError:
+        os.remove(out)
+        raise
     except OSError as e:
         os.remove(out)
         raise LocomotionError(png, f"cannot write: {e.strerror or e}") from None

@@ -40,7 +40,7 @@ from .blend_state import SourceRows
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
-from ..validation import boolean, number, shown
+from ..validation import boolean, integer, number, shown
 
 MAX_MOVE = 1e6            # a move component beyond this is an error, not a direction
 MAX_COORD = 1e9            # metres or radians: beyond this a position or yaw is nonsense
@@ -96,13 +96,10 @@ class Crowd:
 
     def __init__(self, library, n, hz=60, machine=None, transition=None, footlock=True,
                  threads=None):
-        if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
-            raise LocomotionError("n", f"must be a number of characters >= 1, got {n!r}")
-        most = numba.config.NUMBA_NUM_THREADS
-        if threads is not None and not (isinstance(threads, int) and not isinstance(threads, bool)
-                                        and 1 <= threads <= most):
-            raise LocomotionError("threads", f"must be a thread count from 1 to {most}, got "
-                                  f"{threads!r}")
+        integer(n, "n", 1, what="a number of characters")
+        if threads is not None:
+            threads = integer(threads, "threads", 1, numba.config.NUMBA_NUM_THREADS,
+                              what="a thread count")
         self.hz = check_rate(hz)
         self.dt = 1.0 / self.hz
         self.n, self.threads = int(n), threads

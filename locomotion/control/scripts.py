@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ..errors import LocomotionError
+from ..validation import number
 
 ACTIONS = ("walk", "run", "turn_left", "turn_right", "stop")
 NEXT = {   # what may follow each action so that every event changes the controller's state
@@ -38,9 +39,7 @@ def _move(heading, magnitude=1.0):
 
 
 def _check(duration):
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise LocomotionError("duration", f"must be a positive number of seconds, got {duration!r}")
-    return float(duration)
+    return number(duration, "duration", 0.0, low_open=True, what="a number of seconds")
 
 
 def _times(rng, duration, gap):
