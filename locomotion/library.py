@@ -38,6 +38,7 @@ from .io import bvh
 from .model import Clip
 from .model.clip import SCALED
 from .model.skeleton import body_root
+from .validation import input_file
 
 ASSETS = pathlib.Path(__file__).resolve().parent.parent / "assets"
 MIRROR_SUFFIX = ".mirror"
@@ -68,7 +69,9 @@ def _bvh_files(folder):
     folder = pathlib.Path(folder)
     if not folder.is_dir():
         raise LocomotionError(folder, "not a folder")
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".bvh" and p.is_file())
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".bvh" and not p.is_dir())
+    for p in files:   # a FIFO or a device named *.bvh: refused, not read (it would hang)
+        input_file(p)
     if not files:
         raise LocomotionError(folder, "no .bvh files in this folder")
     seen = {}

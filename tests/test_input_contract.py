@@ -139,6 +139,10 @@ def test_fifo_inputs_are_refused_not_waited_on(tmp_path, capsys):
     os.mkfifo(tmp_path / "walk.bvh.clip.json")        # a FIFO as the sidecar
     line = one_error(*run(capsys, "annotate", clip)[::2])
     assert "walk.bvh.clip.json: not a regular file" in line
+    os.unlink(tmp_path / "walk.bvh.clip.json")
+    os.mkfifo(tmp_path / "more.bvh")                  # a FIFO in a clip folder
+    line = one_error(*run(capsys, "library", tmp_path)[::2])
+    assert "more.bvh: not a regular file (a FIFO)" in line
 
 
 def test_outputs_symlink_followed_fifo_and_folder_refused(tmp_path, capsys):

@@ -77,7 +77,7 @@ def run(args):
     clip = sidecar.apply_units(clip, overrides)
     if args.write:
         _check_writable(args.file, side)
-    if args.plot:
+    if args.plot is not None:
         check_output(args.plot, "--plot")
     ann = analysis(clip, overrides)
     role = overrides["role"] if "role" in overrides else classify(ann, clip.num_frames)

@@ -37,6 +37,9 @@ def clip_summary(c):
 def _audit(args, lib):
     from ..audit import audit, plot, print_table
     from ..control.machine import Machine
+    from ..fileio import check_output
+    if args.plot is not None:
+        check_output(args.plot, "--plot")
     machine = Machine.load(args.machine)
     result = audit(lib, machine.with_mode(args.transition) if args.transition else machine)
     if args.plot:
@@ -50,7 +53,7 @@ def _audit(args, lib):
 
 def run(args):
     for flag in ("plot", "machine", "transition"):
-        if getattr(args, flag) and not args.audit:
+        if getattr(args, flag) is not None and not args.audit:
             from ..errors import LocomotionError
             raise LocomotionError(f"--{flag}", "needs --audit")
     lib = ClipLibrary.load(args.dir, set=args.set)

@@ -5,7 +5,6 @@ fit in a 60 Hz frame, the bytes of per-character state, the scaling exponent of 
 N, the Python time outside numba kernels, and the same pipeline in plain numpy (numpy_ratio).
 How each figure is measured: locomotion/bench/profile.py. A progress bar goes to stderr when
 stderr is a terminal."""
-import os
 
 from ..errors import LocomotionError
 from . import print_json
@@ -67,12 +66,11 @@ def run(args):
     characters = parse_characters(args.characters)
     frames = _whole(args.frames, "--frames", 1, MAX_FRAMES)
     threads = _threads(args.threads)
-    if args.plot:   # fail before minutes of profiling, not after
+    if args.plot is not None:   # fail before minutes of profiling, not after
         from ..bench.profile_plot import check_matplotlib
+        from ..fileio import check_output
         check_matplotlib()
-        folder = os.path.dirname(os.path.abspath(args.plot))
-        if not os.path.isdir(folder):
-            raise LocomotionError(args.plot, f"the folder {folder} does not exist")
+        check_output(args.plot, "--plot")
     machine = Machine.load(args.machine)
     library = ClipLibrary.load(args.clips) if args.clips else ClipLibrary.builtin()
     result = profile(library, characters, frames, threads, machine)

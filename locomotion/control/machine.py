@@ -280,8 +280,8 @@ def _states(obj, where):
         f = f"{where}.{name}"
         _expect(name not in RESERVED_NAMES, f, f"{name!r} is reserved (the queue pseudo-state and "
                 "the any-state wildcard): rename the state")
-        _expect(name.strip() == name and name, f, "a state name must be non-empty, without "
-                "leading or trailing spaces")
+        _expect(isinstance(name, str) and name.strip() == name and name, f, "a state name must "
+                "be a non-empty string without leading or trailing spaces")
         _expect(isinstance(s, dict), f, "must be a JSON object")
         _unknown(s, ("role", "clip", "blend_space", "steer"), f)
         _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1, f,
