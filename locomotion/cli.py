@@ -15,6 +15,7 @@ import sys
 import warnings
 
 from .errors import LocomotionError
+from .validation import LocomotionWarning
 
 COMMANDS = {
     "inspect": "print a BVH file's skeleton and timing",
@@ -95,7 +96,7 @@ def guarded(run):
         pass
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("default")
+            warnings.filterwarnings("default", category=LocomotionWarning)   # each once
             warnings.showwarning = _show_warning
             return run() or 0
     except SystemExit:

@@ -104,8 +104,14 @@ def put(k, value):
         if not _private(d):
             return
         fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    except OSError:
+        return
+    try:
         with os.fdopen(fd, "wb") as f:
             pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, d / f"{k}.pickle")
     except OSError:
         pass
+    finally:   # Ctrl-C or SIGTERM mid-write too: no .tmp left in the cache
+        if os.path.exists(tmp):
+            os.unlink(tmp)

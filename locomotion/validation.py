@@ -24,6 +24,7 @@ import numpy as np
 from .errors import LocomotionError
 
 MAX_FILE_BYTES = 64 << 20     # a script, machine, sidecar or manifest: far below this
+MAX_BVH_BYTES = 2 << 30       # a BVH take of hours at 120 fps is under 1 GB
 MAX_JSON_DEPTH = 64           # the deepest real document (a sidecar) nests 4 deep
 MAX_INT_DIGITS = 20           # longer integers are read as floats (inf when too large)
 _STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
@@ -42,7 +43,7 @@ def shown(v):
     """A value as the user wrote it, for messages: numpy scalars as plain Python ones,
     long values cut short."""
     if isinstance(v, np.generic):
-        v = v.item()
+        return str(v)   # numpy's shortest form for its own precision: float32 0.016 is "0.016"
     if isinstance(v, float):
         return repr(v)
     try:
@@ -53,9 +54,9 @@ def shown(v):
 
 
 # ---------------------------------------------------------------- files
-def input_file(path, where=None):
+def input_file(path, where=None, limit=MAX_FILE_BYTES):
     """`path` as str after checking it names a regular file (not a FIFO, a device or a
-    folder), so reading it ends."""
+    folder), so reading it ends, of at most `limit` bytes."""
     path = os.fspath(path)
     where = where or path
     if path == "":
@@ -70,9 +71,9 @@ def input_file(path, where=None):
         raise LocomotionError(where, "is a folder, not a file")
     if not stat.S_ISREG(st.st_mode):
         raise LocomotionError(where, f"not a regular file ({_kind(st.st_mode)}): give a file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise LocomotionError(where, f"{st.st_size} bytes, more than the {MAX_FILE_BYTES >> 20} MB "
-                              "an input file may have")
+    if st.st_size > limit:
+        raise LocomotionError(where, f"{st.st_size} bytes, more than the {limit >> 20} MB "
+                              "this input file may have")
     return path
 
 
@@ -82,11 +83,11 @@ def _kind(mode):
             else "a special file")
 
 
-def read_bytes(path, where=None):
-    path = input_file(path, where)
+def read_bytes(path, where=None, limit=MAX_FILE_BYTES):
+    path = input_file(path, where, limit)
     try:
         with open(path, "rb") as f:
-            return f.read(MAX_FILE_BYTES + 1)
+            return f.read(limit + 1)
     except OSError as e:
         raise LocomotionError(where or path, e.strerror or str(e)) from None
 

@@ -86,8 +86,8 @@ def test_numbers_are_strict_and_accept_numpy_scalars():
         with pytest.raises(LocomotionError) as e:
             number(bad, "field", 0.0)
         assert e.value.where == "field"
-    with pytest.raises(LocomotionError, match=r"got 0\.016"):   # not np.float32(0.016)
-        number(np.float64(0.016), "dt", 1.0)
+    with pytest.raises(LocomotionError, match=r"got -0\.016$"):   # not np.float32(-0.016)
+        number(np.float32(-0.016), "dt", 0.0)
 
 
 # ---------------------------------------------------------------- machines: names and shapes
@@ -247,6 +247,8 @@ def _sidecar_case(tmp_path, capsys, change):
     ({"frame_time": "x"}, "field 'frame_time'"),
     ({"cycle": {"begin": 0.5, "end": 0.5, "seam_error": 0.0}}, "field 'cycle': expected begin < end"),
     ({"cycle": {"begin": 0.1, "end": 9.0, "seam_error": 0.0}}, "field 'cycle.end'"),
+    ({"cycle": {"begin": 0.01, "end": 1.5, "seam_error": 0.0}}, "field 'cycle': 0.01..1.5 s is "
+     "not inside"),
     ({"cycle": {"begin": 0.1, "end": 0.9, "seam_error": -1.0}}, "field 'cycle.seam_error'"),
     ({"speed": -1.0}, "field 'speed': must be a number >= 0"),
     ({"speed": 1e400}, "field 'speed'"),

@@ -56,15 +56,12 @@ class _Reader:
         except LocomotionError as e:
             self.fail(field, e.what)
 
-    def time(self, v, field, span=2.0):
-        """Clip-local seconds; up to twice the duration (span 2), as a loop's stride may cross
-        the seam; cycle and blend times lie inside the clip (span 1), give or take a frame."""
+    def time(self, v, field):
+        """Clip-local seconds; up to twice the duration, as a loop's stride may cross the seam."""
         t = self.number(v, field)
-        top = span * self.clip.duration + (self.clip.frame_time if span == 1.0 else 0.0) + 1e-6
-        if not (-1e-9 <= t <= top):
-            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s"
-                      + (", or up to twice that for a loop's stride across the seam)"
-                         if span != 1.0 else ")"))
+        if not (-1e-9 <= t <= 2 * self.clip.duration + 1e-6):
+            self.fail(field, f"{t} s is outside the clip (0 .. {self.clip.duration:.3f} s, or "
+                      f"up to twice that for a loop's stride across the seam)")
         return t
 
     def joint(self, v, field):
@@ -138,9 +135,16 @@ class _Reader:
         if not isinstance(v, dict) or any(k not in v for k in keys):
             self.fail(field, f"expected an object with {', '.join(keys)}")
         out = {k: (self.number(v[k], f"{field}.{k}", low=0.0) if k == "seam_error"
-                   else self.time(v[k], f"{field}.{k}", span=1.0)) for k in keys}
-        if not out[keys[0]] < out["end"]:
-            self.fail(field, f"expected {keys[0]} < end, found {out[keys[0]]} and {out['end']}")
+                   else self.time(v[k], f"{field}.{k}")) for k in keys}
+        begin, end = out[keys[0]], out["end"]
+        # inside the clip: it starts in it and lasts at most the clip (a loop's may cross
+        # the seam, so end may pass the duration), give or take a frame
+        longest = self.clip.duration + self.clip.frame_time + 1e-6
+        if not begin < end:
+            self.fail(field, f"expected {keys[0]} < end, found {begin} and {end}")
+        if begin > longest or end - begin > longest:
+            self.fail(field, f"{begin}..{end} s is not inside the {self.clip.duration:.3f} s "
+                      "clip (it must start in it and last at most as long)")
         return out
 
     def info(self, obj):

@@ -36,6 +36,7 @@ from ..kernels import playback as KP
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
+from ..library import ClipLibrary
 from .blend_state import SourceRows
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
@@ -96,6 +97,8 @@ class Crowd:
 
     def __init__(self, library, n, hz=60, machine=None, transition=None, footlock=True,
                  threads=None):
+        if not isinstance(library, ClipLibrary):
+            raise LocomotionError("library", f"must be a ClipLibrary, got {shown(library)}")
         integer(n, "n", 1, what="a number of characters")
         if threads is not None:
             threads = integer(threads, "threads", 1, numba.config.NUMBA_NUM_THREADS,

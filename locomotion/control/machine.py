@@ -38,6 +38,7 @@ drops the clips the library lacks and is skipped when fewer than two remain.
 Validation happens once, on load, and every error names its field.
 """
 import math
+import os
 import pathlib
 from dataclasses import dataclass, replace
 
@@ -125,6 +126,9 @@ class Machine:
     @classmethod
     def load(cls, path=None):
         """Read and validate a machine file (default: the built-in default_machine.json)."""
+        if path is not None and not isinstance(path, (str, os.PathLike)):
+            raise LocomotionError("machine", f"must be a Machine or a path to a machine file, got "
+                                  f"{shown(path)}")
         path = pathlib.Path(path) if path else DEFAULT_PATH
         return cls.from_dict(load_json(path), where=path.name)
 

@@ -15,7 +15,7 @@ from .. import quat
 from ..errors import LocomotionError
 from ..kernels.text import parse_rows
 from ..model.clip import SCALED, UNIT_SCALE, Clip, body_extent
-from ..validation import read_bytes, warn
+from ..validation import MAX_BVH_BYTES, read_bytes, warn
 from ..model.skeleton import Skeleton, body_root  # noqa: F401 (re-exported: callers import it from here)
 
 POSITION = ("Xposition", "Yposition", "Zposition")
@@ -225,7 +225,7 @@ def _rows_one_by_one(path, lines, start, frames_line, n_frames, n_channels):
 
 def _read_lines(path):
     try:
-        raw = read_bytes(path)
+        raw = read_bytes(path, limit=MAX_BVH_BYTES)
     except LocomotionError as e:
         raise BVHError(path, 0, e.what) from None
     if not raw.strip():
