@@ -152,7 +152,8 @@ def number(v, where, low=None, high=None, low_open=False, what="a number"):
         try:
             x = float(v)
         except OverflowError:
-            x = math.inf
+            raise LocomotionError(where, f"must be {what}, got an integer too large for a "
+                                  f"float ({shown(v)})") from None
         ok = math.isfinite(x)
     if not ok:
         raise LocomotionError(where, f"must be {what} (finite), got {shown(v)}")
