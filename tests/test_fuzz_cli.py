@@ -233,20 +233,22 @@ def test_every_malformed_input_is_one_error_line(clip_dir, sidecar, capsys):
 
 
 def test_a_sample_as_real_processes(clip_dir, sidecar, tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
     rng = np.random.default_rng(SEED)
     picks = [CASES[int(k)] for k in rng.choice(len(CASES), 10, replace=False)]
-    procs = []
+    jobs = []
     for k, (name, kind, spec) in enumerate(picks):
         folder = tmp_path / str(k)
         shutil.copytree(clip_dir, folder)
         _target(kind, folder).write_bytes(_materialise(kind, spec, sidecar))
-        procs.append((name, subprocess.Popen([sys.executable, "-m", "locomotion",
-                                              *_argv(kind, folder)], cwd=ROOT, text=True,
-                                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
-    failures = []
-    for name, p in procs:
-        out, err = p.communicate(timeout=600)
-        why = _breaks_contract(p.returncode, out, err)
-        if why:
-            failures.append(f"{name}: {why}")
+        jobs.append((name, [sys.executable, "-m", "locomotion", *_argv(kind, folder)]))
+
+    def one(job):
+        name, argv = job
+        r = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
+        why = _breaks_contract(r.returncode, r.stdout, r.stderr)
+        return f"{name}: {why}" if why else None
+
+    with ThreadPoolExecutor(max_workers=4) as pool:   # a few at a time on a shared machine
+        failures = [f for f in pool.map(one, jobs) if f]
     assert not failures, "\n".join(failures)
