@@ -15,6 +15,7 @@ import tempfile
 import numpy as np
 
 from . import __version__
+from .validation import read_bytes
 
 _PACKAGE = pathlib.Path(__file__).resolve().parent
 _SOURCE = None
@@ -54,8 +55,8 @@ def key(path, manifest_text=""):
     h = hashlib.sha256(f"{__version__}\0{_source_fingerprint()}\0".encode())
     try:
         h.update(pathlib.Path(path).read_bytes())
-        side = pathlib.Path(os.fspath(path) + ".clip.json")
-        h.update(b"\0sidecar\0" + (side.read_bytes() if side.exists() else b""))
+        side = os.fspath(path) + ".clip.json"
+        h.update(b"\0sidecar\0" + (read_bytes(side) if os.path.lexists(side) else b""))
     except OSError:
         return None
     h.update(b"\0manifest\0" + manifest_text.encode())
@@ -103,8 +104,14 @@ def put(k, value):
         if not _private(d):
             return
         fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    except OSError:
+        return
+    try:
         with os.fdopen(fd, "wb") as f:
             pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, d / f"{k}.pickle")
     except OSError:
         pass
+    finally:   # Ctrl-C or SIGTERM mid-write too: no .tmp left in the cache
+        if os.path.exists(tmp):
+            os.unlink(tmp)

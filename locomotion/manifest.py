@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from .analysis.roles import ROLES
 from .errors import LocomotionError
 from .model.clip import UNIT_SCALE
+from .validation import is_number, parse_json, read_text, shown
 
 NAME = "library.json"
 FIELDS = ("roles", "exclude", "units", "scale_to_m", "sets")
@@ -72,12 +73,8 @@ def read(folder, files):
     path = os.path.join(os.fspath(folder), NAME)
     if not os.path.exists(path):
         return Manifest()
-    with open(path, encoding="utf-8") as f:
-        text = f.read()
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise LocomotionError(f"{path}:{e.lineno}", f"not valid JSON: {e.msg}") from None
+    text = read_text(path)
+    obj = parse_json(text, path)
     if not isinstance(obj, dict):
         _fail(path, "(top level)", "expected a JSON object")
     for k in obj:
@@ -98,9 +95,8 @@ def read(folder, files):
         _fail(path, "units", f"{json.dumps(units)[:40]} is not one of {', '.join(UNIT_SCALE)}")
     scale = obj.get("scale_to_m")
     if scale is not None:
-        if isinstance(scale, bool) or not isinstance(scale, (int, float)) \
-                or not (math.isfinite(scale) and scale > 0):
-            _fail(path, "scale_to_m", f"expected a positive number, found {json.dumps(scale)[:40]}")
+        if not is_number(scale) or not (math.isfinite(float(scale)) and scale > 0):
+            _fail(path, "scale_to_m", f"expected a positive number, found {shown(scale)}")
         if units is not None:
             _fail(path, "scale_to_m", "give either units or scale_to_m, not both")
     sets = obj.get("sets", {})
