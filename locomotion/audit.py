@@ -124,7 +124,7 @@ class _Run:
         c.step(inp)
         self.joints.append(c.pose.positions)
         self.root.append(c.root_position)
-        self.yaw.append(c.heading)
+        self.yaw.append(c.crowd.s.root_yaw[0])   # continuous, as a trace's root_yaw
         self.states.append(c.state)
         self.contacts.append(c.contacts)
 

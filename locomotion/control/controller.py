@@ -125,8 +125,51 @@ class Controller:
         return self.pose
 
     def render_pose(self, alpha):
+        """The pose between the last two steps (alpha 0: the previous one), with its motion
+        root (`render_root`)."""
         p = self.crowd.render_pose(alpha)
-        return WorldPose(p.positions[0], p.rotations[0])
+        return WorldPose(p.positions[0], p.rotations[0], p.root_position[0], float(p.heading[0]))
+
+    def render_root(self, alpha):
+        """(position (3,), heading) of the motion root between the last two steps, as
+        `render_pose` interpolates (the heading the short way round, wrapped to (-pi, pi])."""
+        pos, heading = self.crowd.render_root(alpha)
+        return pos[0], float(heading[0])
+
+    def teleport(self, position, heading=None):
+        """Move the character to a ground position (y from the ground), turned to `heading`
+        (None: as it is), carrying on with what it was doing (Crowd.teleport)."""
+        self.crowd.teleport(0, position, heading)
+
+    def correct(self, position):
+        """The game's collision result for the last step: the motion root continues from this
+        ground position (Crowd.correct)."""
+        self.crowd.correct(0, position)
+
+    @property
+    def play_rate(self):
+        """Clip time and root motion scaled together, 0.25 .. 2 (1: as recorded)."""
+        return float(self.crowd.s.play_rate[0])
+
+    @play_rate.setter
+    def play_rate(self, rate):
+        self.crowd.set_play_rate(0, rate)
+
+    @property
+    def root_velocity(self):
+        """(3,) world velocity (m/s) of the motion root over the last step."""
+        return self.crowd.root_velocity[0]
+
+    @property
+    def root_delta(self):
+        """(dx, dz, dyaw) of the motion root over the last step (world metres, radians)."""
+        return self.crowd.root_delta[0]
+
+    def local_pose(self):
+        """(rotations (J, 4), translations (J, 3)) local to each parent (the root joint in
+        the world), after layers and foot locking: for skinning."""
+        rot, pos = self.crowd.local_pose()
+        return rot[0], pos[0]
 
     @property
     def accumulator(self):
@@ -145,7 +188,8 @@ class Controller:
 
     @property
     def heading(self):
-        return float(self.crowd.s.root_yaw[0])
+        """Yaw of the motion root wrapped to (-pi, pi] (a trace's root_yaw is continuous)."""
+        return float(self.crowd.heading[0])
 
     @property
     def state(self):

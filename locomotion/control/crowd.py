@@ -38,6 +38,7 @@ from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
+from . import placement
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
@@ -46,15 +47,18 @@ MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess ti
 PARALLEL_MIN = 256         # characters from which the prange twins beat thread dispatch
 STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
+MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 
 
 class WorldPose:
     """A posture in the world: positions (..., J, 3) metres Y up, rotations (..., J, 4) w x y z
-    (a leading N axis for a crowd)."""
-    __slots__ = ("positions", "rotations")
+    (a leading N axis for a crowd), and the motion root it stands on: root_position (..., 3)
+    and heading (...) wrapped to (-pi, pi] (None when not given)."""
+    __slots__ = ("positions", "rotations", "root_position", "heading")
 
-    def __init__(self, positions, rotations):
+    def __init__(self, positions, rotations, root_position=None, heading=None):
         self.positions, self.rotations = positions, rotations
+        self.root_position, self.heading = root_position, heading
 
     def __repr__(self):
         return f"WorldPose(positions={self.positions.shape}, rotations={self.rotations.shape})"
@@ -135,6 +139,8 @@ class Crowd:
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
+        self._rated = False        # some play rate is not 1
+        self._walled = False       # some character was pushed back by a correction
         self._footsteps = []
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -207,10 +213,14 @@ class Crowd:
             raise LocomotionError("position", "position and heading must be finite")
         s, t = self.s, self.tables
         fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K)
+        rate = s.play_rate[rows].copy()        # a setting of the character, not its state
         for name, a in s.arrays():
             a[rows] = getattr(fresh, name)[0]
+        s.play_rate[rows] = rate
         s.root_pos[rows, 0], s.root_pos[rows, 2] = pos[:, 0], pos[:, 2]
+        s.root_pos[rows, 1] = placement.ground_height(pos[:, 0], pos[:, 2])
         s.root_yaw[rows] = yaw
+        s.prev_root_pos[rows], s.prev_root_yaw[rows] = s.root_pos[rows], yaw
         s.state[rows] = s.resume[rows] = t.initial
         clip = int(t.state_clip[t.initial])
         if clip <= -2:        # a blend space: prepared at rest, entered at its begin
@@ -272,13 +282,59 @@ class Crowd:
         return self.render_pose(self.clock.alpha)
 
     def render_pose(self, alpha):
-        """The world pose interpolated between the last two steps (0: the previous one)."""
+        """The world pose interpolated between the last two steps (0: the previous one),
+        with its motion root (`render_root`)."""
         s = self.s
         rot, pos = np.empty_like(s.world_rot), np.empty_like(s.world_pos)
-        a = min(1.0, max(0.0, float(alpha)))
+        a = _alpha(alpha)
         blend_into(rot, pos, s.prev_world_rot, s.prev_world_pos, s.world_rot, s.world_pos,
                    np.full(self.n, a))
-        return WorldPose(pos, rot)
+        return WorldPose(pos, rot, *self.render_root(a))
+
+    def render_root(self, alpha):
+        """(positions (N, 3), headings (N,)) of the motion roots between the last two steps,
+        interpolated as `render_pose` is (positions lerped, headings the short way round),
+        headings wrapped to (-pi, pi]."""
+        s, a = self.s, _alpha(alpha)
+        pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
+        turn = placement.wrap_heading(s.root_yaw - s.prev_root_yaw)
+        return pos, placement.wrap_heading(s.prev_root_yaw + a * turn)
+
+    # ---------------------------------------------------------------- the game moves them
+    def teleport(self, i, position, heading=None):
+        """Move the selected characters to ground positions ((3,) or (R, 3); y comes from
+        the ground), turned to headings (scalar or (R,); None keeps them), keeping what they
+        are doing: state, clip phase, fade, foot-lock decisions (locked feet move along).
+        The render interpolation is cleared, so nothing smears across the jump."""
+        placement.teleport(self, self._rows(i), position, heading)
+
+    def correct(self, i, position):
+        """The game's collision result for the last step: the selected characters' motion
+        roots move to these ground positions ((3,) or (R, 3); y from the ground) and the
+        next step continues from there, the posture following it. Planted feet stay planted
+        for a correction under placement.STEP_OVER_M (5 cm) and step over for a longer one."""
+        placement.correct(self, self._rows(i), position)
+        self._walled = bool(self.s.wall[:, :2].any())
+
+    @property
+    def play_rate(self):
+        """(N,) playback rates: clip time and root motion scaled together (feet don't
+        slide); set with `set_play_rate`."""
+        return _readonly(self.s.play_rate)
+
+    def set_play_rate(self, i, rate):
+        """Play the selected characters' clips at `rate` (scalar or (R,), 0.25 .. 2)."""
+        rows = self._rows(i)
+        try:
+            r = np.broadcast_to(np.asarray(rate, np.float64), (len(rows),))
+        except (TypeError, ValueError):
+            r = np.full(len(rows), np.nan)
+        if isinstance(rate, bool) or not (np.isfinite(r).all() and (r >= MIN_PLAY_RATE).all()
+                                          and (r <= MAX_PLAY_RATE).all()):
+            raise LocomotionError("play_rate", f"must be a rate from {MIN_PLAY_RATE} to "
+                                  f"{MAX_PLAY_RATE} (or one per selected character), got {rate!r}")
+        self.s.play_rate[rows] = r
+        self._rated = bool((self.s.play_rate != 1.0).any())
 
     def footsteps(self):
         """Footsteps since the previous call (at most FOOTSTEP_STEPS steps of them): arrays
@@ -305,7 +361,30 @@ class Crowd:
 
     @property
     def heading(self):
-        return _readonly(self.s.root_yaw)
+        """(N,) yaws wrapped to (-pi, pi] (the trace's root_yaw stays continuous)."""
+        return placement.wrap_heading(self.s.root_yaw)
+
+    @property
+    def root_delta(self):
+        """(N, 3) (dx, dz, dyaw) of the motion roots over the last step: world metres (a
+        correction since included), radians."""
+        s = self.s
+        d = np.empty((self.n, 3))
+        d[:, 0] = s.root_pos[:, 0] - s.prev_root_pos[:, 0]
+        d[:, 1] = s.root_pos[:, 2] - s.prev_root_pos[:, 2]
+        d[:, 2] = s.root_yaw - s.prev_root_yaw
+        return d
+
+    @property
+    def root_velocity(self):
+        """(N, 3) world velocities (m/s) of the motion roots over the last step."""
+        return (self.s.root_pos - self.s.prev_root_pos) / self.dt
+
+    def local_pose(self):
+        """(rotations (N, J, 4), translations (N, J, 3)) local to each joint's parent, the
+        root joint in the world: the final pose (after layers and foot locking), for
+        skinning."""
+        return self.s.local_rot.copy(), self.s.local_pos.copy()
 
     @property
     def state(self):
@@ -360,6 +439,8 @@ class Crowd:
             raise LocomotionError("move" if bad.any() else "facing",
                                   f"must be finite (character {int(np.argmax(bad))})"
                                   if bad.any() else "must be finite yaws or NaN (none)")
+        if self._walled:
+            self._walled = placement.slide_along_walls(s)
         k.decide(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
                        s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
                        s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time,
@@ -380,11 +461,17 @@ class Crowd:
             self._record(np.flatnonzero(s.rec))
         KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
                              s.slot_time, dt)
+        if self._rated:     # the slots' rates times the play rates, for this stage only
+            s.slot_rate *= s.play_rate[:, None]
         k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
+        if self._rated:     # (r * x) / r == x exactly for the rates 0 and 1 slots hold
+            s.slot_rate /= s.play_rate[:, None]
         if self.sources:
             self._advance_sources()
+        np.copyto(s.prev_root_pos, s.root_pos)
+        np.copyto(s.prev_root_yaw, s.root_yaw)
         k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,
                          s.heading_step, s.halflife, dt)
         t1 = clock()
@@ -451,9 +538,10 @@ class Crowd:
         P.sample_slots_into(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, times)
         ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
-        P.root_motion_into(ahead_delta, ahead_time, times, clip, rate, loop, w, store.traj,
-                           store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap,
-                           dt)
+        P.root_motion_into(ahead_delta, ahead_time, times, clip,
+                           rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
+                           store.traj, store.clip_start, store.clip_frames, store.clip_dt,
+                           store.clip_wrap, dt)
         next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, ahead_time)
@@ -464,8 +552,7 @@ class Crowd:
                 continue
             first = np.argmax(held_slot[sel], 1)
             r = rows[sel]
-            rot, pos, delta = src.peek(self.rows[k], r, self._weights(k, r),
-                                       rate[sel, first] == 0.0, dt)
+            rot, pos, delta = self._peek(k, r, rate[sel, first] == 0.0)
             ahead_delta[sel] += _share(held_slot[sel], clip[sel, 1] == -1, w[sel])[:, None] * delta
             st = self.rows[k].state
             for slot in (0, 1):
@@ -538,6 +625,26 @@ class Crowd:
                 slot = (s.slot_clip[rows, 1] == src.code).astype(np.int64)
                 src.enter(self.rows[k], rows, self._weights(k, rows), s.slot_time[rows, slot])
 
+    def _by_rate(self, rows):
+        """(part of rows, play rate) groups of rows playing at one rate (one group at 1.0
+        unless a play rate was set)."""
+        if not self._rated:
+            return ((slice(None), 1.0),)
+        rates = self.s.play_rate[rows]
+        return [(rates == r, float(r)) for r in np.unique(rates)]
+
+    def _peek(self, k, rows, held):
+        """Source k's `peek` (posture and root step one step on) at the rows' play rates."""
+        src, w, dt = self.sources[k], self._weights(k, rows), self.dt
+        if not self._rated:
+            return src.peek(self.rows[k], rows, w, held, dt)
+        J = self.skeleton.num_joints
+        rot, pos, delta = identity((len(rows), J)), np.zeros((len(rows), J, 3)), np.zeros((len(rows), 3))
+        for part, rate in self._by_rate(rows):
+            rot[part], pos[part], delta[part] = src.peek(self.rows[k], rows[part], w[part],
+                                                         held[part], rate * dt)
+        return rot, pos, delta
+
     def _playing(self, k):
         """Rows playing source k, and whether each has it in slot 0 / slot 1."""
         held = self.s.slot_clip == self.sources[k].code
@@ -560,7 +667,8 @@ class Crowd:
                 mag = np.hypot(s.move[go, 0], s.move[go, 1])
                 src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt)
                 s.src_w[go, k, :w.shape[1]] = w
-                src.step(self.rows[k], go, w, dt)
+                for part, rate in self._by_rate(go):
+                    src.step(self.rows[k], go[part], w[part], rate * dt)
             phase = self.rows[k].state.phase[rows]
             for slot in (0, 1):
                 m = held_slot[:, slot]
@@ -601,6 +709,10 @@ def _share(held_slot, single, weight):
     w0 = np.where(single, 1.0, 1.0 - weight)
     w1 = np.where(single, 1.0, weight)
     return np.where(held_slot[:, 0], w0, 0.0) + np.where(held_slot[:, 1], w1, 0.0)
+
+
+def _alpha(alpha):
+    return min(1.0, max(0.0, float(alpha)))
 
 
 def _readonly(a):

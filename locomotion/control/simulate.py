@@ -125,7 +125,7 @@ def run(controller, duration, events):
 def _record(tr, k, c):
     tr["t"][k] = c.time
     tr["root_pos"][k] = c.root_position
-    tr["root_yaw"][k] = c.heading
+    tr["root_yaw"][k] = c.crowd.s.root_yaw[0]   # continuous (the heading readout wraps)
     tr["joints"][k] = c.pose.positions
     active = c.active_clips
     tr["weights"][k, 0] = active[0][2]

@@ -16,6 +16,10 @@ the slot times at the step's start and end (last_times), this step's switch deci
 import numpy as np
 
 QUEUE_SIZE = 16    # clips a character can have queued at once
+# arrays every step writes before it reads them (a snapshot leaves them out): the sampled,
+# blended and inertialization-target postures
+SCRATCH = ("slot_rot", "slot_pos", "blend_rot", "blend_pos", "dst_rot", "dst_pos",
+           "dst_next_rot", "dst_next_pos")
 
 
 def identity(shape):
@@ -40,6 +44,10 @@ class CrowdState:
         self.weight_mid = np.zeros(n)
         self.root_pos = np.zeros((n, 3))
         self.root_yaw = np.zeros(n)
+        self.prev_root_pos = np.zeros((n, 3))       # where the last step started
+        self.prev_root_yaw = np.zeros(n)
+        self.play_rate = np.ones(n)                 # scales clip time and root motion
+        self.wall = np.zeros((n, 4))                # a correction's normal (x, z; 0: none), point
         self.root_off = np.zeros((n, 2))
         self.root_off_vel = np.zeros((n, 2))
         self.halflife = np.full(n, 0.08)
@@ -82,6 +90,8 @@ class CrowdState:
         self.enter_src = np.full(n, -1, np.int64)
         self.changed = np.zeros(n, np.uint8)
         self.prev_state = np.zeros(n, np.int64)
+        # the transition running (events): active, from state, to state, mode
+        self.transition = np.zeros((n, 4), np.int64)
         # blend sources: weights per character (rows of members), blended contact labels
         self.src_w = np.zeros((n, max(S, 1), K))
         self.src_contacts = np.zeros((n, max(S, 1), 2), np.bool_)

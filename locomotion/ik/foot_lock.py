@@ -43,6 +43,8 @@ STEP_MAX = 0.06        # a released foot catching up steps at most this x the he
 PIVOT = 1.0            # share of the steering's yaw correction turned about the held feet
 PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
+# per-character arrays each step overwrites before reading: no part of a snapshot
+SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight")
 
 
 class FootLock:
@@ -154,6 +156,32 @@ class FootLock:
                   self.body_off, self.body_off_vel,
                   self.primed, self.was_contact, self.fresh):
             a[rows] = 0
+
+    def move(self, rows, rigid):
+        """The rows were moved rigidly (a teleport): their pins, offsets and last animated
+        feet move along, so each lock holds on as it was. `rigid` maps world `points`,
+        ground `vectors` and `rotations` with a leading axis of len(rows)."""
+        for a in (self.corr, self.corr_vel, self.body_off, self.body_off_vel):
+            a[rows] = rigid.vectors(a[rows])
+        for a in (self.prev_anim, self.target, self.pole):
+            a[rows] = rigid.points(a[rows])
+        self.foot_goal[rows] = rigid.rotations(self.foot_goal[rows])
+
+    def release(self, rows):
+        """The rows' planted (locked or landing) feet start lifting: the body was moved too
+        far to hold them, so they step over to it."""
+        held = (self.phase[rows] == K.LOCKED) | (self.phase[rows] == K.LANDING)
+        r, leg = np.nonzero(held)
+        r = np.asarray(rows)[r]
+        self.phase[r, leg] = K.LIFTING
+        self.phase_time[r, leg] = 0.0
+        self.keep_from[r, leg] = self.keep[r, leg]
+
+    def state_arrays(self):
+        """(name, array) of the per-character state a snapshot keeps: not the scratch each
+        step overwrites before reading it (the labels copied in, the IK job's rows)."""
+        return [(k, a) for k, a in vars(self).items() if isinstance(a, np.ndarray)
+                and a.shape[:1] == (self.num_characters,) and k not in SCRATCH]
 
     @property
     def nbytes(self):
