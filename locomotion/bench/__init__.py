@@ -32,6 +32,7 @@ BENCHMARKS = {
     "interp": "interpolation: blend step per character (1 and 10,000), N-way kernel, blend space",
     "render": "renderer: ms per frame at 1280x720 for 1 and 100 characters (offscreen)",
     "soak": "a crowd of 1000 for 10 simulated minutes: step cost first vs last minute, memory",
+    "snapshot": "save + restore: 1,000 pairs of a Controller, bytes per character, a crowd",
     "io": "BVH loading: a 10,000-frame file against np.loadtxt, a 100-clip folder cold and cached",
 }
 

@@ -103,6 +103,17 @@ class SourceRows:
         for name in names or _STATE_FIELDS:
             getattr(self.state, name)[rows] = getattr(sub, name)
 
+    def own_arrays(self):
+        """(name, array) of the springs and last root step (a snapshot's part)."""
+        return [(n, getattr(self, n)) for n in ("speed", "speed_rate", "turn", "turn_rate",
+                                                 "delta")]
+
+    def state_arrays(self):
+        """(name, array) of the BlendState a snapshot keeps: not the members' sampled
+        postures (clip_rot, clip_pos), which each pose overwrites."""
+        return [(n, getattr(self.state, n)) for n in _STATE_FIELDS
+                if n not in ("clip_rot", "clip_pos")]
+
 
 _STATE_FIELDS = ("phase", "times", "prev_times", "wrap", "root_pos", "root_yaw", "rot", "pos",
                  "contacts", "clip_rot", "clip_pos")

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
+from . import snapshot
 from .crowd import MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
 
 __all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE"]
@@ -69,6 +70,14 @@ class Input:
             if not math.isfinite(f):
                 raise LocomotionError("facing", f"must be a finite yaw in radians, got {self.facing!r}")
             object.__setattr__(self, "facing", f)
+
+    @classmethod
+    def checked(cls, move, run, facing):
+        """An Input of values already checked (a restored one): no validation."""
+        inp = object.__new__(cls)
+        for name, v in (("move", move), ("run", run), ("facing", facing)):
+            object.__setattr__(inp, name, v)
+        return inp
 
     @property
     def magnitude(self):
@@ -145,6 +154,20 @@ class Controller:
         """The game's collision result for the last step: the motion root continues from this
         ground position (Crowd.correct)."""
         self.crowd.correct(0, position)
+
+    def save(self):
+        """A snapshot (bytes, a few kB) of everything that changes in this character, its
+        clock and held input: not the library, the machine or the callbacks."""
+        return snapshot.save(self.crowd, None, (self.steps, self.time, self.clock.accumulator))
+
+    def restore(self, data):
+        """Continue, bit for bit, from `save()` of a controller on the same library and
+        machine (LocomotionError for any other snapshot)."""
+        self.steps, self.time, self.clock.accumulator = self.crowd.restore(data)
+        s = self.crowd.s
+        facing = float(s.facing[0])
+        self.input = Input.checked((float(s.move[0, 0]), float(s.move[0, 1])), bool(s.run[0]),
+                                   None if math.isnan(facing) else facing)
 
     @property
     def play_rate(self):

@@ -38,7 +38,7 @@ from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
-from . import placement
+from . import placement, snapshot
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
@@ -137,6 +137,7 @@ class Crowd:
         J = self.skeleton.num_joints
         self.s = CrowdState(self.n, J, len(self.sources), self._K)
         self.rows = [SourceRows(src, self.n) for src in self.sources]
+        self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._rated = False        # some play rate is not 1
@@ -315,6 +316,28 @@ class Crowd:
         for a correction under placement.STEP_OVER_M (5 cm) and step over for a longer one."""
         placement.correct(self, self._rows(i), position)
         self._walled = bool(self.s.wall[:, :2].any())
+
+    # ---------------------------------------------------------------- save and restore
+    def save(self, i=None):
+        """A snapshot (bytes) of every per-character state: of the whole crowd and its clock
+        (i None), or of the selected characters (to `restore` into rows later)."""
+        rows = None if i is None else self._rows(i)
+        return snapshot.save(self, rows, (self.steps, self.time, self.clock.accumulator))
+
+    def restore(self, data, i=None):
+        """Continue, bit for bit, from a snapshot of this crowd's library and machine: a whole
+        crowd's (i None: its clock too), or characters' into the selected rows (as many as
+        it holds, or one snapshot character into every selected row)."""
+        rows = None if i is None else self._rows(i)
+        flags, clock = snapshot.restore(self, data, rows)
+        if rows is None:
+            self.steps, self.time, self.clock.accumulator = clock
+            self._footsteps.clear()
+            self._rated, self._walled = bool(flags & snapshot.RATED), bool(flags & snapshot.WALLED)
+        else:
+            self._rated = bool((self.s.play_rate != 1.0).any())
+            self._walled = bool(self.s.wall[:, :2].any())
+        return clock
 
     @property
     def play_rate(self):

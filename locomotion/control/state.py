@@ -20,6 +20,9 @@ QUEUE_SIZE = 16    # clips a character can have queued at once
 # blended and inertialization-target postures
 SCRATCH = ("slot_rot", "slot_pos", "blend_rot", "blend_pos", "dst_rot", "dst_pos",
            "dst_next_rot", "dst_next_pos")
+# pairs of arrays that trade names each step (swap_rel, swap_world)
+SWAPPED = (("rel_rot", "prev_rel_rot"), ("rel_pos", "prev_rel_pos"),
+           ("world_rot", "prev_world_rot"), ("world_pos", "prev_world_pos"))
 
 
 def identity(shape):

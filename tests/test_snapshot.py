@@ -1,0 +1,164 @@
+"""Issue 13 save and restore: a snapshot continues bit for bit (in this process and in
+another), stays within 16 kB a character at J = 22, refuses another library's, machine's or
+build's; through Controller and Crowd (whole, one character into a row)."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from locomotion import Controller, Crowd, Input
+from locomotion.control import snapshot
+from locomotion.control.machine import BLEND_PATH
+from locomotion.errors import LocomotionError
+
+from conftest import ROOT
+from test_crowd import random_inputs
+
+N = 16
+
+
+def script(k):
+    """Deterministic input that walks, turns, runs and stops."""
+    a = 0.013 * k
+    mag = 0.0 if k % 400 > 340 else 1.0
+    return Input((mag * math.sin(a), mag * math.cos(a)), k % 300 > 180,
+                 0.5 if k % 500 > 440 else None)
+
+
+def _continue(ctrl, start, stop):
+    out = []
+    for k in range(start, stop):
+        if k == 620:
+            ctrl.queue("walk_back")
+        ctrl.step(script(k))
+        out.append((ctrl.pose.positions.copy(), ctrl.pose.rotations.copy(), ctrl.state,
+                    ctrl.contacts))
+    return out
+
+
+def _same(a, b):
+    return all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1]) and x[2:] == y[2:]
+               for x, y in zip(a, b)) and len(a) == len(b)
+
+
+@pytest.mark.parametrize("machine", [None, BLEND_PATH], ids=["clips", "blend"])
+def test_save_at_300_restore_continues_bit_identical(library, machine):
+    ctrl = Controller(library, machine=machine)
+    ctrl.on("footstep", lambda foot, position, t: None)     # a lambda: not in the snapshot
+    ctrl.play_rate = 0.8
+    _continue(ctrl, 0, 300)
+    data = ctrl.save()
+    assert isinstance(data, bytes) and len(data) <= 16 * 1024
+    assert ctrl.pose.positions.shape[0] == 22
+    first = _continue(ctrl, 300, 900)
+    end = (ctrl.steps, ctrl.time, ctrl.root_position)
+    ctrl.restore(data)
+    assert ctrl.steps == 300 and ctrl.play_rate == 0.8
+    second = _continue(ctrl, 300, 900)
+    assert _same(first, second)
+    assert (ctrl.steps, ctrl.time) == end[:2] and np.array_equal(ctrl.root_position, end[2])
+    # the render pose right after a restore is the one at the save
+    ctrl.restore(data)
+    again = Controller(library, machine=machine)
+    again.restore(data)
+    assert np.array_equal(ctrl.render_pose(0.3).positions, again.render_pose(0.3).positions)
+
+
+CHILD = r"""
+import sys, numpy as np
+sys.path.insert(0, "tests")
+from test_snapshot import script, _continue
+from locomotion import ClipLibrary, Controller
+ctrl = Controller(ClipLibrary.builtin())
+mode, path = sys.argv[1], sys.argv[2]
+if mode == "save":
+    _continue(ctrl, 0, 300)
+    open(path, "wb").write(ctrl.save())
+else:
+    ctrl.restore(open(path, "rb").read())
+    out = _continue(ctrl, 300, 500)
+    np.save(sys.argv[3], np.array([o[0] for o in out]))
+"""
+
+
+def test_a_snapshot_crosses_processes(library, tmp_path):
+    snap, joints = tmp_path / "s.bin", tmp_path / "j.npy"
+    for args in (["save", str(snap)], ["load", str(snap), str(joints)]):
+        r = subprocess.run([sys.executable, "-c", CHILD, *args], cwd=ROOT, capture_output=True,
+                           text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    here = Controller(library)
+    here.restore(snap.read_bytes())          # saved by another process
+    ours = np.array([o[0] for o in _continue(here, 300, 500)])
+    assert np.array_equal(ours, np.load(joints))
+    plain = Controller(library)
+    assert np.array_equal(np.array([o[0] for o in _continue(plain, 0, 500)])[300:], ours)
+
+
+def test_another_library_machine_rate_or_garbage_is_refused(library):
+    ctrl = Controller(library)
+    data = ctrl.save()
+    for other in (Controller(library, machine=BLEND_PATH), Controller(library, hz=30),
+                  Controller(library, footlock=False)):
+        with pytest.raises(LocomotionError) as e:
+            other.restore(data)
+        assert e.value.where == "snapshot" and "fingerprint" in str(e.value)
+    bad_version = bytearray(data)
+    bad_version[8] = 99
+    for bad, what in [(b"hello", "not a locomotion snapshot"), (data[:-8], "truncated"),
+                      (bytes(bad_version), "version 99"), ("text", "must be bytes")]:
+        with pytest.raises(LocomotionError) as e:
+            ctrl.restore(bad)
+        assert e.value.where == "snapshot" and what in str(e.value)
+    before = ctrl.pose.positions.copy()
+    ctrl.restore(data)
+    assert np.array_equal(ctrl.pose.positions, before)
+
+
+def _crowd_run(crowd, inputs, start, stop):
+    move, run, facing, queued = inputs
+    out = []
+    for k in range(start, stop):
+        for (kk, i), clip in queued.items():
+            if kk == k:
+                crowd.queue(i, clip)
+        crowd.step(move[k], run[k], facing[k])
+        out.append(crowd.positions.copy())
+    return np.array(out)
+
+
+def test_crowd_save_restore_whole_and_one_character_into_a_row(library):
+    inputs = random_inputs(N, 900, 1 / 60, seed=21)
+    crowd = Crowd(library, N)
+    crowd.set_play_rate(slice(0, N, 3), 1.5)
+    _crowd_run(crowd, inputs, 0, 300)
+    data = crowd.save()
+    assert len(data) <= 16 * 1024 * N
+    src = next(i for i in range(N) if not any(i == j and 300 <= k < 600 for k, j in inputs[3]))
+    one = crowd.save(src)
+    first = _crowd_run(crowd, inputs, 300, 900)
+    crowd.restore(data)
+    assert crowd.steps == 300
+    assert np.array_equal(_crowd_run(crowd, inputs, 300, 900), first)
+    # character src's snapshot played in row 9 of another crowd with src's input
+    other = Crowd(library, N)
+    _crowd_run(other, random_inputs(N, 300, 1 / 60, seed=4), 0, 300)
+    other.restore(one, 9)
+    move, run, facing, _ = inputs
+    swap = np.arange(N)
+    swap[9] = src
+    got = []
+    for k in range(300, 600):
+        other.step(move[k][swap], run[k][swap], facing[k][swap])
+        got.append(other.positions[9].copy())
+    assert np.array_equal(np.array(got), first[:300, src])
+    # one character fills many rows; a row snapshot needs its rows
+    other.restore(one, [0, 1, 2])
+    assert np.array_equal(other.s.root_pos[0], other.s.root_pos[2])
+    with pytest.raises(LocomotionError):
+        other.restore(one)
+    with pytest.raises(LocomotionError):
+        other.restore(crowd.save([1, 2]), [3, 4, 5])
