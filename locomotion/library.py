@@ -62,6 +62,7 @@ class LibraryClip:
     in_place: bool = False     # recorded in place: root motion comes from the planted feet
     synthesized: bool = False  # made by the library (the idle), not read from a file
     pinned: bool = False       # its role was set by a sidecar or the manifest
+    notifies: tuple = ()       # ((clip time s, name), ...) from the sidecar, sorted
 
 
 def _bvh_files(folder):
@@ -115,7 +116,7 @@ def make_clip(name, file, clip, overrides=None, mirrored_from=None, prepared=Non
     traj_pos, traj_yaw = (a.traj_pos, a.traj_yaw) if role != "idle" else _still(a)
     return LibraryClip(name, str(file), role, mirrored_from, clip, a.ann, traj_pos, traj_yaw,
                        direction_class(a.ann.direction), loopable(clip, a.ann), in_place,
-                       synthesized, "role" in o)
+                       synthesized, "role" in o, tuple(o.get("notifies", ())))
 
 
 def _still(a):

@@ -120,7 +120,7 @@ class _Reader:
             self.fail("(top level)", "expected a JSON object")
         known = set(INFO_KEYS + NUMBER_KEYS) | {"feet", "contacts", "key_times", "cycle",
                                                 "blend", "locomotion", "role", "units",
-                                                "scale_to_m"}
+                                                "scale_to_m", "notifies"}
         for k in obj:
             if k not in known:
                 self.fail(k, f"unknown field (known: {', '.join(sorted(known))})")
@@ -148,6 +148,8 @@ class _Reader:
             o["locomotion"] = obj["locomotion"]
         if "role" in obj:
             o["role"] = self.role(obj["role"])
+        if "notifies" in obj:
+            o["notifies"] = self.notifies(obj["notifies"])
         if "units" in obj:
             from ..model.clip import UNIT_SCALE
             if obj["units"] not in UNIT_SCALE:
@@ -160,6 +162,26 @@ class _Reader:
                 self.fail("scale_to_m", "expected a positive number, and no 'units' beside it")
             o["scale_to_m"] = v
         return o
+
+    def notifies(self, v):
+        """[{"t": s, "name": str}, ...] -> ((t, name), ...) sorted by time: named moments of
+        the clip (a footstep sound, a hit) that the controller's `notify` event reports."""
+        if not isinstance(v, list):
+            self.fail("notifies", 'expected a list of {"t": seconds, "name": text}')
+        out = []
+        for i, n in enumerate(v):
+            field = f"notifies[{i}]"
+            if not isinstance(n, dict) or set(n) != {"t", "name"}:
+                self.fail(field, 'expected {"t": seconds, "name": text} and nothing else')
+            t = self.number(n["t"], f"{field}.t")
+            if not 0.0 <= t <= self.clip.duration + 1e-9:
+                self.fail(f"{field}.t", f"{t} s is outside the clip (0 .. "
+                          f"{self.clip.duration:.3f} s)")
+            if not isinstance(n["name"], str) or not n["name"].strip():
+                self.fail(f"{field}.name", f"expected a non-empty name, found "
+                          f"{json.dumps(n['name'])[:40]}")
+            out.append((t, n["name"]))
+        return tuple(sorted(out))
 
     def role(self, v):
         from .roles import ROLES

@@ -92,7 +92,6 @@ class Controller:
         self.library, self.store, self.skeleton = library, c.store, c.skeleton
         self.machine, self.hz, self.dt = c.machine, c.hz, c.dt
         self.footlock, self.foot_lock = c.footlock, c.foot_lock
-        self._callbacks = {"state": [], "footstep": []}
         self._move, self._run, self._facing = np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1)
         self.reset()
 
@@ -105,33 +104,45 @@ class Controller:
         self.input = Input()
 
     def on(self, event, callback):
-        if event not in self._callbacks:
-            raise LocomotionError("event", f"unknown event {event!r} (use state, footstep)")
-        self._callbacks[event].append(callback)
+        """Call callback(...) on an event (control/events.py): state(previous_state, state,
+        time), footstep(foot, position, time), clip_end(clip, time), transition(phase,
+        from_state, to_state, mode, time), notify(name, clip, clip_time, time). An unknown
+        event or a callback that cannot take those arguments is refused here."""
+        self.crowd.listen(event, callback, False)
+
+    def off(self, event, callback):
+        """Stop calling a callback registered with `on`."""
+        self.crowd.off(event, callback)
 
     def queue(self, clip_or_role):
         """Play a clip (name or role) next; consumed on the next step."""
         self.crowd.queue(0, clip_or_role)
 
     def update(self, dt, inp=None):
-        """Advance the wall-clock dt in fixed steps; the render pose between the last two."""
+        """Advance the wall-clock dt in fixed steps; the render pose between the last two.
+        A listener's exception is raised after the frame's steps (and their events)."""
         for _ in range(self.clock.steps(dt)):
-            self.step(inp)
+            self._advance(inp)
+        self.crowd.listeners.raise_errors()
         return self.render_pose(self.clock.alpha)
 
     def step(self, inp=None):
-        """One fixed step (the stages: control/crowd.py)."""
+        """One fixed step (the stages: control/crowd.py), then its events."""
+        self._advance(inp)
+        self.crowd.listeners.raise_errors()
+        return self.pose
+
+    def _advance(self, inp):
         if inp is not None:
             self.input = inp if isinstance(inp, Input) else Input(*inp)
         i = self.input
         self._move[0] = i.move
         self._run[0] = i.run
         self._facing[0] = math.nan if i.facing is None else i.facing
-        self.crowd.step(self._move, self._run, self._facing)
+        self.crowd.advance(self._move, self._run, self._facing)
         self.steps += 1
         self.time = self.steps * self.dt
-        self._emit()
-        return self.pose
+        self.crowd.footsteps()     # drained every step: nothing piles up
 
     def render_pose(self, alpha):
         """The pose between the last two steps (alpha 0: the previous one), with its motion
@@ -270,17 +281,3 @@ class Controller:
     def sources(self):
         """{state name: BlendSource} of the machine's blend-space states the library plays."""
         return {src.name: src for src in self.crowd.sources}
-
-    # ---------------------------------------------------------------- events
-    def _emit(self):
-        s, cb = self.crowd.s, self._callbacks
-        if s.changed[0] and cb["state"]:
-            names = self.crowd.state_names
-            old, new = names[int(s.prev_state[0])], names[int(s.state[0])]
-            for f in cb["state"]:
-                f(old, new, self.time - self.dt)   # the switch starts the step
-        who, foot, pos = self.crowd.footsteps()     # drained every step: nothing piles up
-        if cb["footstep"]:
-            for side, p in zip(foot, pos):
-                for f in cb["footstep"]:
-                    f(("left", "right")[side], p.copy(), self.time)

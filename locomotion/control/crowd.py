@@ -38,7 +38,7 @@ from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
-from . import placement, snapshot
+from . import events, placement, snapshot
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
@@ -138,6 +138,9 @@ class Crowd:
         self.s = CrowdState(self.n, J, len(self.sources), self._K)
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
+        self.listeners, self.watch = events.Listeners(), events.Watch()
+        self._watching = False     # someone listens to clip_end or notify
+        self._listening = False    # someone listens at all
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._rated = False        # some play rate is not 1
@@ -269,9 +272,10 @@ class Crowd:
     def step(self, move, run, facing=None):
         """One fixed step for every character: move (N, 2) desired ground velocity direction
         (x, z), magnitude 0..1 (longer is clamped); run (N,) bool; facing (N,) yaw to keep,
-        NaN for none."""
+        NaN for none. Then the events (a listener's exception is raised once all ran)."""
         m, r, f = self._inputs(move, run, facing)
-        self._step(m, r, f)
+        self.advance(m, r, f)
+        self.listeners.raise_errors()
 
     def update(self, dt, move, run, facing=None):
         """Advance the wall-clock dt in fixed steps; the pose between the last two steps."""
@@ -279,8 +283,37 @@ class Crowd:
         if n:
             inputs = self._inputs(move, run, facing)
             for _ in range(n):
-                self._step(*inputs)
+                self.advance(*inputs)
+            self.listeners.raise_errors()
         return self.render_pose(self.clock.alpha)
+
+    def advance(self, move, run, facing):
+        """One step on checked inputs and its events delivered; listeners' exceptions are
+        kept for `listeners.raise_errors()` (step and update raise them)."""
+        self._step(move, run, facing)
+        if self._listening:
+            events.dispatch(self)
+
+    # ---------------------------------------------------------------- events
+    def on(self, event, callback):
+        """Call callback(i, ...) on an event of character i (control/events.py: state,
+        footstep, clip_end, transition, notify); refused at once if the event is unknown or
+        callback cannot take its arguments."""
+        self.listen(event, callback, True)
+
+    def off(self, event, callback):
+        """Stop calling a callback registered with `on`."""
+        self.listeners.off(event, callback)
+        self._listened()
+
+    def listen(self, event, callback, with_index):
+        self.listeners.on(event, callback, with_index)
+        self._listened()
+
+    def _listened(self):
+        L = self.listeners
+        self._watching = L.wants("clip_end") or L.wants("notify")
+        self._listening = any(L.wants(e) for e in events.EVENTS)
 
     def render_pose(self, alpha):
         """The world pose interpolated between the last two steps (0: the previous one),
@@ -493,6 +526,8 @@ class Crowd:
             s.slot_rate /= s.play_rate[:, None]
         if self.sources:
             self._advance_sources()
+        if self._watching:
+            events.watch(self)
         np.copyto(s.prev_root_pos, s.root_pos)
         np.copyto(s.prev_root_yaw, s.root_yaw)
         k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,

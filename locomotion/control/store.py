@@ -137,7 +137,15 @@ class ClipStore:
         self.height = float(ref.ann.body_height or ref.clip.height())
         self.table, self.downs_packed = self._tables()
         self.contact_rows = frozen(np.concatenate([c.contacts for c in infos]), np.uint8)
+        self.notify_clip, self.notify_t, self.notify_name = self._notifies(library)
         self._sources = {}
+
+    def _notifies(self, library):
+        """The clips' notifies flattened: clip index (M,), clip time (M,), names (M,)."""
+        rows = [(c.index, t, name) for c in self.infos
+                for t, name in getattr(library.clips.get(c.name), "notifies", ())]
+        return (frozen([r[0] for r in rows], np.int64), frozen([r[1] for r in rows]),
+                tuple(r[2] for r in rows))
 
     def _tables(self):
         """Per clip, the numbers the playback kernels read (columns `kernels.playback.C_*`),
