@@ -162,3 +162,16 @@ def test_crowd_save_restore_whole_and_one_character_into_a_row(library):
         other.restore(one)
     with pytest.raises(LocomotionError):
         other.restore(crowd.save([1, 2]), [3, 4, 5])
+
+
+def test_bench_snapshot_json_keys():
+    r = subprocess.run([sys.executable, "-m", "locomotion.bench", "snapshot", "--json",
+                        "--quick"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    assert set(obj) == {"joints", "pairs", "save_restore_pairs_ms", "pair_us",
+                        "bytes_per_character", "crowd"}
+    assert set(obj["crowd"]) == {"characters", "bytes", "save_ms", "restore_ms"}
+    values = [obj["save_restore_pairs_ms"], obj["pair_us"], *obj["crowd"].values()]
+    assert all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values)
+    assert obj["bytes_per_character"] <= 16 * 1024 and obj["pairs"] == 1000

@@ -13,9 +13,14 @@ Coordinates: world metres, +Y up; heading is a yaw about +Y with facing (sin yaw
 so yaw 0 faces +Z and positive yaw turns left. `root_position` is the character's motion root:
 the smoothed ground point under the hips (y = 0); `heading` its yaw.
 
-Events: `on("state", cb)` calls cb(previous_state, state, time) when the state changes;
-`on("footstep", cb)` calls cb(foot, position, time) when a foot ("left"/"right") is planted,
-position being the ankle's world position (3,). `queue(clip_or_role)` plays clips next, in
+Events (control/events.py): `on("state", cb)` calls cb(previous_state, state, time) when
+the state changes; `on("footstep", cb)` calls cb(foot, position, time) when a foot
+("left"/"right") is planted, position being the ankle's world position (3,); also clip_end,
+transition and notify; `off(event, cb)`.
+
+The game owns the character (control/placement.py, control/snapshot.py): `teleport`,
+`correct`, `play_rate`, the readouts `root_velocity`, `root_delta`, `render_root`,
+`local_pose`, and `save` / `restore`. `queue(clip_or_role)` plays clips next, in
 order, each once, connected at the blend windows as the course's demo does; the state
 machine resumes when the queue is empty (input is ignored meanwhile, state "queue").
 
@@ -36,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
-from . import snapshot
+from . import placement, snapshot
 from .crowd import MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
 
 __all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE"]
@@ -214,7 +219,8 @@ class Controller:
     def pose(self):
         """World pose of the last step."""
         s = self.crowd.s
-        return WorldPose(s.world_pos[0].copy(), s.world_rot[0].copy())
+        return WorldPose(s.world_pos[0].copy(), s.world_rot[0].copy(), s.root_pos[0].copy(),
+                         self.heading)
 
     @property
     def root_position(self):
@@ -223,7 +229,7 @@ class Controller:
     @property
     def heading(self):
         """Yaw of the motion root wrapped to (-pi, pi] (a trace's root_yaw is continuous)."""
-        return float(self.crowd.heading[0])
+        return placement.wrap_yaw(float(self.crowd.s.root_yaw[0]))
 
     @property
     def state(self):

@@ -22,6 +22,11 @@ then the step is published (completed fades, clocks, contacts, footsteps, state 
 
 Selecting characters: methods that act on some characters take `i`, an int, a slice, an index
 array or a bool mask; array arguments are per selected row.
+
+The game owns its characters: `teleport`, `correct` (control/placement.py), `set_play_rate`,
+the readouts (`root_velocity`, `root_delta`, `render_root`, `local_pose`), `save` / `restore`
+(control/snapshot.py: the per-character arrays live in one buffer) and events (`on`, `off`,
+control/events.py: detected on the step's arrays while someone listens).
 """
 import math
 import time
@@ -247,6 +252,7 @@ class Crowd:
             self.foot_lock.reset(rows)
         self._labels()
         s.contacts[rows] = s.labels[rows]
+        self.watch.forget(s, rows)
         if R == self.n:
             self.steps, self.time = 0, 0.0
             self.clock.accumulator = 0.0
@@ -363,6 +369,7 @@ class Crowd:
         it holds, or one snapshot character into every selected row)."""
         rows = None if i is None else self._rows(i)
         flags, clock = snapshot.restore(self, data, rows)
+        self.watch.forget(self.s, slice(None) if rows is None else rows)
         if rows is None:
             self.steps, self.time, self.clock.accumulator = clock
             self._footsteps.clear()

@@ -107,6 +107,12 @@ class Watch:
         self.notify = []       # (rows, notify index)
         self.slots = None      # (clip, loop, time) of the slots after the last step
 
+    def forget(self, s, rows):
+        """The rows were reset or restored: their slots now are where they start from."""
+        if self.slots is not None:
+            for mine, now in zip(self.slots, (s.slot_clip, s.slot_loop, s.slot_time)):
+                mine[rows] = now[rows]
+
 
 def watch(crowd):
     """Inside the step, once the slots' times moved: the clips that reached their end and

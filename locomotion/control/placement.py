@@ -18,6 +18,8 @@ is taken out of the following steps (the character slides along it, or stops whe
 straight into it, rather than walking in place with its feet sliding), until the input
 turns away from it or the root leaves it (WALL_LEAVE_M off it, WALL_SPAN_M along it).
 """
+import math
+
 import numpy as np
 
 from ..errors import LocomotionError
@@ -35,8 +37,13 @@ def ground_height(x, z):
 
 
 def wrap_heading(yaw):
-    """Yaw wrapped into (-pi, pi] (the trace's root_yaw stays continuous)."""
+    """Yaws (array) wrapped into (-pi, pi] (the trace's root_yaw stays continuous)."""
     return -((np.pi - np.asarray(yaw, np.float64)) % (2.0 * np.pi) - np.pi)
+
+
+def wrap_yaw(yaw):
+    """One yaw (float) wrapped as wrap_heading does, bit for bit."""
+    return -((math.pi - yaw) % (2.0 * math.pi) - math.pi)
 
 
 def ground_points(position, R, field="position"):
