@@ -3,18 +3,18 @@ another), stays within 16 kB a character at J = 22, refuses another library's, m
 build's; through Controller and Crowd (whole, one character into a row)."""
 import json
 import math
+import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from locomotion import Controller, Crowd, Input
-from locomotion.control import snapshot
+from locomotion import ClipLibrary, Controller, Crowd, Input
 from locomotion.control.machine import BLEND_PATH
 from locomotion.errors import LocomotionError
 
-from conftest import ROOT
+from conftest import ASSETS, ROOT
 from test_crowd import random_inputs
 
 N = 16
@@ -98,11 +98,15 @@ def test_a_snapshot_crosses_processes(library, tmp_path):
     assert np.array_equal(np.array([o[0] for o in _continue(plain, 0, 500)])[300:], ours)
 
 
-def test_another_library_machine_rate_or_garbage_is_refused(library):
+def test_another_library_machine_rate_or_garbage_is_refused(library, tmp_path):
     ctrl = Controller(library)
     data = ctrl.save()
-    for other in (Controller(library, machine=BLEND_PATH), Controller(library, hz=30),
-                  Controller(library, footlock=False)):
+    for f in ASSETS.glob("*.bvh"):
+        if "strafe" not in f.name:
+            shutil.copy(f, tmp_path / f.name)
+    fewer = ClipLibrary.load(tmp_path)       # the same skeleton, other clips
+    for other in (Controller(fewer), Controller(library, machine=BLEND_PATH),
+                  Controller(library, hz=30), Controller(library, footlock=False)):
         with pytest.raises(LocomotionError) as e:
             other.restore(data)
         assert e.value.where == "snapshot" and "fingerprint" in str(e.value)
