@@ -145,7 +145,7 @@ def test_teleport_takes_y_from_the_ground_and_validates(library):
 
 
 # ---------------------------------------------------------------- correct
-def _walls(lib, n, run, steps=420):
+def _walls(lib, n, run, steps):
     """n characters walking (or running) straight at walls 2 m ahead in their own
     directions, clamped by `correct` every step. Joints (T, n, J, 3), pressed (T, n)."""
     c = Crowd(lib, n, hz=HZ)
@@ -168,17 +168,24 @@ def _walls(lib, n, run, steps=420):
     return c, np.array(joints), np.array(pressed)
 
 
+@pytest.fixture(scope="module", params=["builtin", "mocap"])
+def wall_library(request, builtin_library):
+    return builtin_library if request.param == "builtin" else request.getfixturevalue(
+        "mocap_library")
+
+
 @pytest.mark.parametrize("run", [False, True])
-def test_walking_into_a_wall_stands_pressed_to_it_without_skate_or_pop(library, run):
-    c, joints, pressed = _walls(library, N, run)
+def test_walking_into_a_wall_stands_pressed_to_it_without_skate_or_pop(wall_library, run):
+    library = wall_library
+    c, joints, pressed = _walls(library, N, run, steps=480)
     ctrl = Controller(library)
-    limit = source_acceleration(library, ["walk", "run"], HZ)
+    limit = source_acceleration(library, [library.roles.get(r) for r in ("walk", "run")], HZ)
     for i in range(N):
         first = int(np.argmax(pressed[:, i]))
         assert pressed[:, i].any() and first < 200
-        # pressed: from a few steps after the wall stopped it on
+        # standing pressed to it: from 1 s after the wall stopped it (it has come to rest)
         frames = np.zeros(len(joints), bool)
-        frames[first + 30:] = True
+        frames[first + HZ:] = True
         s = skate(ctrl, joints[:, i], frames, library)
         assert s.mean <= 0.02, (i, s.mean)
         # it stays at the wall, not bouncing back off it
@@ -252,6 +259,31 @@ def test_render_root_at_144_hz_moves_smoothly(library):
     assert jump.max() <= 1.5 * jump.mean()
     turn = np.abs(np.diff(np.unwrap(turns)))
     assert turn.max() <= 1.5 * turn.mean() + 1e-9
+
+
+def test_render_root_at_144_hz_through_a_crowd_of_16(library):
+    c = Crowd(library, N, hz=HZ)
+    yaw0 = np.linspace(-math.pi, math.pi, N, endpoint=False)
+    rate = np.linspace(-0.5, 0.5, N)          # each turns at its own rate
+    run = np.arange(N) % 2 == 1
+
+    def ahead(t):
+        a = yaw0 + rate * t
+        return np.column_stack([np.sin(a), np.cos(a)])
+    for k in range(240):
+        c.update(1 / 144, ahead(k / 144), run)
+    where, heading = [], []
+    for k in range(240, 240 + 144 * 3):
+        p = c.update(1 / 144, ahead(k / 144), run)
+        r, h = c.render_root(c.clock.alpha)
+        assert np.array_equal(p.root_position, r) and np.array_equal(p.heading, h)
+        assert (np.abs(h) <= math.pi).all()
+        where.append(r)
+        heading.append(h)
+    jump = np.linalg.norm(np.diff(np.array(where), axis=0), axis=2)     # (F-1, N)
+    assert (jump.max(0) <= 1.5 * jump.mean(0)).all()
+    turn = np.abs(np.diff(np.unwrap(np.array(heading), axis=0), axis=0))
+    assert (turn.max(0) <= 1.5 * turn.mean(0) + 1e-9).all()
 
 
 def test_render_root_turns_the_short_way_round(library):
