@@ -179,3 +179,18 @@ def test_bench_snapshot_json_keys():
     values = [obj["save_restore_pairs_ms"], obj["pair_us"], *obj["crowd"].values()]
     assert all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in values)
     assert obj["bytes_per_character"] <= 16 * 1024 and obj["pairs"] == 1000
+
+
+def test_a_threaded_crowd_restores_bit_identical_for_any_thread_count(library):
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    n = 300                                          # over the threaded kernels' threshold
+    inputs = random_inputs(n, 180, 1 / 60, seed=2)
+    one = Crowd(library, n, threads=1)
+    _crowd_run(one, inputs, 0, 60)
+    data = one.save()
+    first = _crowd_run(one, inputs, 60, 180)
+    two = Crowd(library, n, threads=2)
+    two.restore(data)
+    assert np.array_equal(_crowd_run(two, inputs, 60, 180), first)
