@@ -42,8 +42,8 @@ from ..kernels import playback as KP
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
-from .blend_state import SourceRows
 from . import events, placement, snapshot
+from .blend_state import SourceRows
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
