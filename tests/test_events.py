@@ -227,3 +227,16 @@ def test_crowd_events_pass_the_index_first_and_match_controllers(notify_library)
         assert got[i] == want, i
         kinds |= {w[0] for w in want}
     assert kinds == {"state", "footstep", "clip_end", "transition", "notify"}
+
+
+def test_annotate_write_keeps_the_sidecars_notifies(tmp_path, capsys):
+    from locomotion.cli import main
+    walk = tmp_path / "walk.bvh"
+    shutil.copy(ASSETS / "walk.bvh", walk)
+    side = tmp_path / "walk.bvh.clip.json"
+    side.write_text(json.dumps({"notifies": NOTIFIES}))
+    assert main(["annotate", str(walk), "--write", "--json"]) == 0
+    capsys.readouterr()
+    written = json.loads(side.read_text())
+    assert written["notifies"] == NOTIFIES and "contacts" in written
+    assert ClipLibrary.load(tmp_path).clips["walk"].notifies == ((0.25, "heel"), (0.6, "toe"))

@@ -20,7 +20,7 @@ def sidecar_path(path):
     return os.fspath(path) + ".clip.json"
 
 
-def to_json(ann, clip, role=None, file=None):
+def to_json(ann, clip, role=None, file=None, notifies=()):
     names = clip.skeleton.names
     out = {
         "file": file or clip.name, "frames": clip.num_frames, "frame_time": clip.frame_time,
@@ -35,6 +35,8 @@ def to_json(ann, clip, role=None, file=None):
     }
     if role is not None:
         out["role"] = role
+    if notifies:      # the sidecar's own: detection cannot know them, --write keeps them
+        out["notifies"] = [{"t": t, "name": name} for t, name in notifies]
     return out
 
 

@@ -66,7 +66,8 @@ def run(args):
         _check_writable(args.file)
     ann = analysis(clip, overrides)
     role = overrides["role"] if "role" in overrides else classify(ann, clip.num_frames)
-    result = sidecar.to_json(ann, clip, role=role, file=args.file)
+    result = sidecar.to_json(ann, clip, role=role, file=args.file,
+                             notifies=overrides.get("notifies", ()))
     if args.plot:
         plot(clip, ann, args.plot)
     if args.write:
