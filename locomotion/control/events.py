@@ -155,23 +155,19 @@ def _source_notifies(crowd, k, src):
             continue
         r = rows[s.src_w[rows, k, m] > 0.0]
         if r.size:
-            cc = np.full(r.size, c)
-            wrapped = st.wrap[r, m]
-            b, e = src.set.span_begin[m], src.set.span_end[m]
-            _passed(crowd.watch, store, r, cc, st.prev_times[r, m], st.times[r, m],
-                    np.full(r.size, b), np.full(r.size, e), wrapped)
+            _passed(crowd.watch, store, r, np.full(r.size, c), st.prev_times[r, m],
+                    st.times[r, m], src.set.span_begin[m], src.set.span_end[m], st.wrap[r, m])
 
 
 def _passed(w, store, rows, clip, t0, t1, begin, end, wrapped=None):
-    """Record the notifies of `clip` (R,) in (t0, t1] (wrapped from end round to begin when
-    the time went back, or when `wrapped` says so)."""
+    """Record the notifies of `clip` (R,) in (t0, t1] (R,), or, where playback wrapped (the
+    time went back, or `wrapped` (R,) says so), in (t0, end) and [begin, t1]."""
+    back = (t1 < t0) if wrapped is None else wrapped
     for k in np.flatnonzero(np.isin(store.notify_clip, clip)):
         m = store.notify_t[k]
-        mine = clip == store.notify_clip[k]
-        back = (t1 < t0) if wrapped is None else wrapped
         straight = (t0 < m) & (m <= t1)
-        round_ = (((t0 < m) & (m < end)) | ((begin <= m) & (m <= t1)))
-        hit = mine & np.where(back, round_, straight)
+        round_the_end = ((t0 < m) & (m < end)) | ((begin <= m) & (m <= t1))
+        hit = (clip == store.notify_clip[k]) & np.where(back, round_the_end, straight)
         if hit.any():
             w.notify.append((rows[hit], k))
 
