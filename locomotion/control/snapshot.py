@@ -125,7 +125,7 @@ def save(crowd, rows, clock):
     head = HEADER.pack(MAGIC, VERSION, LITTLE, flags, lay.swapped() if whole else 0,
                        lay.fingerprint, R, *clock)
     if whole:
-        return head + lay.buffer.tobytes()
+        return b"".join((head, lay.buffer.data))      # one copy
     parts = [head]
     for _, owner, attr, b in lay.items:
         parts.append(getattr(owner, attr)[rows].tobytes())
