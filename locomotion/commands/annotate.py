@@ -81,7 +81,8 @@ def run(args):
         check_output(args.plot, "--plot")
     ann = analysis(clip, overrides)
     role = overrides["role"] if "role" in overrides else classify(ann, clip.num_frames)
-    result = sidecar.to_json(ann, clip, role=role, file=args.file)
+    result = sidecar.to_json(ann, clip, role=role, file=args.file,
+                             notifies=overrides.get("notifies", ()))
     if args.plot:
         plot(clip, ann, args.plot)
     if args.write:

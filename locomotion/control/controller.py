@@ -13,9 +13,14 @@ Coordinates: world metres, +Y up; heading is a yaw about +Y with facing (sin yaw
 so yaw 0 faces +Z and positive yaw turns left. `root_position` is the character's motion root:
 the smoothed ground point under the hips (y = 0); `heading` its yaw.
 
-Events: `on("state", cb)` calls cb(previous_state, state, time) when the state changes;
-`on("footstep", cb)` calls cb(foot, position, time) when a foot ("left"/"right") is planted,
-position being the ankle's world position (3,). `queue(clip_or_role)` plays clips next, in
+Events (control/events.py): `on("state", cb)` calls cb(previous_state, state, time) when
+the state changes; `on("footstep", cb)` calls cb(foot, position, time) when a foot
+("left"/"right") is planted, position being the ankle's world position (3,); also clip_end,
+transition and notify; `off(event, cb)`.
+
+The game owns the character (control/placement.py, control/snapshot.py): `teleport`,
+`correct`, `play_rate`, the readouts `root_velocity`, `root_delta`, `render_root`,
+`local_pose`, and `save` / `restore`. `queue(clip_or_role)` plays clips next, in
 order, each once, connected at the blend windows as the course's demo does; the state
 machine resumes when the queue is empty (input is ignored meanwhile, state "queue").
 
@@ -37,6 +42,7 @@ import numpy as np
 
 from ..errors import LocomotionError
 from ..validation import boolean, number, shown, vector
+from . import placement, snapshot
 from .crowd import MAX_MOVE, MAX_STEPS_PER_UPDATE, Crowd, FixedStep, WorldPose, check_rate
 
 __all__ = ["Controller", "Input", "WorldPose", "MAX_STEPS_PER_UPDATE", "MAX_MOVE"]
@@ -61,6 +67,14 @@ class Input:
             object.__setattr__(self, "facing", number(self.facing, "facing",
                                                       what="a yaw in radians"))
 
+    @classmethod
+    def checked(cls, move, run, facing):
+        """An Input of values already checked (a restored one): no validation."""
+        inp = object.__new__(cls)
+        for name, v in (("move", move), ("run", run), ("facing", facing)):
+            object.__setattr__(inp, name, v)
+        return inp
+
     @property
     def magnitude(self):
         return math.hypot(*self.move)
@@ -74,7 +88,6 @@ class Controller:
         self.library, self.store, self.skeleton = library, c.store, c.skeleton
         self.machine, self.hz, self.dt = c.machine, c.hz, c.dt
         self.foot_lock = c.foot_lock
-        self._callbacks = {"state": [], "footstep": []}
         self._move, self._run, self._facing = np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1)
         self.reset()
 
@@ -87,22 +100,35 @@ class Controller:
         self.input = Input()
 
     def on(self, event, callback):
-        if event not in self._callbacks:
-            raise LocomotionError("event", f"unknown event {event!r} (use state, footstep)")
-        self._callbacks[event].append(callback)
+        """Call callback(...) on an event (control/events.py): state(previous_state, state,
+        time), footstep(foot, position, time), clip_end(clip, time), transition(phase,
+        from_state, to_state, mode, time), notify(name, clip, clip_time, time). An unknown
+        event or a callback that cannot take those arguments is refused here."""
+        self.crowd.listen(event, callback, False)
+
+    def off(self, event, callback):
+        """Stop calling a callback registered with `on`."""
+        self.crowd.off(event, callback)
 
     def queue(self, clip_or_role):
         """Play a clip (name or role) next; consumed on the next step."""
         self.crowd.queue(0, clip_or_role)
 
     def update(self, dt, inp=None):
-        """Advance the wall-clock dt in fixed steps; the render pose between the last two."""
+        """Advance the wall-clock dt in fixed steps; the render pose between the last two.
+        A listener's exception is raised after the frame's steps (and their events)."""
         for _ in range(self.clock.steps(dt)):
-            self.step(inp)
+            self._advance(inp)
+        self.crowd.listeners.raise_errors()
         return self.render_pose(self.clock.alpha)
 
     def step(self, inp=None):
-        """One fixed step (the stages: control/crowd.py)."""
+        """One fixed step (the stages: control/crowd.py), then its events."""
+        self._advance(inp)
+        self.crowd.listeners.raise_errors()
+        return self.pose
+
+    def _advance(self, inp):
         if inp is not None:
             if not isinstance(inp, (Input, tuple, list)):
                 raise LocomotionError("input", f"must be an Input or (move, run[, facing]), "
@@ -112,15 +138,71 @@ class Controller:
         self._move[0] = i.move
         self._run[0] = i.run
         self._facing[0] = math.nan if i.facing is None else i.facing
-        self.crowd.step(self._move, self._run, self._facing)
+        self.crowd.advance(self._move, self._run, self._facing)
         self.steps += 1
         self.time = self.steps * self.dt
-        self._emit()
-        return self.pose
+        self.crowd.footsteps()     # drained every step: nothing piles up
 
     def render_pose(self, alpha):
+        """The pose between the last two steps (alpha 0: the previous one), with its motion
+        root (`render_root`)."""
         p = self.crowd.render_pose(alpha)
-        return WorldPose(p.positions[0], p.rotations[0])
+        return WorldPose(p.positions[0], p.rotations[0], p.root_position[0], float(p.heading[0]))
+
+    def render_root(self, alpha):
+        """(position (3,), heading) of the motion root between the last two steps, as
+        `render_pose` interpolates (the heading the short way round, wrapped to (-pi, pi])."""
+        pos, heading = self.crowd.render_root(alpha)
+        return pos[0], float(heading[0])
+
+    def teleport(self, position, heading=None):
+        """Move the character to a ground position (y from the ground), turned to `heading`
+        (None: as it is), carrying on with what it was doing (Crowd.teleport)."""
+        self.crowd.teleport(0, position, heading)
+
+    def correct(self, position):
+        """The game's collision result for the last step: the motion root continues from this
+        ground position (Crowd.correct)."""
+        self.crowd.correct(0, position)
+
+    def save(self):
+        """A snapshot (bytes, a few kB) of everything that changes in this character, its
+        clock and held input: not the library, the machine or the callbacks."""
+        return snapshot.save(self.crowd, None, (self.steps, self.time, self.clock.accumulator))
+
+    def restore(self, data):
+        """Continue, bit for bit, from `save()` of a controller on the same library and
+        machine (LocomotionError for any other snapshot)."""
+        self.steps, self.time, self.clock.accumulator = self.crowd.restore(data)
+        s = self.crowd.s
+        facing = float(s.facing[0])
+        self.input = Input.checked((float(s.move[0, 0]), float(s.move[0, 1])), bool(s.run[0]),
+                                   None if math.isnan(facing) else facing)
+
+    @property
+    def play_rate(self):
+        """Clip time and root motion scaled together, 0.25 .. 2 (1: as recorded)."""
+        return float(self.crowd.s.play_rate[0])
+
+    @play_rate.setter
+    def play_rate(self, rate):
+        self.crowd.set_play_rate(0, rate)
+
+    @property
+    def root_velocity(self):
+        """(3,) world velocity (m/s) of the motion root over the last step."""
+        return self.crowd.root_velocity[0]
+
+    @property
+    def root_delta(self):
+        """(dx, dz, dyaw) of the motion root over the last step (world metres, radians)."""
+        return self.crowd.root_delta[0]
+
+    def local_pose(self):
+        """(rotations (J, 4), translations (J, 3)) local to each parent (the root joint in
+        the world), after layers and foot locking: for skinning."""
+        rot, pos = self.crowd.local_pose()
+        return rot[0], pos[0]
 
     @property
     def footlock(self):
@@ -140,7 +222,8 @@ class Controller:
     def pose(self):
         """World pose of the last step."""
         s = self.crowd.s
-        return WorldPose(s.world_pos[0].copy(), s.world_rot[0].copy())
+        return WorldPose(s.world_pos[0].copy(), s.world_rot[0].copy(), s.root_pos[0].copy(),
+                         self.heading)
 
     @property
     def root_position(self):
@@ -148,7 +231,8 @@ class Controller:
 
     @property
     def heading(self):
-        return float(self.crowd.s.root_yaw[0])
+        """Yaw of the motion root wrapped to (-pi, pi] (a trace's root_yaw is continuous)."""
+        return placement.wrap_yaw(float(self.crowd.s.root_yaw[0]))
 
     @property
     def state(self):
@@ -206,17 +290,3 @@ class Controller:
     def sources(self):
         """{state name: BlendSource} of the machine's blend-space states the library plays."""
         return {src.name: src for src in self.crowd.sources}
-
-    # ---------------------------------------------------------------- events
-    def _emit(self):
-        s, cb = self.crowd.s, self._callbacks
-        if s.changed[0] and cb["state"]:
-            names = self.crowd.state_names
-            old, new = names[int(s.prev_state[0])], names[int(s.state[0])]
-            for f in cb["state"]:
-                f(old, new, self.time - self.dt)   # the switch starts the step
-        who, foot, pos = self.crowd.footsteps()     # drained every step: nothing piles up
-        if cb["footstep"]:
-            for side, p in zip(foot, pos):
-                for f in cb["footstep"]:
-                    f(("left", "right")[side], p.copy(), self.time)
