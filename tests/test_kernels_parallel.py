@@ -47,6 +47,7 @@ class Batch:
 
     def args(self, name):
         b, k, lock = self.b, self.bank, self.lock
+        rows = np.flatnonzero(self.mask)   # the characters that switch
         return {
             "root_motion_into": (b.delta, b.slot_time, b.slot_time, b.slot_clip, b.slot_rate,
                                  b.slot_loop, b.weight, k.traj, k.clip_start, k.clip_frames,
@@ -59,8 +60,8 @@ class Batch:
                                  b.weight),
             "inertialize_record_into": (b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel,
                                         b.rel_rot, b.rel_pos, b.prev_rel_rot, b.prev_rel_pos,
-                                        b.blend_rot, b.blend_pos, b.blend_rot, b.blend_pos,
-                                        self.mask, DT),
+                                        b.blend_rot[rows], b.blend_pos[rows],
+                                        b.blend_rot[rows], b.blend_pos[rows], rows, DT),
             "inertialize_apply_into": (b.rel_rot, b.rel_pos, b.off_rot, b.off_rot_vel, b.off_pos,
                                        b.off_pos_vel, b.blend_rot, b.blend_pos, b.halflife, DT),
             "connect_into": (b.local_rot, b.local_pos, b.rel_rot, b.rel_pos, b.root_pos,

@@ -76,7 +76,7 @@ def test_decayed_offsets_snap_to_exactly_zero(bank, library):
     dst_rot, dst_pos = b.slot_rot[:, 1].copy(), b.slot_pos[:, 1].copy()
     P.inertialize_record_into(b.off_rot, b.off_rot_vel, b.off_pos, b.off_pos_vel, src_rot,
                               src_pos, dst_rot, dst_pos, dst_rot, dst_pos, src_rot, src_pos,
-                              np.ones(n, np.uint8), DT)
+                              np.arange(n), DT)
     assert np.abs(b.off_pos).max() > 0.01
     b.root_off[:] = np.random.default_rng(3).normal(0, 0.3, (n, 2))
     b.delta[:] = 0.0

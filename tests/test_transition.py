@@ -106,7 +106,7 @@ def test_inertialization_starts_at_what_was_shown_and_decays_to_the_new_motion()
     dst_next = (dst[0], dst[1] + v_dst * dt)
     offs = [np.zeros((1, J, 3)) for _ in range(4)]
     P.inertialize_record_into(*offs, src[0], src[1], src_prev[0], src_prev[1], dst[0], dst[1],
-                              dst_next[0], dst_next[1], np.ones(1, np.uint8), dt)
+                              dst_next[0], dst_next[1], np.arange(1), dt)
     out_rot, out_pos = np.empty((1, J, 4)), np.empty((1, J, 3))
     saved = [o.copy() for o in offs]
     P.inertialize_apply_into(out_rot, out_pos, *offs, dst[0], dst[1], h, 0.0)
@@ -121,10 +121,10 @@ def test_inertialization_starts_at_what_was_shown_and_decays_to_the_new_motion()
     P.inertialize_apply_into(out_rot, out_pos, *offs, dst[0], dst[1], h, 5.0)
     assert np.allclose(out_pos, dst[1], atol=1e-9)
     assert np.abs(np.abs((out_rot * dst[0]).sum(-1)) - 1.0).max() < 1e-9
-    # a mask of zero records nothing
+    # no switching rows: nothing is recorded
     before = [o.copy() for o in offs]
     P.inertialize_record_into(*offs, dst[0], dst[1], dst[0], dst[1], src[0], src[1],
-                              src[0], src[1], np.zeros(1, np.uint8), dt)
+                              src[0], src[1], np.zeros(0, np.int64), dt)
     assert all(np.array_equal(a, b) for a, b in zip(before, offs))
 
 

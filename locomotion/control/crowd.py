@@ -472,14 +472,14 @@ class Crowd:
                 m = held_slot[sel, slot]
                 now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
                 next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
-        dst_rot, dst_pos = identity((R, J)), np.zeros((R, J, 3))
+        # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
+        dst_rot, dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
         P.blend_slots_into(dst_rot, dst_pos, now_rot, now_pos, clip, w)
-        s.dst_rot[rows], s.dst_pos[rows] = dst_rot, dst_pos
-        P.blend_slots_into(dst_rot, dst_pos, next_rot, next_pos, clip, w)
-        s.dst_next_rot[rows], s.dst_next_pos[rows] = dst_rot, dst_pos
+        next_dst_rot, next_dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
+        P.blend_slots_into(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
         self.k.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
-                      s.prev_rel_rot, s.prev_rel_pos, s.dst_rot, s.dst_pos, s.dst_next_rot,
-                      s.dst_next_pos, s.rec, dt)
+                      s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot,
+                      next_dst_pos, rows, dt)
         # shown ground velocity (clips + the offset still decaying) minus the new motion's
         s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
         s.root_off_vel[rows] = 0.0

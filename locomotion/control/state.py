@@ -57,9 +57,6 @@ class CrowdState:
         self.local_rot, self.local_pos = identity((n, J)), np.zeros((n, J, 3))
         self.world_rot, self.world_pos = identity((n, J)), np.zeros((n, J, 3))
         self.prev_world_rot, self.prev_world_pos = identity((n, J)), np.zeros((n, J, 3))
-        # what a switch is inertialized towards: the new motion now and one step on
-        self.dst_rot, self.dst_pos = identity((n, J)), np.zeros((n, J, 3))
-        self.dst_next_rot, self.dst_next_pos = identity((n, J)), np.zeros((n, J, 3))
         # playback
         self.state = np.zeros(n, np.int64)
         self.time_in_state = np.zeros(n)

@@ -228,53 +228,54 @@ def _log_between(aw, ax, ay, az, bw, bx, by, bz):
 @njit(cache=True)
 def _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                              src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                             dst_next_pos, mask, dt, start, stop):
-    for n in range(start, stop):
-        if mask[n] == 0:
-            continue
+                             dst_next_pos, rows, dt, start, stop):
+    for r in range(start, stop):
+        n = rows[r]
         for j in range(src_rot.shape[1]):
             sw, sx, sy, sz = src_rot[n, j, 0], src_rot[n, j, 1], src_rot[n, j, 2], src_rot[n, j, 3]
-            dw, dx, dy, dz = dst_rot[n, j, 0], dst_rot[n, j, 1], dst_rot[n, j, 2], dst_rot[n, j, 3]
+            dw, dx, dy, dz = dst_rot[r, j, 0], dst_rot[r, j, 1], dst_rot[r, j, 2], dst_rot[r, j, 3]
             ox, oy, oz = _log_between(sw, sx, sy, sz, dw, dx, dy, dz)
             svx, svy, svz = _log_between(sw, sx, sy, sz, src_prev_rot[n, j, 0], src_prev_rot[n, j, 1],
                                          src_prev_rot[n, j, 2], src_prev_rot[n, j, 3])
-            dvx, dvy, dvz = _log_between(dst_next_rot[n, j, 0], dst_next_rot[n, j, 1],
-                                         dst_next_rot[n, j, 2], dst_next_rot[n, j, 3], dw, dx, dy, dz)
+            dvx, dvy, dvz = _log_between(dst_next_rot[r, j, 0], dst_next_rot[r, j, 1],
+                                         dst_next_rot[r, j, 2], dst_next_rot[r, j, 3], dw, dx, dy, dz)
             off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2] = ox, oy, oz
             off_rot_vel[n, j, 0] = (svx - dvx) / dt
             off_rot_vel[n, j, 1] = (svy - dvy) / dt
             off_rot_vel[n, j, 2] = (svz - dvz) / dt
             for i in range(3):
-                off_pos[n, j, i] = src_pos[n, j, i] - dst_pos[n, j, i]
+                off_pos[n, j, i] = src_pos[n, j, i] - dst_pos[r, j, i]
                 off_pos_vel[n, j, i] = ((src_pos[n, j, i] - src_prev_pos[n, j, i])
-                                        - (dst_next_pos[n, j, i] - dst_pos[n, j, i])) / dt
+                                        - (dst_next_pos[r, j, i] - dst_pos[r, j, i])) / dt
 
 
 @njit(cache=True)
 def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                             src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                            dst_next_pos, mask, dt):
-    """At a switch (mask[n] != 0): offset = what was shown (src, one step after src_prev)
-    minus what the new motion gives now (dst, one step before dst_next), for the posture and
-    its velocity, so the shown motion continues without a pop or a kink. src already holds
-    any earlier offset, so an interrupted switch starts from the current posture. Rotation
-    offsets are half rotation vectors, left-multiplied."""
+                            dst_next_pos, rows, dt):
+    """At a switch of the characters `rows` (R,): offset = what was shown (src (N, J, ...),
+    one step after src_prev) minus what the new motion gives now (dst (R, J, ...), one step
+    before dst_next), for the posture and its velocity, so the shown motion continues without
+    a pop or a kink. The new motion is given for the switching rows only (dst row r belongs to
+    character rows[r]): a step switches a few characters, and only they are touched. src
+    already holds any earlier offset, so an interrupted switch starts from the current
+    posture. Rotation offsets are half rotation vectors, left-multiplied."""
     _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                              src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                             dst_next_pos, mask, dt, 0, mask.shape[0])
+                             dst_next_pos, rows, dt, 0, rows.shape[0])
 
 
 @njit(cache=True, parallel=True)
 def inertialize_record_into_par(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                                 src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                                dst_next_pos, mask, dt):
-    """`inertialize_record_into` with the characters spread over threads."""
-    n = mask.shape[0]
+                                dst_next_pos, rows, dt):
+    """`inertialize_record_into` with the switching rows spread over threads."""
+    n = rows.shape[0]
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
         _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                                  src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                                 dst_next_pos, mask, dt, start, stop)
+                                 dst_next_pos, rows, dt, start, stop)
 
 
 @njit(cache=True, inline="always")
