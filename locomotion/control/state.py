@@ -16,10 +16,9 @@ the slot times at the step's start and end (last_times), this step's switch deci
 import numpy as np
 
 QUEUE_SIZE = 16    # clips a character can have queued at once
-# arrays every step writes before it reads them (a snapshot leaves them out): the sampled,
-# blended and inertialization-target postures
-SCRATCH = ("slot_rot", "slot_pos", "blend_rot", "blend_pos", "dst_rot", "dst_pos",
-           "dst_next_rot", "dst_next_pos")
+# arrays every step writes before it reads them (a snapshot leaves them out): the sampled
+# and blended postures
+SCRATCH = ("slot_rot", "slot_pos", "blend_rot", "blend_pos")
 # pairs of arrays that trade names each step (swap_rel, swap_world)
 SWAPPED = (("rel_rot", "prev_rel_rot"), ("rel_pos", "prev_rel_pos"),
            ("world_rot", "prev_world_rot"), ("world_pos", "prev_world_pos"))
