@@ -302,7 +302,7 @@ def _load_one(f, man, cache, first_skeleton):
         prepared = prepare(read_as.to_metres_y_up(), overrides)
         if key:
             library_cache.put(key, (raw.skeleton, units, overrides, prepared, notes))
-    bvh.warn_notes(notes)   # on a cache hit too: every load says so
+    bvh.warn_notes(f, notes)   # on a cache hit too: every load says so
     if first_skeleton is not None and first_skeleton.same_topology(raw.skeleton) is not None:
         return raw, units, None
     o = dict(overrides)

@@ -19,9 +19,9 @@ def summary(clip):
 
 def run(args):
     clip, notes = bvh.read(args.file)
-    bvh.warn_notes(notes)
+    bvh.warn_notes(args.file, notes)
     s = summary(clip)
-    s["warnings"] = [f"{where}: {what}" for where, what in notes]
+    s["warnings"] = bvh.note_lines(args.file, notes)
     if args.json:
         print_json(s)
         return 0

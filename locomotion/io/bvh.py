@@ -350,18 +350,24 @@ def load(path, name=None):
     """Read a BVH file into a Clip (file units and axes; see Clip.to_metres_y_up); what `read`
     notes is issued as a LocomotionWarning (the CLI prints `warning: FILE:LINE: ...`)."""
     clip, notes = read(path, name)
-    warn_notes(notes)
+    warn_notes(path, notes)
     return clip
 
 
-def warn_notes(notes):
-    for where, what in notes:
-        warn(where, what)
+def note_lines(path, notes):
+    """The notes of `read` as "FILE:LINE: what" lines."""
+    return [f"{path}:{line}: {what}" for line, what in notes]
+
+
+def warn_notes(path, notes):
+    for line, what in notes:
+        warn(f"{path}:{line}", what)
 
 
 def read(path, name=None):
-    """(Clip, notes): notes are [("FILE:LINE", what)] of things read but not quite right (a
-    frame count that disagrees with the rows)."""
+    """(Clip, notes): notes are [(line, what)] of things read but not quite right (a frame
+    count that disagrees with the rows); the line is 1-based, the path left out (a cached
+    analysis keyed by content serves a copy of the file elsewhere)."""
     path = str(path)
     lines = _read_lines(path)
     tk = _Tokens(path, lines)
@@ -384,7 +390,7 @@ def read(path, name=None):
     n_channels = sum(len(c) for c in h.channels)
     frame_time, data, notes = _motion(path, lines, tk.motion_line, n_channels)
     stem = name or os.path.splitext(os.path.basename(path))[0]
-    return _to_clip(path, h, frame_time, data, stem), [(f"{path}:{n}", w) for n, w in notes]
+    return _to_clip(path, h, frame_time, data, stem), notes
 
 
 # ---------------------------------------------------------------- writer
