@@ -25,6 +25,8 @@ import numpy as np
 from numba import njit
 from numba.core.dispatcher import Dispatcher
 
+from .. import kernels  # noqa: F401  (first: numba's cache folder for the njit below)
+
 SKIP = ("locomotion.kernels", "locomotion.bench")
 
 
