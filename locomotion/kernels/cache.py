@@ -16,6 +16,11 @@ The folder, the first that can be written:
 When none can be written the kernels compile on every run, and one `warning:` line says so.
 
 `kernels/__init__.py` imports this module first, so it is set up before any kernel compiles.
+
+A first run compiles for about 20 s: when one of the package's kernels is about to compile
+(its cache entry is missing), one line, `NOTICE`, goes to stderr, once per process and only
+when stderr is a terminal, so the command does not look hung (numba's "numba:compile" event
+fires only on a cache miss, never for a kernel loaded from the cache).
 """
 import hashlib
 import os
@@ -25,7 +30,7 @@ import sys
 import tempfile
 import time
 
-from numba.core import caching, dispatcher
+from numba.core import caching, dispatcher, event
 
 # numba renamed _CacheImpl to CacheImpl (0.6x); the locator list is the class attribute
 _IMPL = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
@@ -33,6 +38,7 @@ _IMPL = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
 KERNELS = pathlib.Path(__file__).resolve().parent
 PACKAGE = KERNELS.parent
 PACKAGE_BASE = KERNELS / ".numba-cache"
+NOTICE = "compiling kernels (first run only, ~20 s)\u2026"
 
 
 def source_hash(folder=KERNELS):
@@ -114,6 +120,22 @@ def _enable_caching_unless_ours(self, _enable=dispatcher.Dispatcher.enable_cachi
         _enable(self)
 
 
+class CompileNotice(event.Listener):
+    """Prints NOTICE at the first compile of one of the package's kernels, then leaves."""
+
+    def on_start(self, ev):
+        py_func = getattr(ev.data.get("dispatcher"), "py_func", None)
+        if py_func is None or not _ours(py_func.__code__.co_filename):
+            return
+        event.unregister("numba:compile", self)
+        stream = sys.stderr
+        if stream is not None and stream.isatty():
+            print(NOTICE, file=stream, flush=True)
+
+    def on_end(self, ev):
+        pass
+
+
 def install(env=os.environ):
     """Point numba's cache for the package at the hash folder (or switch it off, with a
     warning, when no folder can be written). Returns the folder or None."""
@@ -128,6 +150,7 @@ def install(env=os.environ):
               "kernels compile on every run", file=sys.stderr)
     else:
         _prune(folder)
+    event.register("numba:compile", CompileNotice())
     return folder
 
 
