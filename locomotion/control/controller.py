@@ -11,7 +11,14 @@ the leftover fraction. `step(input)` runs exactly one step.
 
 Coordinates: world metres, +Y up; heading is a yaw about +Y with facing (sin yaw, 0, cos yaw),
 so yaw 0 faces +Z and positive yaw turns left. `root_position` is the character's motion root:
-the smoothed ground point under the hips (y = 0); `heading` its yaw.
+the smoothed ground point under the hips (y = 0, or the followed ground height with
+`ground=fn`); `heading` its yaw.
+
+Uneven ground: `ground=fn`, fn(x, z) -> height (or (height, normal)) over single points and
+arrays (locomotion/ground.py has flat, slope, stairs and heightfield). The motion root
+follows the ground's height, smoothed; feet are planted on the ground under them, soles
+turned to its normal (at most 25 degrees), and the pelvis goes down where a leg would not
+reach. The function is called once per step for all the points it needs.
 
 Events: `on("state", cb)` calls cb(previous_state, state, time) when the state changes;
 `on("footstep", cb)` calls cb(foot, position, time) when a foot ("left"/"right") is planted,
@@ -76,9 +83,10 @@ class Input:
 
 
 class Controller:
-    def __init__(self, library, hz=60, machine=None, transition=None, footlock=True):
+    def __init__(self, library, hz=60, machine=None, transition=None, footlock=True,
+                 ground=None):
         check_rate(hz)
-        self.crowd = Crowd(library, 1, hz, machine, transition, footlock)
+        self.crowd = Crowd(library, 1, hz, machine, transition, footlock, ground=ground)
         c = self.crowd
         self.library, self.store, self.skeleton = library, c.store, c.skeleton
         self.machine, self.hz, self.dt = c.machine, c.hz, c.dt

@@ -16,7 +16,10 @@ blend-space state adds a few batched calls per source):
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only
   6. fk                       world joint transforms
-  7. foot lock                planted feet held, legs re-solved (ik/foot_lock.py)
+  7. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
+                              uneven ground (`ground=fn`) the ground is sampled once for
+                              all characters, the pose raised onto it (control/
+                              ground_follow.py) and the feet planted on it
 then the step is published (completed fades, clocks, contacts, footsteps, state events).
 `stage_seconds` holds the time each stage took in the last step (the profiler reads it).
 
@@ -38,6 +41,7 @@ from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from .blend_state import SourceRows
+from .ground_follow import GroundFollow
 from .machine import Machine
 from .state import QUEUE_SIZE, CrowdState, identity
 from .store import ClipStore
@@ -98,7 +102,7 @@ class Crowd:
     """N characters on one library and machine, stepped together at a fixed rate."""
 
     def __init__(self, library, n, hz=60, machine=None, transition=None, footlock=True,
-                 threads=None):
+                 threads=None, ground=None):
         if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
             raise LocomotionError("n", f"must be a number of characters >= 1, got {n!r}")
         most = numba.config.NUMBA_NUM_THREADS
@@ -129,6 +133,12 @@ class Crowd:
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
         self.k = _kernels(self.parallel)
         self.foot_lock = FootLock.for_controller(library, self.n, self.parallel)   # None: no legs
+        # uneven ground (None: the flat floor y = 0, on the flat code path)
+        self.ground = ground
+        feet = None
+        if self.footlock and self.foot_lock is not None:
+            feet = (self.foot_lock.leg_joints[:, 2], self.foot_lock.toes)
+        self.ground_follow = None if ground is None else GroundFollow(ground, self.n, feet)
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
         self.s = CrowdState(self.n, J, len(self.sources), self._K)
@@ -229,6 +239,7 @@ class Crowd:
         s.last_times[rows, 0, 0] = begin
         s.last_times[rows, 0, 1] = begin
         self._pose_rows(rows)
+        self._settle_ground(rows)
         if self.foot_lock is not None:
             self.foot_lock.reset(rows)
         self._labels()
@@ -237,6 +248,32 @@ class Crowd:
             self.steps, self.time = 0, 0.0
             self.clock.accumulator = 0.0
             self._footsteps.clear()
+
+    def ground_under_root(self, i):
+        """(R,) heights of the ground under the selected characters' motion roots (0 on the
+        flat floor): where a character placed there stands."""
+        rows = self._rows(i)
+        if self.ground_follow is None:
+            return np.zeros(len(rows))
+        return self.ground_follow.under(self.s.root_pos[rows][:, ::2])
+
+    def _settle_ground(self, rows):
+        """Stand the rows' posed characters (placed at y = 0) on the ground under their
+        roots, previous pose included, with nothing left to ease in."""
+        if self.ground_follow is None or not len(rows):
+            return
+        s = self.s
+        y = self.ground_under_root(rows) - s.root_pos[rows, 1]
+        s.root_pos[rows, 1] += y
+        s.local_pos[rows, 0, 1] += y
+        s.world_pos[rows, :, 1] += y[:, None]
+        s.prev_world_pos[rows, :, 1] += y[:, None]
+        self.ground_follow.reset(rows)
+
+    def _follow_ground(self):
+        """The foot lock's ground hook: the pose raised onto the ground, the feet's ground."""
+        lock = self.foot_lock
+        return self.ground_follow.step(self.s, lock.corr, lock.keep, self.dt)
 
     def _source_begin(self, k, rows):
         """The blend-window begin (phase) of source k at the rows' weights."""
@@ -323,6 +360,8 @@ class Crowd:
         total = self.s.nbytes + sum(a.nbytes for r in self.rows for a in _row_arrays(r))
         if self.foot_lock is not None:
             total += self.foot_lock.nbytes
+        if self.ground_follow is not None:
+            total += self.ground_follow.nbytes
         return total // self.n
 
     # ---------------------------------------------------------------- one step
@@ -406,7 +445,10 @@ class Crowd:
         t6 = clock()
         self._labels()
         if self.footlock and self.foot_lock is not None:
-            self.foot_lock(s, s.labels, dt, self.parallel)
+            self.foot_lock(s, s.labels, dt, self.parallel,
+                           None if self.ground_follow is None else self._follow_ground)
+        elif self.ground_follow is not None:
+            self.ground_follow.step(s, None, None, dt)
         t7 = clock()
         self._publish()
         t8 = clock()

@@ -43,6 +43,7 @@ STEP_MAX = 0.06        # a released foot catching up steps at most this x the he
 PIVOT = 1.0            # share of the steering's yaw correction turned about the held feet
 PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
+MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
 class FootLock:
@@ -61,7 +62,7 @@ class FootLock:
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
                  drop_halflife=DROP_HALFLIFE, soften=0.97, near=K.NEAR, step_max=STEP_MAX,
-                 pivot=PIVOT, pivot_halflife=PIVOT_HALFLIFE):
+                 pivot=PIVOT, pivot_halflife=PIVOT_HALFLIFE, max_tilt=MAX_TILT):
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
@@ -73,6 +74,8 @@ class FootLock:
         for name, v in (("max_drop", max_drop), ("step_max", step_max)):
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be >= 0, got {v!r}")
+        if not 0.0 <= max_tilt <= 90.0:
+            raise ValueError(f"max_tilt must be in [0, 90] degrees, got {max_tilt!r}")
         if not 0.0 <= pivot <= 1.0:
             raise ValueError(f"pivot must be in [0, 1], got {pivot!r}")
         if not 0.0 < soften <= 1.0:
@@ -96,6 +99,7 @@ class FootLock:
         self.pivot, self.pivot_halflife = float(pivot), float(pivot_halflife)
         self.halflife, self.drop_halflife = float(halflife), float(drop_halflife)
         self.soften = float(soften)
+        self.max_tilt = float(np.radians(max_tilt))
         self.num_characters = N = int(num_characters)
         self.contact = np.zeros((N, 2), np.bool_)
         self._bufs = None
@@ -123,6 +127,9 @@ class FootLock:
         self.pole = np.zeros((N, 2, 3))
         self.foot_goal = np.zeros((N, 2, 4))
         self.foot_weight = np.zeros((N, 2))
+        # uneven ground's scratch (allocated on first use) and flat ground's empty inputs
+        self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
+        self._flat = (np.zeros((0, 2, 3)), np.zeros((0, 2, 3)))
 
     @classmethod
     def from_library(cls, library, num_characters=1, **kw):
@@ -162,10 +169,18 @@ class FootLock:
                    if isinstance(a, np.ndarray) and a.shape[:1] == (self.num_characters,))
 
     # ---------------------------------------------------------------- per step
-    def __call__(self, bufs, contacts, dt, parallel=False):
+    def __call__(self, bufs, contacts, dt, parallel=False, ground=None):
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
-        controller was reset) start with no lock."""
+        controller was reset) start with no lock. ground: None (flat), or a function called
+        after the pivot with no arguments that returns `run`'s (ground, normal)."""
+        self.pivot_body(bufs, dt, parallel)
+        g, nrm = (None, None) if ground is None else ground()
+        self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
+                 check=False, parallel=parallel, ground=g, normal=nrm)
+
+    def pivot_body(self, bufs, dt, parallel=False):
+        """The first half of the hook: the body turns about last step's held feet."""
         if bufs is not self._bufs:
             self.check(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos)
             self.reset()
@@ -176,8 +191,6 @@ class FootLock:
                        bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
                        self.keep, self.pin_point, self.leg_joints, self.toes, self.pivot,
                        self.pivot_halflife, float(dt))
-        self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
-                 check=False, parallel=parallel)
 
     def check(self, rot_ls, pos_ls, rot_ws, pos_ws):
         N, J = self.num_characters, self.parents.shape[0]
@@ -188,10 +201,13 @@ class FootLock:
                 raise ValueError(f"{name} must be a writeable C-contiguous float64 "
                                  f"({N}, {J}, {w}) array")
 
-    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False):
+    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False,
+            ground=None, normal=None):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
-        for one character. Returns `locked` (N, 2)."""
+        for one character. Uneven ground: ground (N, 2, 3) per foot the ground heights under
+        its ankle and toe and the foot's ground level over the root's, normal (N, 2, 3) unit
+        normals under the feet (None: the flat floor y = 0). Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
             if not (np.isfinite(dt) and dt > 0):
@@ -208,6 +224,21 @@ class FootLock:
             contact[0, 0], contact[0, 1] = contacts[0], contacts[1]
         else:
             np.copyto(contact, contacts)
+        if ground is None:
+            ground, normal = self._flat
+            floor, tilt = self.floor, self.tilt
+        else:
+            if check:
+                N = self.num_characters
+                for name, a in (("ground", ground), ("normal", normal)):
+                    if not (isinstance(a, np.ndarray) and a.dtype == np.float64
+                            and a.flags.c_contiguous and a.shape == (N, 2, 3)):
+                        raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, 3) "
+                                         f"array")
+            if self.floor.shape[0] != self.num_characters:
+                self.floor = np.zeros((self.num_characters, 2, 2))
+                self.tilt = np.zeros((self.num_characters, 2, 4))
+            floor, tilt = self.floor, self.tilt
         foot_lock = K.foot_lock_into_par if parallel else K.foot_lock_into
         foot_lock(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
                   self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
@@ -216,7 +247,8 @@ class FootLock:
                   self.foot_weight, contact, self.parents, self.leg_joints, self.toes,
                   self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
                   self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
-                  self.halflife, self.drop_halflife, float(dt))
+                  self.halflife, self.drop_halflife, float(dt), ground, normal, floor, tilt,
+                  self.max_tilt)
         return self.locked
 
     @property

@@ -38,7 +38,7 @@ from numba import njit, prange
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
 from .spring import h_rotate, smoothstep, spring_decay_snap
-from .quat import q_rotate
+from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
 ANKLE, TOE = 0, 1
@@ -55,6 +55,7 @@ STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
+HEEL_PIVOT_M = 0.03   # on uneven ground a sole tilts about its toe once the heel is this high
 
 
 # ---------------------------------------------------------------- one foot
@@ -289,14 +290,86 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
     pole[n, leg, 2] = oz + s * fz
 
 
+# ---------------------------------------------------------------- uneven ground
+@njit(cache=True, inline="always")
+def _tilt_to(normal, n, leg, max_tilt):
+    """The rotation turning +Y towards the ground normal under a foot, by at most max_tilt
+    radians (about the horizontal axis up x normal)."""
+    nx, ny, nz = normal[n, leg, 0], normal[n, leg, 1], normal[n, leg, 2]
+    s = math.sqrt(nx * nx + nz * nz)
+    if s < 1e-9:
+        return 1.0, 0.0, 0.0, 0.0
+    h = 0.5 * min(math.atan2(s, ny), max_tilt)
+    k = math.sin(h) / s
+    return math.cos(h), nz * k, 0.0, -nx * k
+
+
+@njit(cache=True, inline="always")
+def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, up):
+    """Uneven ground, one character: each animated foot (ankle and toe) goes `up` x its
+    ground level over the root's (1 onto it before the lock reads it, -1 back before the IK
+    solves from the animated leg), so locks hold and feet land on that level; the floors in
+    the form the flat code reads `rest` in, floor[n] (ground + rest under ankle and toe,
+    the toe's taking the tilt's change of its height); tilt, the soles' turn to the normal."""
+    for leg in range(legs.shape[0]):
+        ankle, toe = legs[leg, 2], toes[leg]
+        pos_ws[n, ankle, 1] += up * ground[n, leg, 2]
+        pos_ws[n, toe, 1] += up * ground[n, leg, 2]
+        if up < 0.0:
+            continue
+        q = _tilt_to(normal, n, leg, max_tilt)
+        for c in range(4):
+            tilt[n, leg, c] = q[c]
+        rx = pos_ws[n, toe, 0] - pos_ws[n, ankle, 0]
+        ry = pos_ws[n, toe, 1] - pos_ws[n, ankle, 1]
+        rz = pos_ws[n, toe, 2] - pos_ws[n, ankle, 2]
+        dy = q_rotate(q[0], q[1], q[2], q[3], rx, ry, rz)[1] - ry
+        floor[n, leg, 0] = rest[leg, 0] + ground[n, leg, 0]
+        floor[n, leg, 1] = rest[leg, 1] + ground[n, leg, 1] - dy
+
+
+@njit(cache=True, inline="always")
+def _ground_targets(target, foot_goal, tilt, ground, pos_ws, floor, n, legs, toes):
+    """Soles turned to the ground, about the ankle while the foot is flat or on its heel,
+    about the toe as the heel rises (smoothly, by the heel's height over the toe's, so the
+    point on the ground stays put); how much further than on flat ground the pelvis may go
+    down (the lowest foot's ground level under the root's)."""
+    low = 0.0
+    for leg in range(legs.shape[0]):
+        ankle, toe = legs[leg, 2], toes[leg]
+        low = min(low, ground[n, leg, 2])
+        heel_up = (pos_ws[n, ankle, 1] - floor[n, leg, 0]) - (pos_ws[n, toe, 1] - floor[n, leg, 1])
+        w = smoothstep(heel_up / HEEL_PIVOT_M)
+        if w > 0.0:
+            rx = pos_ws[n, toe, 0] - pos_ws[n, ankle, 0]
+            ry = pos_ws[n, toe, 1] - pos_ws[n, ankle, 1]
+            rz = pos_ws[n, toe, 2] - pos_ws[n, ankle, 2]
+            t = q_rotate(tilt[n, leg, 0], tilt[n, leg, 1], tilt[n, leg, 2], tilt[n, leg, 3],
+                         rx, ry, rz)
+            target[n, leg, 0] += w * (rx - t[0])
+            target[n, leg, 1] += w * (ry - t[1])
+            target[n, leg, 2] += w * (rz - t[2])
+        q = q_mul(tilt[n, leg, 0], tilt[n, leg, 1], tilt[n, leg, 2], tilt[n, leg, 3],
+                  foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2],
+                  foot_goal[n, leg, 3])
+        for c in range(4):
+            foot_goal[n, leg, c] = q[c]
+    return -low
+
+
 @njit(cache=True)
 def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    start, stop):
+                    ground, normal, floor, tilt, max_tilt, start, stop):
+    grounded = ground.shape[0] > 0
+    fl = rest
     for n in range(start, stop):
+        if grounded:
+            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
+            fl = floor[n]
         for leg in range(legs.shape[0]):
             ankle, toe = legs[leg, 2], toes[leg]
             if not primed[n]:
@@ -307,11 +380,15 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                 fresh[n, leg] = True
             was_contact[n, leg] = contact[n, leg]
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
-                       prev_anim, fresh, pos_ws, rest, n, leg, ankle, toe, contact[n, leg],
+                       prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
                        radius, max_lag, near_m, not primed[n], halflife, dt)
         primed[n] = 1
-        goal = min(_targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
-                            n, legs, soften, step_max), max_drop)
+        goal = _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
+                        n, legs, soften, step_max)
+        cap = max_drop
+        if grounded:
+            cap += _ground_targets(target, foot_goal, tilt, ground, pos_ws, floor, n, legs, toes)
+        goal = min(goal, cap)
         x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
         # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
         step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
@@ -319,9 +396,11 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         drop[n] = max(0.0, drop[n] + step)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
-        _ground(keep, target, pos_ws, n, legs, toes, rest, drop[n])
+        _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
         _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n,
                              legs, soften)
+        if grounded:
+            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, -1.0)
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
@@ -334,7 +413,8 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                   ground, normal, floor, tilt, max_tilt):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
     State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
@@ -346,13 +426,17 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     target, pole, foot_goal, foot_weight. Inputs: contact (N, L) bool labels this step;
     legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2)
     lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
-    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s."""
+    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s.
+    Uneven ground: ground (N, L, 3) per foot the ground heights under its ankle and toe and its
+    followed ground level over the root's (kernels/ground.py), normal (N, L, 3) the ground's
+    normal under it; floor (N, L, 2) and tilt (N, L, 4) scratch; max_tilt (rad) how far a
+    sole turns to the normal. All four arrays with 0 rows: flat ground at y = 0."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    0, rot_ls.shape[0])
+                    ground, normal, floor, tilt, max_tilt, 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -360,7 +444,8 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                       ground, normal, floor, tilt, max_tilt):
     """`foot_lock_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     for c in prange(num_chunks(n)):
@@ -370,7 +455,7 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        start, stop)
+                        ground, normal, floor, tilt, max_tilt, start, stop)
 
 
 @njit(cache=True)

@@ -1,0 +1,73 @@
+"""Ground following for a crowd: the ground function sampled once per step for every
+character (its motion root and, with foot locking, each foot's ankle, toe and the point the
+foot is heading for), the motion root raised onto its followed ground level and each foot's
+level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
+
+    follow = GroundFollow(ground_fn, n, feet=(ankles, toes))
+    feet_ground, feet_normal = follow.step(crowd_state, foot_lock.corr, foot_lock.keep, dt)
+"""
+import numpy as np
+
+from ..ground import Sampler
+from ..kernels.ground import ground_follow_into
+
+ROOT_HALFLIFE = 0.1    # s: the root eases onto a new ground height (a stair) this fast
+FOOT_HALFLIFE = 0.035  # s: a foot's ground level eases onto a new height this fast
+AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
+
+
+class GroundFollow:
+    """State (N rows) and samples of ground following; feet (ankles (L,), toes (L,)) or None
+    (the root only: no foot lock)."""
+
+    def __init__(self, fn, n, feet=None):
+        self.sampler = Sampler(fn)
+        self.fn = fn
+        self.ankles, self.toes = (np.asarray(f, np.int64) for f in (feet or ((), ())))
+        L = len(self.ankles)
+        P = 1 + 3 * L   # the root, then per foot: ankle, toe, ahead
+        self.columns = np.array([0] + [3 + 3 * leg for leg in range(L)], np.int64)
+        self.off, self.off_vel = np.zeros((n, 1 + L)), np.zeros((n, 1 + L))
+        self.prev_h, self.prev_xz = np.zeros((n, 1 + L)), np.zeros((n, 1 + L, 2))
+        self.primed = np.zeros(n, np.uint8)
+        self.xz = np.zeros((n, P, 2))
+        self.lift = np.zeros((n, L))
+        self.feet_ground, self.feet_normal = np.zeros((n, L, 3)), np.zeros((n, L, 3))
+
+    def reset(self, rows):
+        """The rows start on the ground where they are, with nothing to ease."""
+        self.primed[rows] = 0
+
+    def under(self, xz):
+        """Ground heights (R,) at ground points (R, 2)."""
+        return self.sampler(xz[:, 0], xz[:, 1])[0]
+
+    def step(self, s, corr, keep, dt):
+        """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
+        local_pos joint 0, world_pos); returns the feet's (ground (N, L, 3), normal (N, L, 3))
+        for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
+        3): its level is the ground's ahead of a swinging foot, under a held one (keep (N, L)
+        the lock's hold shares)."""
+        xz = self.xz
+        xz[:, 0] = s.root_pos[:, ::2]
+        if len(self.ankles):
+            a = s.world_pos[:, self.ankles][..., ::2] + corr[..., ::2]
+            t = s.world_pos[:, self.toes][..., ::2] + corr[..., ::2]
+            # the level is the ankle's: the sole turns to the normal about it
+            was = s.prev_world_pos[:, self.ankles][..., ::2]
+            xz[:, 1::3], xz[:, 2::3] = a, t
+            xz[:, 3::3] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
+        h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
+                           self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
+                           self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, dt)
+        g = self.feet_ground
+        g[..., 0], g[..., 1], g[..., 2] = h[:, 1::3], h[:, 2::3], self.lift
+        self.feet_normal[:] = normal[:, 3::3]
+        return g, self.feet_normal
+
+    @property
+    def nbytes(self):
+        return sum(a.nbytes for a in (self.off, self.off_vel, self.prev_h, self.prev_xz,
+                                      self.primed, self.xz, self.lift, self.feet_ground,
+                                      self.feet_normal))

@@ -1,0 +1,54 @@
+"""Ground-following kernel (numba): the motion root's height and each foot's ground level,
+from the ground's heights and normals sampled once per step.
+
+A followed level is the sampled height plus an offset that decays on a critically damped
+spring (`spring_decay_snap`): a change the surface's slope explains (gradient x the point's
+horizontal move) passes straight through, so a slope is followed without lag; the rest (a
+stair's riser, a jump of the sample point) goes into the offset, so the level stays
+continuous in position and velocity and eases onto the new height.
+"""
+from numba import njit
+
+from .spring import spring_decay_snap
+
+
+@njit(cache=True, inline="always")
+def _follow(off, off_vel, prev_h, prev_xz, primed, n, k, h, x, z, nx, ny, nz, halflife, dt):
+    """The followed level of point k of character n sampled at (x, z): height h, normal."""
+    if primed[n]:
+        # the part of the height change the local slope explains is followed exactly
+        explained = -(nx * (x - prev_xz[n, k, 0]) + nz * (z - prev_xz[n, k, 1])) / max(ny, 1e-6)
+        off[n, k] -= (h - prev_h[n, k]) - explained
+    else:
+        off[n, k], off_vel[n, k] = 0.0, 0.0
+    off[n, k], off_vel[n, k] = spring_decay_snap(off[n, k], off_vel[n, k], halflife, dt)
+    prev_h[n, k], prev_xz[n, k, 0], prev_xz[n, k, 1] = h, x, z
+    return h + off[n, k]
+
+
+@njit(cache=True)
+def ground_follow_into(root_pos, local_pos, world_pos, lift, off, off_vel, prev_h, prev_xz,
+                       primed, height, normal, xz, columns, root_halflife, foot_halflife, dt):
+    """Raise N connected poses (placed at y = 0) onto the ground, in place.
+
+    State (N, 1 + L, ...): off/off_vel the followed levels' offsets, prev_h/prev_xz (2) last
+    sample; primed (N,) (0: start at the ground, no easing). Inputs: height (N, P), normal
+    (N, P, 3) and xz (N, P, 2) of the step's samples; columns (1 + L,) which sample the root
+    and each foot follow. Out: root_pos y = the root's level; local_pos joint 0 and every
+    world_pos joint go up by it; lift (N, L) each foot's level over the root's."""
+    for n in range(root_pos.shape[0]):
+        y = 0.0
+        for k in range(columns.shape[0]):
+            c = columns[k]
+            level = _follow(off, off_vel, prev_h, prev_xz, primed, n, k, height[n, c],
+                            xz[n, c, 0], xz[n, c, 1], normal[n, c, 0], normal[n, c, 1],
+                            normal[n, c, 2], root_halflife if k == 0 else foot_halflife, dt)
+            if k == 0:
+                y = level
+            else:
+                lift[n, k - 1] = level - y
+        primed[n] = 1
+        root_pos[n, 1] = y
+        local_pos[n, 0, 1] += y
+        for j in range(world_pos.shape[1]):
+            world_pos[n, j, 1] += y
