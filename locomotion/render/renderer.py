@@ -14,6 +14,7 @@ import numpy as np
 from .character import InstanceSet, Shapes
 from .figure import Figure, as_batch, as_colours, pack_bones
 from .floor import Floor
+from .ground import GroundSurface
 from .gl import use
 from .shadow import ShadowMask
 
@@ -56,6 +57,7 @@ class Renderer:
         self.debug_cones = InstanceSet(self.shapes, "cone")
         self.floor = Floor(ctx)
         self.shadow = ShadowMask(ctx, shadow_resolution)
+        self.ground = None   # a GroundSurface (set_ground): drawn instead of the flat floor
 
     @property
     def hud(self):
@@ -64,6 +66,16 @@ class Renderer:
             from .hud import Hud
             self._hud = Hud(self.ctx)
         return self._hud
+
+    def set_ground(self, fn):
+        """The floor drawn from now on: a ground function fn(x, z) (locomotion/ground.py) as
+        a mesh, or None for the flat floor at y = 0."""
+        if self.ground is not None and self.ground.fn is fn:
+            return
+        use(self.ctx)
+        if self.ground is not None:
+            self.ground.release()
+        self.ground = None if fn is None else GroundSurface(self.ctx, fn, self.fog[1] + 5.0)
 
     def upload(self, bodies):
         """Packs and uploads every character's capsules and spheres (one buffer per kind);
@@ -100,9 +112,17 @@ class Renderer:
             fbo.clear(*self.sky, 1.0, depth=1.0)
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
-        self.floor.draw(view_proj, camera.eye, camera.target, self.light_dir, self.sky, self.fog)
-        if self.shadows:
-            self.shadow.draw_on_floor(view_proj, camera.eye, self.light_dir, self.fog)
+        if self.ground is None:
+            self.floor.draw(view_proj, camera.eye, camera.target, self.light_dir, self.sky,
+                            self.fog)
+            if self.shadows:
+                self.shadow.draw_on_floor(view_proj, camera.eye, self.light_dir, self.fog)
+        else:
+            self.ground.draw(view_proj, camera.eye, camera.target, self.light_dir, self.sky,
+                             self.fog)
+            if self.shadows:
+                self.ground.draw_shadow(self.shadow, view_proj, camera.eye, self.light_dir,
+                                        self.fog)
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         lit = dict(camera=camera, size=size, light_dir=self.light_dir, sky=self.sky, fog=self.fog)
         self.capsules.draw_lit(**lit)
@@ -124,6 +144,6 @@ class Renderer:
     def release(self):
         use(self.ctx)
         for obj in (self.capsules, self.spheres, self.debug_capsules, self.debug_cones,
-                    self.floor, self.shadow, self.shapes, self._hud):
+                    self.floor, self.shadow, self.shapes, self._hud, self.ground):
             if obj is not None:
                 obj.release()
