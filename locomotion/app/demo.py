@@ -17,6 +17,7 @@ import time
 import numpy as np
 import pygame
 
+from .. import ground
 from ..io.bvh import body_root
 from ..kernels.spring import wrap_angle
 from ..library import ClipLibrary
@@ -29,6 +30,9 @@ MAX_STEPS_PER_FRAME = 8
 DEFAULT_MODE = "locomotion"
 PANEL_ANCHOR = "topright"
 HUD_MIN_SIZE = (320, 180)   # smaller frames (thumbnails, tiny GIFs) are all character, no HUD
+# the floors G cycles through where a controller runs
+FLOORS = (("flat", None), ("slope 10 deg", ground.slope(10.0)),
+          ("stairs 15 x 30 cm", ground.stairs(0.15, 0.3)))
 
 
 class Timing:
@@ -103,7 +107,22 @@ class App:
         if name not in self._modes:
             self._modes[name] = MODES[self.mode_names.index(name)](self)
         self.mode.enter()
+        ground = getattr(self.mode, "ground", None)
+        self.renderer.set_ground(ground)
+        self.floor_name = next((n for n, fn in FLOORS if fn is ground), "flat")
         self.snap_camera()
+
+    def cycle_ground(self):
+        """G: the next floor (flat, slope, stairs) for a mode whose character is a
+        controller; the renderer draws it."""
+        if not hasattr(self.mode, "set_ground"):
+            return
+        names = [name for name, _ in FLOORS]
+        current = next((k for k, (_, fn) in enumerate(FLOORS) if fn is self.mode.ground), 0)
+        name, fn = FLOORS[(current + 1) % len(names)]
+        self.mode.set_ground(fn)
+        self.renderer.set_ground(fn)
+        self.floor_name = name
 
     def snap_camera(self):
         """The camera jumps onto the mode's character (after a switch or a restart)."""
@@ -130,6 +149,8 @@ class App:
             self.running = False
         elif event.type == pygame.KEYDOWN and event.key == pygame.K_h:
             self.show_help = not self.show_help
+        elif event.type == pygame.KEYDOWN and event.key == pygame.K_g:
+            self.cycle_ground()
         elif event.type == pygame.KEYDOWN and event.key == pygame.K_F1:
             self.show_debug = not self.show_debug
         elif event.type == pygame.KEYDOWN and event.key == pygame.K_m:
@@ -196,7 +217,7 @@ class App:
         clips = ", ".join(f"{name} {w:.2f}" for name, w in m.clips) or "-"
         i = self.mode_names.index(self.mode_name) + 1
         lines = [f"mode {i}/{len(self.mode_names)}: {self.mode_name}   (M next, H help, F1 debug)",
-                 f"state: {m.state}", f"clips: {clips}"]
+                 f"state: {m.state}   floor: {self.floor_name}", f"clips: {clips}"]
         if self.timing is not None:
             t = self.timing
             lines.append(f"{t.fps:.0f} fps   update {t.update_ms:.2f} ms   "

@@ -25,6 +25,7 @@ GLOBAL_HELP = (
     "right-drag  orbit camera    wheel  zoom",
     "M / middle mouse  next mode    Shift+M  previous mode",
     "H  help    F1  debug overlays    Esc  quit",
+    "G  floor: flat / slope / stairs (where a controller runs)",
 )
 
 

@@ -4,14 +4,14 @@ foot is heading for), the motion root raised onto its followed ground level and 
 level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
 
     follow = GroundFollow(ground_fn, n, feet=(ankles, toes))
-    feet_ground, feet_normal = follow.step(crowd_state, foot_lock.corr, foot_lock.keep, dt)
+    feet_ground, feet_normal = follow.step(crowd_state, lock.corr, lock.corr_vel, lock.keep, dt)
 """
 import numpy as np
 
 from ..ground import Sampler
 from ..kernels.ground import ground_follow_into
 
-ROOT_HALFLIFE = 0.1    # s: the root eases onto a new ground height (a stair) this fast
+ROOT_HALFLIFE = 0.2    # s: the root eases onto a new ground height (a stair) this fast
 FOOT_HALFLIFE = 0.035  # s: a foot's ground level eases onto a new height this fast
 AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
 
@@ -42,17 +42,19 @@ class GroundFollow:
         """Ground heights (R,) at ground points (R, 2)."""
         return self.sampler(xz[:, 0], xz[:, 1])[0]
 
-    def step(self, s, corr, keep, dt):
+    def step(self, s, corr, corr_vel, keep, dt):
         """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
         local_pos joint 0, world_pos); returns the feet's (ground (N, L, 3), normal (N, L, 3))
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
-        3): its level is the ground's ahead of a swinging foot, under a held one (keep (N, L)
+        3) moving at corr_vel: its level is the ground's ahead of a swinging foot, under a held one (keep (N, L)
         the lock's hold shares)."""
         xz = self.xz
         xz[:, 0] = s.root_pos[:, ::2]
         if len(self.ankles):
-            a = s.world_pos[:, self.ankles][..., ::2] + corr[..., ::2]
-            t = s.world_pos[:, self.toes][..., ::2] + corr[..., ::2]
+            # where the lock will put them: the correction a step on at its rate
+            c = corr[..., ::2] + corr_vel[..., ::2] * dt
+            a = s.world_pos[:, self.ankles][..., ::2] + c
+            t = s.world_pos[:, self.toes][..., ::2] + c
             # the level is the ankle's: the sole turns to the normal about it
             was = s.prev_world_pos[:, self.ankles][..., ::2]
             xz[:, 1::3], xz[:, 2::3] = a, t

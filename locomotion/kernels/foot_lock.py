@@ -55,7 +55,6 @@ STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
-HEEL_PIVOT_M = 0.03   # on uneven ground a sole tilts about its toe once the heel is this high
 
 
 # ---------------------------------------------------------------- one foot
@@ -306,49 +305,36 @@ def _tilt_to(normal, n, leg, max_tilt):
 
 @njit(cache=True, inline="always")
 def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, up):
-    """Uneven ground, one character: each animated foot (ankle and toe) goes `up` x its
-    ground level over the root's (1 onto it before the lock reads it, -1 back before the IK
-    solves from the animated leg), so locks hold and feet land on that level; the floors in
-    the form the flat code reads `rest` in, floor[n] (ground + rest under ankle and toe,
-    the toe's taking the tilt's change of its height); tilt, the soles' turn to the normal."""
+    """Uneven ground, one character. With up = 1, before the lock reads the animated feet:
+    each foot goes up by its ground level over the root's and its toe turns with the sole's
+    tilt to the normal about the ankle, so locks hold the foot as it will be placed and it
+    lands on the ground; floor[n] (ground + rest under ankle and toe) is the floor the flat
+    code reads `rest` as. With up = -1, before the IK solves from the animated leg: the
+    ankle goes back down (the toe is posed again by the IK)."""
     for leg in range(legs.shape[0]):
         ankle, toe = legs[leg, 2], toes[leg]
         pos_ws[n, ankle, 1] += up * ground[n, leg, 2]
-        pos_ws[n, toe, 1] += up * ground[n, leg, 2]
         if up < 0.0:
             continue
         q = _tilt_to(normal, n, leg, max_tilt)
         for c in range(4):
             tilt[n, leg, c] = q[c]
-        rx = pos_ws[n, toe, 0] - pos_ws[n, ankle, 0]
-        ry = pos_ws[n, toe, 1] - pos_ws[n, ankle, 1]
-        rz = pos_ws[n, toe, 2] - pos_ws[n, ankle, 2]
-        dy = q_rotate(q[0], q[1], q[2], q[3], rx, ry, rz)[1] - ry
+        t = q_rotate(q[0], q[1], q[2], q[3], pos_ws[n, toe, 0] - pos_ws[n, ankle, 0],
+                     pos_ws[n, toe, 1] + ground[n, leg, 2] - pos_ws[n, ankle, 1],
+                     pos_ws[n, toe, 2] - pos_ws[n, ankle, 2])
+        for c in range(3):
+            pos_ws[n, toe, c] = pos_ws[n, ankle, c] + t[c]
         floor[n, leg, 0] = rest[leg, 0] + ground[n, leg, 0]
-        floor[n, leg, 1] = rest[leg, 1] + ground[n, leg, 1] - dy
+        floor[n, leg, 1] = rest[leg, 1] + ground[n, leg, 1]
 
 
 @njit(cache=True, inline="always")
-def _ground_targets(target, foot_goal, tilt, ground, pos_ws, floor, n, legs, toes):
-    """Soles turned to the ground, about the ankle while the foot is flat or on its heel,
-    about the toe as the heel rises (smoothly, by the heel's height over the toe's, so the
-    point on the ground stays put); how much further than on flat ground the pelvis may go
+def _ground_targets(foot_goal, tilt, ground, n, legs):
+    """Soles turned to the ground; how much further than on flat ground the pelvis may go
     down (the lowest foot's ground level under the root's)."""
     low = 0.0
     for leg in range(legs.shape[0]):
-        ankle, toe = legs[leg, 2], toes[leg]
         low = min(low, ground[n, leg, 2])
-        heel_up = (pos_ws[n, ankle, 1] - floor[n, leg, 0]) - (pos_ws[n, toe, 1] - floor[n, leg, 1])
-        w = smoothstep(heel_up / HEEL_PIVOT_M)
-        if w > 0.0:
-            rx = pos_ws[n, toe, 0] - pos_ws[n, ankle, 0]
-            ry = pos_ws[n, toe, 1] - pos_ws[n, ankle, 1]
-            rz = pos_ws[n, toe, 2] - pos_ws[n, ankle, 2]
-            t = q_rotate(tilt[n, leg, 0], tilt[n, leg, 1], tilt[n, leg, 2], tilt[n, leg, 3],
-                         rx, ry, rz)
-            target[n, leg, 0] += w * (rx - t[0])
-            target[n, leg, 1] += w * (ry - t[1])
-            target[n, leg, 2] += w * (rz - t[2])
         q = q_mul(tilt[n, leg, 0], tilt[n, leg, 1], tilt[n, leg, 2], tilt[n, leg, 3],
                   foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2],
                   foot_goal[n, leg, 3])
@@ -387,7 +373,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                         n, legs, soften, step_max)
         cap = max_drop
         if grounded:
-            cap += _ground_targets(target, foot_goal, tilt, ground, pos_ws, floor, n, legs, toes)
+            cap += _ground_targets(foot_goal, tilt, ground, n, legs)
         goal = min(goal, cap)
         x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
         # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step

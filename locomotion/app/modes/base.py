@@ -199,7 +199,27 @@ class ClipPlayer(Mode):
 class ControllerMode(Mode):
     """A mode whose character is a locomotion Controller's (`self.controller`, made by the
     subclass): each step publishes its pose, frames show its render pose between steps, and
-    the HUD its state and active clips."""
+    the HUD its state and active clips. `ground` is the floor it walks on (None: flat);
+    `set_ground` changes it (the subclass's `make_controller` builds a controller on it)."""
+    ground = None
+
+    def make_controller(self):
+        raise NotImplementedError
+
+    def set_ground(self, fn):
+        """Walk on another floor (a ground function, None: flat): the controller is made
+        anew on it and carries on from where the character stands."""
+        old = self.controller
+        self.ground = fn
+        self.controller = self.make_controller()
+        self.controller.reset(old.root_position, old.heading)
+        self.reset_motion()
+        self.publish_step(jump=True)
+
+    def ground_point(self, positions):
+        """The hips over the ground: at the controller's followed ground height."""
+        return positions[self.app.body_root] * (1.0, 0.0, 1.0) + (
+            0.0, float(self.controller.root_position[1]), 0.0)
 
     def publish_step(self, dt=None, jump=False):
         c = self.controller

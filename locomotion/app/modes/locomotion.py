@@ -17,12 +17,17 @@ class Locomotion(ControllerMode):
 
     def __init__(self, app, transition=None):
         super().__init__(app)
-        self.controller = Controller(app.library, hz=app.hz, transition=transition)
+        self.transition = transition
+        self.controller = self.make_controller()
         # source(controller, t) -> Input replaces the keyboard (headless scripted runs)
         self.source = None
         self._facing = None
         self.input = Input()
         self.publish_step()
+
+    def make_controller(self):
+        return Controller(self.app.library, hz=self.app.hz, transition=self.transition,
+                          ground=self.ground)
 
     def handle_event(self, event):
         if event.type == pygame.KEYDOWN and event.key == pygame.K_r:

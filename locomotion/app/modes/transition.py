@@ -31,8 +31,13 @@ class Transition(ControllerMode):
     def _controller(self):
         mode = MODES[self.mode_index]
         if mode not in self._controllers:
-            self._controllers[mode] = Controller(self.app.library, hz=self.app.hz, transition=mode)
+            self._controllers[mode] = Controller(self.app.library, hz=self.app.hz, transition=mode,
+                                                 ground=self.ground)
         return self._controllers[mode]
+
+    def make_controller(self):
+        self._controllers.clear()    # made on the old floor
+        return self._controller()
 
     @property
     def transition_mode(self):
