@@ -12,7 +12,7 @@ from ..ground import Sampler
 from ..kernels.ground import ground_follow_into
 
 ROOT_HALFLIFE = 0.3    # s: the root eases onto a new ground height (a stair) this fast
-FOOT_HALFLIFE = 0.035  # s: a foot's ground level eases onto a new height this fast
+FOOT_HALFLIFE = 0.025  # s: a foot's ground level eases onto a new height this fast
 AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
 
 
