@@ -146,8 +146,9 @@ def test_walk_on_uneven_ground(library, walk):
     _check_walk(tr["joints"], tr["contacts"], tr["root_yaw"], ctrl.foot_lock, fn)
     rise = tr["root_pos"][-1, 1] - tr["root_pos"][0, 1]
     want = fn(*tr["root_pos"][-1, ::2])[0] - fn(*tr["root_pos"][0, ::2])[0]
-    # the root went up (down) the ground; on stairs its spring rides behind the risers
-    assert abs(rise - want) < 0.3 and abs(want) > 0.5
+    # the root went up (down) the ground; on stairs it keeps low enough for the leg on the
+    # lower step (within about one step of the ground under it)
+    assert -0.25 < rise - want < 0.1 and abs(want) > 0.5
 
 
 @pytest.mark.parametrize("kind", ["slope", "stairs"])
@@ -164,7 +165,7 @@ def test_crowd_of_sixteen_with_different_inputs(library, kind):
     crowd.reset(slice(None), start, heading)
     speed = rng.uniform(0.5, 1.0, N)
     move = np.stack([np.zeros(N), np.where(up, 1.0, -1.0) * speed], -1)
-    run = np.arange(N) % 5 == 4
+    run = (np.arange(N) % 5 == 4) & (kind == "slope")   # stairs are walked (a run strides over 3)
     T = 240
     joints = np.zeros((T, N) + crowd.positions.shape[1:])
     contacts = np.zeros((T, N, 2), bool)

@@ -11,9 +11,14 @@ import numpy as np
 from ..ground import Sampler
 from ..kernels.ground import ground_follow_into
 
-ROOT_HALFLIFE = 0.3    # s: the root eases onto a new ground height (a stair) this fast
+ROOT_HALFLIFE = 0.18  # s: the root eases onto a new ground height (a stair) this fast
 FOOT_HALFLIFE = 0.025  # s: a foot's ground level eases onto a new height this fast
 AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
+# the root's level is the ground's mean over this window along its way (m): on stairs a ramp
+WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
+MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
+TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
+ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
 
 
 class GroundFollow:
@@ -25,8 +30,9 @@ class GroundFollow:
         self.fn = fn
         self.ankles, self.toes = (np.asarray(f, np.int64) for f in (feet or ((), ())))
         L = len(self.ankles)
-        P = 1 + 3 * L   # the root, then per foot: ankle, toe, ahead
-        self.columns = np.array([0] + [3 + 3 * leg for leg in range(L)], np.int64)
+        W = self.window = len(WINDOW_M)
+        P = W + 4 * L   # the root's window, then per foot: ankle, toe, ahead, toe front
+        self.columns = np.array([0] + [W + 2 + 4 * leg for leg in range(L)], np.int64)
         self.off, self.off_vel = np.zeros((n, 1 + L)), np.zeros((n, 1 + L))
         self.prev_h, self.prev_xz = np.zeros((n, 1 + L)), np.zeros((n, 1 + L, 2))
         self.primed = np.zeros(n, np.uint8)
@@ -48,8 +54,14 @@ class GroundFollow:
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
         3) moving at corr_vel: its level is the ground's ahead of a swinging foot, under a held one (keep (N, L)
         the lock's hold shares)."""
-        xz = self.xz
-        xz[:, 0] = s.root_pos[:, ::2]
+        xz, W = self.xz, self.window
+        root = s.root_pos[:, ::2]
+        way = root - self.prev_xz[:, 0]
+        length = np.hypot(way[:, 0], way[:, 1])
+        moving = (length > MOVING_M) & (self.primed == 1)
+        way = np.where(moving[:, None], way / np.maximum(length, 1e-12)[:, None],
+                       np.stack([np.sin(s.root_yaw), np.cos(s.root_yaw)], -1))
+        xz[:, :W] = root[:, None] + WINDOW_M[:, None] * way[:, None]
         if len(self.ankles):
             # where the lock will put them: the correction a step on at its rate
             c = corr[..., ::2] + corr_vel[..., ::2] * dt
@@ -57,15 +69,36 @@ class GroundFollow:
             t = s.world_pos[:, self.toes][..., ::2] + c
             # the level is the ankle's: the sole turns to the normal about it
             was = s.prev_world_pos[:, self.ankles][..., ::2]
-            xz[:, 1::3], xz[:, 2::3] = a, t
-            xz[:, 3::3] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
+            xz[:, W::4], xz[:, W + 1::4] = a, t
+            xz[:, W + 2::4] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
+            # a swinging toe about to pass a riser's edge is on the step already
+            along = t - a
+            along *= ((1.0 - keep) * TOE_FRONT_M
+                      / np.maximum(np.hypot(along[..., 0], along[..., 1]), 1e-9))[..., None]
+            xz[:, W + 3::4] = t + along
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        # the root's sample: the window's mean height at the root, its least-squares slope
+        # along the way as the normal (so the ramp is followed, not eased into)
+        hw = h[:, :W]
+        rise = hw @ WINDOW_M / (WINDOW_M @ WINDOW_M)
+        n = np.stack([-rise * way[:, 0], np.ones_like(rise), -rise * way[:, 1]], -1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        level = hw.mean(1)
+        if len(self.ankles):
+            # low enough for the lower leg (on stairs: the one on the lower step)
+            k = np.argmin(h[:, W::4], 1)
+            low = np.take_along_axis(h[:, W::4], k[:, None], 1)[:, 0] + ABOVE_FEET_M
+            under = low < level
+            level = np.where(under, low, level)
+            n = np.where(under[:, None], normal[np.arange(len(k)), W + 4 * k], n)
+        h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
         ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
                            self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
                            self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, dt)
         g = self.feet_ground
-        g[..., 0], g[..., 1], g[..., 2] = h[:, 1::3], h[:, 2::3], self.lift
-        self.feet_normal[:] = normal[:, 3::3]
+        g[..., 0], g[..., 1] = h[:, W::4], np.maximum(h[:, W + 1::4], h[:, W + 3::4])
+        g[..., 2] = self.lift
+        self.feet_normal[:] = normal[:, W + 2::4]
         return g, self.feet_normal
 
     @property
