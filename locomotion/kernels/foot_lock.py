@@ -55,6 +55,7 @@ STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
+GROUND_NEAR_M = 0.01  # on uneven ground a foot lands only with a point this close to it
 
 
 # ---------------------------------------------------------------- one foot
@@ -115,14 +116,14 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
 @njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
-               first, halflife, dt):
+               first, halflife, dt, land_m):
     """Advance one foot's phase and correction by one step (before any IK). On the first
     step (`first`: nothing moved before) a foot in contact starts locked."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
     j = ankle if k == ANKLE else toe
     pin_point[n, leg] = k
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
-    near = height <= near_m
+    near = height <= land_m
     _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
              near, radius, max_lag)
     if first and contact and near:
@@ -352,6 +353,9 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                     ground, normal, floor, tilt, max_tilt, start, stop):
     grounded = ground.shape[0] > 0
     fl = rest
+    # a foot placed on uneven ground can be far from it where the animation has it down
+    # (straddling a stair's edge): it lands only close to the ground
+    land_m = min(near_m, GROUND_NEAR_M) if grounded else near_m
     for n in range(start, stop):
         if grounded:
             _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
@@ -367,7 +371,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             was_contact[n, leg] = contact[n, leg]
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], halflife, dt)
+                       radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
         primed[n] = 1
         goal = _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
                         n, legs, soften, step_max)
