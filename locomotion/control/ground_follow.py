@@ -98,6 +98,10 @@ class GroundFollow:
         g = self.feet_ground
         g[..., 0], g[..., 1] = h[:, W::4], np.maximum(h[:, W + 1::4], h[:, W + 3::4])
         g[..., 2] = self.lift
+        if len(self.ankles):
+            # a held foot's level is the ground under its ankle (by the hold share): it lands
+            # where it stands, not where it was heading
+            g[..., 2] += keep * (g[..., 0] - s.root_pos[:, 1:2] - g[..., 2])
         self.feet_normal[:] = normal[:, W + 2::4]
         return g, self.feet_normal
 

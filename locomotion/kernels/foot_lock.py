@@ -102,7 +102,7 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
     elif p == LANDING and (not contact or lag[n, leg] > max_lag):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
-    elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact:
+    elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact and near:
         _enter(phase, phase_time, keep_from, keep, n, leg, LOCKED)
     elif (p == SWING or p == LIFTING) and contact and near:
         size2 = h2 + corr[n, leg, 1] ** 2
