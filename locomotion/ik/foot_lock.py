@@ -21,6 +21,10 @@ ground offset of the pose that drifts back onto the motion root), so a planted f
 under a body turning on the spot instead of sliding. Contact labels are the clip library's,
 of the clip shown most (the controller passes them).
 
+On uneven ground the controller passes `ground=` (control/ground_follow.py): the floor
+under each foot is the ground there, soles turn to its normal (at most MAX_TILT), and the
+pelvis may go down as far as the lowest foot's ground lies below the root's.
+
     lock = FootLock.for_controller(library)   # what Controller does; warmed up
     lock(bufs, contacts, dt)                              # stage 11; --no-footlock skips it
     lock(bufs, contacts, dt, parallel=True)               # a large batch, over threads

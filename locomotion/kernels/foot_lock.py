@@ -28,6 +28,13 @@ The pelvis (the body root) moves down, on a rate-capped spring, as far as the ho
 need to stay within their exact zone; feet never go below their resting heights and settle
 onto the floor smoothly.
 
+On uneven ground (the `ground` arguments, kernels/ground.py follows the levels) the floor
+under each foot's ankle and toe is the ground there: before the lock reads them, the
+animated feet go up by their ground level over the root's and their soles turn to the
+normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may go down
+further by the lowest foot's level under the root's; a foot lands only close to the ground.
+With no ground rows the flat code runs as it did, bit for bit.
+
 `pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
 body about the held feet, as a decaying ground offset of the pose.
 """

@@ -18,6 +18,7 @@ FINE_HALF_M = 3.0    # ... out to this far from the grid's centre
 GROWTH = 1.2         # beyond, each cell this x larger than the last
 SNAP_M = 2.0         # the grid's centre moves in steps of this
 DEPTH_BIAS = 1e-4    # the shadow pass is drawn this much nearer (a fraction of w)
+SHADOW_REACH_M = 1.0 # shadows fall on the ground within this of the casters' feet's
 
 GROUND_VS = """
 uniform mat4 view_proj;
@@ -117,16 +118,22 @@ class GroundSurface:
                      fog=np.asarray(fog), grid_fade=np.asarray(grid_fade))
         self.vao.render()
 
-    def draw_shadow(self, shadow, view_proj, eye, light_dir, fog, strength=0.75):
+    def draw_shadow(self, shadow, view_proj, eye, light_dir, fog, low, strength=0.75):
         """Darkens the drawn surface by the shadow mask (after `draw`, before anything on
-        it): the mesh again, depth-tested against itself, blended multiplicatively."""
+        it): the mesh again, depth-tested against itself, blended multiplicatively; `low`
+        is the casters' lowest height (their feet), where their shadows fall."""
         ctx = self.ctx
-        # only the cells whose points slide along the light into the mask's region
+        # only the cells near the casters whose points slide along the light into the
+        # mask's region (far, higher ground would slide there too: not the casters' shadow)
         cx, cz, half = shadow.region
         half += self.offsets[1] - self.offsets[0]
-        fx = (self.centre[0] + self.offsets)[:, None] - self.heights * light_dir[0] / light_dir[1]
-        fz = (self.centre[1] + self.offsets)[None, :] - self.heights * light_dir[2] / light_dir[1]
-        ix, iz = np.nonzero((np.abs(fx - cx) <= half) & (np.abs(fz - cz) <= half))
+        x = (self.centre[0] + self.offsets)[:, None]
+        z = (self.centre[1] + self.offsets)[None, :]
+        fx = x - self.heights * light_dir[0] / light_dir[1]
+        fz = z - self.heights * light_dir[2] / light_dir[1]
+        wx, wz = cx + low * light_dir[0] / light_dir[1], cz + low * light_dir[2] / light_dir[1]
+        near = (np.abs(x - wx) <= half + SHADOW_REACH_M) & (np.abs(z - wz) <= half + SHADOW_REACH_M)
+        ix, iz = np.nonzero((np.abs(fx - cx) <= half) & (np.abs(fz - cz) <= half) & near)
         if not len(ix):
             return
         n = len(self.offsets)

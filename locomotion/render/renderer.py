@@ -121,8 +121,9 @@ class Renderer:
             self.ground.draw(view_proj, camera.eye, camera.target, self.light_dir, self.sky,
                              self.fog)
             if self.shadows:
+                low = points[:, 1].min() if len(points) else float(camera.target[1])
                 self.ground.draw_shadow(self.shadow, view_proj, camera.eye, self.light_dir,
-                                        self.fog)
+                                        self.fog, low)
         ctx.enable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         lit = dict(camera=camera, size=size, light_dir=self.light_dir, sky=self.sky, fog=self.fog)
         self.capsules.draw_lit(**lit)
