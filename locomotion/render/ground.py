@@ -105,7 +105,12 @@ class GroundSurface:
         x = centre[0] + self.offsets
         z = centre[1] + self.offsets
         X, Z = np.meshgrid(x, z, indexing="ij")
-        h, normal = self.sampler(X, Z)
+        h, _ = self.sampler(X, Z)
+        # the mesh's own normals (not the function's): a riser between two grid points is
+        # a steep face and shades as one
+        gx, gz = np.gradient(h, x, z)
+        normal = np.stack([-gx, np.ones_like(h), -gz], -1)
+        normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
         v = np.concatenate([np.stack([X, h, Z], -1), normal], -1)
         self._vbo.write(v.astype(np.float32).tobytes())
         self.centre, self.heights = centre, h
