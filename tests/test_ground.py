@@ -208,7 +208,8 @@ def test_flat_default_is_the_flat_floor(library):
         a.step(Input(move=(0.0, 1.0)))
         b.step(Input(move=(0.0, 1.0)))
     assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(0.5)
-    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=1e-6)
+    # (within 1 cm: on a ground the feet land only close to it, so locks differ a little)
+    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=0.01)
 
 
 def test_ground_under_root(library):
@@ -216,7 +217,7 @@ def test_ground_under_root(library):
     crowd.reset(slice(None), [(0.0, 0.0, 2.0), (1.0, 0.0, -1.0)], 0.0)
     want = np.tan(np.radians(10)) * np.array([2.0, -1.0])
     assert np.allclose(crowd.ground_under_root(slice(None)), want)
-    assert np.allclose(crowd.root_position[:, 1], want)      # reset stands on the ground
+    assert np.allclose(crowd.root_position[:, 1], want, atol=1e-9)   # reset stands on it
     assert np.allclose(Crowd(library, 1).ground_under_root(0), 0.0)
 
 

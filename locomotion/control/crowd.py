@@ -258,17 +258,17 @@ class Crowd:
         return self.ground_follow.under(self.s.root_pos[rows][:, ::2])
 
     def _settle_ground(self, rows):
-        """Stand the rows' posed characters (placed at y = 0) on the ground under their
-        roots, previous pose included, with nothing left to ease in."""
+        """Stand the rows' posed characters (their y as placed by `_pose_rows`, on y = 0, or
+        as they stood) on the ground at the level a step gives them, previous pose
+        included, with nothing left to ease in: after a reset (and a teleport)."""
         if self.ground_follow is None or not len(rows):
             return
         s = self.s
-        y = self.ground_under_root(rows) - s.root_pos[rows, 1]
+        y = self.ground_follow.settle(s, rows) - s.root_pos[rows, 1]
         s.root_pos[rows, 1] += y
         s.local_pos[rows, 0, 1] += y
         s.world_pos[rows, :, 1] += y[:, None]
         s.prev_world_pos[rows, :, 1] += y[:, None]
-        self.ground_follow.reset(rows)
 
     def _follow_ground(self):
         """The foot lock's ground hook: the pose raised onto the ground, the feet's ground."""

@@ -17,8 +17,8 @@ AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be 
 # the root's level is the ground's mean over this window along its way (m): on stairs a ramp
 WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
 MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
-TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
 ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
+TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
 
 
 class GroundFollow:
@@ -40,20 +40,47 @@ class GroundFollow:
         self.lift = np.zeros((n, L))
         self.feet_ground, self.feet_normal = np.zeros((n, L, 3)), np.zeros((n, L, 3))
 
-    def reset(self, rows):
-        """The rows start on the ground where they are, with nothing to ease."""
-        self.primed[rows] = 0
-
     def under(self, xz):
         """Ground heights (R,) at ground points (R, 2)."""
         return self.sampler(xz[:, 0], xz[:, 1])[0]
+
+    def settle(self, s, rows):
+        """The ground level (R,) the rows' roots stand at as a step would place them (not
+        moving); they start from there with nothing to ease (after a reset or a move)."""
+        root = s.root_pos[rows][:, ::2]
+        way = np.stack([np.sin(s.root_yaw[rows]), np.cos(s.root_yaw[rows])], -1)
+        xz = root[:, None] + WINDOW_M[:, None] * way[:, None]
+        if len(self.ankles):
+            xz = np.concatenate([xz, s.world_pos[rows][:, self.ankles][..., ::2]], 1)
+        h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        W = self.window
+        self.primed[rows] = 0
+        return self._root_level(h[:, :W], h[:, W:], normal[:, W:], way)[0]
+
+    def _root_level(self, window, ankles, ankle_normals, way):
+        """The root's level (R,) and its normal (R, 3) from the heights of its window
+        (R, W) and under the ankles (R, L) (normals (R, L, 3)): the window's mean, its
+        least-squares slope along the way as the normal (so a ramp is followed, not eased
+        into), but low enough for the lower leg (on stairs: the one on the lower step)."""
+        rise = window @ WINDOW_M / (WINDOW_M @ WINDOW_M)
+        n = np.stack([-rise * way[:, 0], np.ones_like(rise), -rise * way[:, 1]], -1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        level = window.mean(1)
+        if ankles.shape[1]:
+            k = np.argmin(ankles, 1)
+            low = ankles[np.arange(len(k)), k] + ABOVE_FEET_M
+            under = low < level
+            level = np.where(under, low, level)
+            n = np.where(under[:, None], ankle_normals[np.arange(len(k)), k], n)
+        return level, n
 
     def step(self, s, corr, corr_vel, keep, dt):
         """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
         local_pos joint 0, world_pos); returns the feet's (ground (N, L, 3), normal (N, L, 3))
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
-        3) moving at corr_vel: its level is the ground's ahead of a swinging foot, under a held one (keep (N, L)
-        the lock's hold shares)."""
+        3) moving at corr_vel: the ground under ankle and toe, and the foot's level over the
+        root's, the ground's ahead of a swinging foot, under a held one (keep (N, L) the
+        lock's hold shares)."""
         xz, W = self.xz, self.window
         root = s.root_pos[:, ::2]
         way = root - self.prev_xz[:, 0]
@@ -77,20 +104,7 @@ class GroundFollow:
                       / np.maximum(np.hypot(along[..., 0], along[..., 1]), 1e-9))[..., None]
             xz[:, W + 3::4] = t + along
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
-        # the root's sample: the window's mean height at the root, its least-squares slope
-        # along the way as the normal (so the ramp is followed, not eased into)
-        hw = h[:, :W]
-        rise = hw @ WINDOW_M / (WINDOW_M @ WINDOW_M)
-        n = np.stack([-rise * way[:, 0], np.ones_like(rise), -rise * way[:, 1]], -1)
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
-        level = hw.mean(1)
-        if len(self.ankles):
-            # low enough for the lower leg (on stairs: the one on the lower step)
-            k = np.argmin(h[:, W::4], 1)
-            low = np.take_along_axis(h[:, W::4], k[:, None], 1)[:, 0] + ABOVE_FEET_M
-            under = low < level
-            level = np.where(under, low, level)
-            n = np.where(under[:, None], normal[np.arange(len(k)), W + 4 * k], n)
+        level, n = self._root_level(h[:, :W], h[:, W::4], normal[:, W::4], way)
         h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
         ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
                            self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
