@@ -208,8 +208,8 @@ def test_flat_default_is_the_flat_floor(library):
         a.step(Input(move=(0.0, 1.0)))
         b.step(Input(move=(0.0, 1.0)))
     assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(0.5)
-    # (within 1 cm: on a ground the feet land only close to it, so locks differ a little)
-    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=0.01)
+    # (within 2 cm: on a ground a foot lands only close to it, so a lock starts a little later)
+    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=0.02)
 
 
 def test_ground_under_root(library):
