@@ -8,7 +8,10 @@ Figures, through the public API only (`Controller.update`, `Crowd.step`,
   show where time goes;
 - a `Crowd` of 1000 characters on seeded random input (bench/profile.py's): microseconds
   per character per step, whole step and the pose pipeline stages (sample, blend,
-  inertialize, connect, fk), the figure a crowd scales with.
+  inertialize, connect, fk), the figure a crowd scales with;
+- the same crowd on uneven ground (`ground=`: flat floor, a 10 degree slope, 15 x 30 cm
+  stairs): whole step and foot lock stage (which samples the ground and follows it), microseconds
+  per character per step.
 For crowds from 1 to thousands of characters, see `python -m locomotion profile`.
 """
 import time
@@ -77,6 +80,26 @@ def _crowd_us(library, n, steps):
     return {s: float(np.median(rec[:, i])) for i, s in enumerate(KEYS)}, float(np.median(pose))
 
 
+def _ground_us(library, n, steps):
+    """{floor: (step, foot_lock)} median microseconds per character per step of a Crowd of
+    n walking on each floor (None: the flat code path)."""
+    from ..control.crowd import Crowd
+    from ..ground import slope, stairs
+    out = {}
+    for name, fn in (("flat", None), ("slope_10", slope(10.0)), ("stairs_15x30", stairs(0.15, 0.3))):
+        crowd = Crowd(library, n, ground=fn)
+        inp = RandomInput(n, crowd.dt)
+        for _ in range(30):
+            crowd.step(*inp())
+        rec = []
+        for _ in range(steps):
+            crowd.step(*inp())
+            rec.append((crowd.stage_seconds["total"], crowd.stage_seconds["foot_lock"]))
+        med = np.median(np.array(rec), 0) * 1e6 / n
+        out[name] = {"step": float(med[0]), "foot_lock": float(med[1])}
+    return out
+
+
 def run(quick):
     from ..library import ClipLibrary
     seconds = 12.0 if quick else 120.0
@@ -100,4 +123,9 @@ def run(quick):
                      + ", ".join(f"{s} {v:.2f}" for s, v in crowd.items()))
         lines.append(f"  pose pipeline stages ({', '.join(POSE_STAGES)}) over 1000 characters: "
                      f"{pose:.2f} us per character per step")
+        ground = _ground_us(lib, 1000, 20 if quick else 120)
+        fig["ground_1000_us_per_character"] = ground
+        lines.append("  Crowd of 1000 on uneven ground, us per character per step (median step / "
+                     "foot lock): " + ", ".join(f"{k} {v['step']:.2f} / {v['foot_lock']:.2f}"
+                                                for k, v in ground.items()))
     return obj, lines
