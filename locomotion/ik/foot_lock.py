@@ -131,9 +131,8 @@ class FootLock:
         self.pole = np.zeros((N, 2, 3))
         self.foot_goal = np.zeros((N, 2, 4))
         self.foot_weight = np.zeros((N, 2))
-        # uneven ground's scratch (allocated on first use) and flat ground's empty inputs
+        # uneven ground's scratch, allocated on first use
         self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
-        self._flat = (np.zeros((0, 2, 3)), np.zeros((0, 2, 3)))
 
     @classmethod
     def from_library(cls, library, num_characters=1, **kw):
@@ -179,9 +178,13 @@ class FootLock:
         controller was reset) start with no lock. ground: None (flat), or a function called
         after the pivot with no arguments that returns `run`'s (ground, normal)."""
         self.pivot_body(bufs, dt, parallel)
-        g, nrm = (None, None) if ground is None else ground()
-        self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
-                 check=False, parallel=parallel, ground=g, normal=nrm)
+        if ground is None:
+            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
+                     dt, False, parallel)
+        else:
+            g, nrm = ground()
+            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
+                     dt, False, parallel, g, nrm)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
@@ -228,31 +231,28 @@ class FootLock:
             contact[0, 0], contact[0, 1] = contacts[0], contacts[1]
         else:
             np.copyto(contact, contacts)
-        if ground is None:
-            ground, normal = self._flat
-            floor, tilt = self.floor, self.tilt
-        else:
-            if check:
-                N = self.num_characters
-                for name, a in (("ground", ground), ("normal", normal)):
-                    if not (isinstance(a, np.ndarray) and a.dtype == np.float64
-                            and a.flags.c_contiguous and a.shape == (N, 2, 3)):
-                        raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, 3) "
-                                         f"array")
-            if self.floor.shape[0] != self.num_characters:
-                self.floor = np.zeros((self.num_characters, 2, 2))
-                self.tilt = np.zeros((self.num_characters, 2, 4))
-            floor, tilt = self.floor, self.tilt
         foot_lock = K.foot_lock_into_par if parallel else K.foot_lock_into
-        foot_lock(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
-                  self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
-                  self.prev_anim, self.was_contact, self.fresh, self.drop, self.drop_vel,
-                  self.primed, self.reached, self.target, self.pole, self.foot_goal,
-                  self.foot_weight, contact, self.parents, self.leg_joints, self.toes,
-                  self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
-                  self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
-                  self.halflife, self.drop_halflife, float(dt), ground, normal, floor, tilt,
-                  self.max_tilt)
+        args = (rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
+                self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
+                self.prev_anim, self.was_contact, self.fresh, self.drop, self.drop_vel,
+                self.primed, self.reached, self.target, self.pole, self.foot_goal,
+                self.foot_weight, contact, self.parents, self.leg_joints, self.toes,
+                self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
+                self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
+                self.halflife, self.drop_halflife, float(dt))
+        if ground is None:
+            foot_lock(*args)
+            return self.locked
+        N = self.num_characters
+        if check:
+            for name, a in (("ground", ground), ("normal", normal)):
+                if not (isinstance(a, np.ndarray) and a.dtype == np.float64
+                        and a.flags.c_contiguous and a.shape == (N, 2, 3)):
+                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, 3) array")
+        if self.floor.shape[0] != N:
+            self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
+        on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
+        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt)
         return self.locked
 
     @property

@@ -28,18 +28,19 @@ The pelvis (the body root) moves down, on a rate-capped spring, as far as the ho
 need to stay within their exact zone; feet never go below their resting heights and settle
 onto the floor smoothly.
 
-On uneven ground (the `ground` arguments, kernels/ground.py follows the levels) the floor
+On uneven ground (`foot_lock_ground_into`; kernels/ground.py follows the levels) the floor
 under each foot's ankle and toe is the ground there: before the lock reads them, the
 animated feet go up by their ground level over the root's and their soles turn to the
 normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may go down
 further by the lowest foot's level under the root's; a foot lands only close to the ground.
-With no ground rows the flat code runs as it did, bit for bit.
+`foot_lock_into` runs the flat code as it did, bit for bit.
 
 `pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
 body about the held feet, as a decaying ground offset of the pose.
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
@@ -410,8 +411,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                   ground, normal, floor, tilt, max_tilt):
+                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
     State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
@@ -424,10 +424,49 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2)
     lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
     step_max, max_drop in metres; halflife (released correction) and drop_halflife in s.
-    Uneven ground: ground (N, L, 3) per foot the ground heights under its ankle and toe and its
-    followed ground level over the root's (kernels/ground.py), normal (N, L, 3) the ground's
-    normal under it; floor (N, L, 2) and tilt (N, L, 4) scratch; max_tilt (rad) how far a
-    sole turns to the normal. All four arrays with 0 rows: flat ground at y = 0."""
+    The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
+    L = legs.shape[0]
+    _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                    np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
+                    np.zeros((0, L, 4)), 0.0, 0, rot_ls.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                       pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                       primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                       parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+    """`foot_lock_into` with the characters spread over threads."""
+    n = rot_ls.shape[0]
+    L = legs.shape[0]
+    ground, normal = np.zeros((0, L, 3)), np.zeros((0, L, 3))
+    floor, tilt = np.zeros((0, L, 2)), np.zeros((0, L, 4))
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                        ground, normal, floor, tilt, 0.0, start, stop)
+
+
+@njit(cache=True)
+def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from,
+                          lag, pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop,
+                          drop_vel, primed, out_reached, target, pole, foot_goal, foot_weight,
+                          contact, parents, legs, toes, knee_axis, rest, body, body_stop,
+                          radius, max_lag, near_m, step_max, max_drop, soften, halflife,
+                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
+    """`foot_lock_into` on uneven ground: ground (N, L, 3) per foot the ground heights under
+    its ankle and toe and its followed ground level over the root's (kernels/ground.py),
+    normal (N, L, 3) the ground's normal under it; floor (N, L, 2) and tilt (N, L, 4)
+    scratch; max_tilt (rad) how far a sole turns to the normal."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
@@ -437,13 +476,14 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
 
 
 @njit(cache=True, parallel=True)
-def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
-                       pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
-                       primed, out_reached, target, pole, foot_goal, foot_weight, contact,
-                       parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                       ground, normal, floor, tilt, max_tilt):
-    """`foot_lock_into` with the characters spread over threads."""
+def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep,
+                              keep_from, lag, pin_point, corr, corr_vel, prev_anim, was_contact,
+                              fresh, drop, drop_vel, primed, out_reached, target, pole,
+                              foot_goal, foot_weight, contact, parents, legs, toes, knee_axis,
+                              rest, body, body_stop, radius, max_lag, near_m, step_max,
+                              max_drop, soften, halflife, drop_halflife, dt, ground, normal,
+                              floor, tilt, max_tilt):
+    """`foot_lock_ground_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
