@@ -44,10 +44,8 @@ def flat(h=0.0):
     h = float(h)
 
     def ground(x, z):
-        x = np.asarray(x, np.float64)
-        return np.full(np.broadcast_shapes(x.shape, np.shape(z)), h), _up(
-            np.broadcast_shapes(x.shape, np.shape(z)))
-    ground.describe = f"flat:{h:g}"
+        shape = np.broadcast_shapes(np.shape(x), np.shape(z))
+        return np.full(shape, h), _up(shape)
     return ground
 
 
@@ -64,7 +62,6 @@ def slope(degrees, yaw=0.0):
     def ground(x, z):
         h = gx * np.asarray(x, np.float64) + gz * np.asarray(z, np.float64)
         return h, np.broadcast_to(normal, h.shape + (3,)).copy()
-    ground.describe = f"slope:{degrees:g},{yaw:g}"
     return ground
 
 
@@ -81,7 +78,6 @@ def stairs(step_height, step_depth, yaw=0.0):
         d = sx * np.asarray(x, np.float64) + sz * np.asarray(z, np.float64)
         h = rise * np.maximum(np.floor(d / depth) + 1.0, 0.0)
         return h, _up(h.shape)
-    ground.describe = f"stairs:{rise:g},{depth:g},{yaw:g}"
     return ground
 
 
@@ -116,7 +112,6 @@ def heightfield(heights, cell, origin=(0.0, 0.0)):
         dz = np.where(inside_v, ((h01 - h00) * (1 - a) + (h11 - h10) * a) / cell, 0.0)
         n = np.stack([-dx, np.ones_like(dx), -dz], axis=-1)
         return y, n / np.linalg.norm(n, axis=-1, keepdims=True)
-    ground.describe = f"heightfield:{nx}x{nz}"
     return ground
 
 
