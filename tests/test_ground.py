@@ -305,3 +305,31 @@ def test_demo_g_key_cycles_the_floor(library):
         assert any("floor: slope" in line for line in app.status_lines())
     finally:
         app.release()
+
+
+def _sole_pitch(joints, contacts, lock, fn):
+    """Pitch (degrees) of each planted, flat foot's ankle->toe line over the ground along it."""
+    out = []
+    for f, (g, toe) in enumerate(zip(lock.legs, lock.toes)):
+        a, t = joints[:, g.ankle], joints[:, toe]
+        v = t - a
+        flat = np.hypot(v[:, 0], v[:, 2])
+        rise = (fn(t[:, 0], t[:, 2])[0] - fn(a[:, 0], a[:, 2])[0]) / flat   # the ground's grade
+        pitch = np.degrees(np.arctan2(v[:, 1], flat) - np.arctan(rise))
+        out.append(pitch[contacts[:, f]])
+    return np.concatenate(out)
+
+
+def test_soles_turn_to_the_slope(library):
+    """Planted on a 10 degree slope, a foot's sole lies on the slope as it lies on the flat
+    floor (the ankle->toe line's pitch over the ground is the flat walk's); the tilt is at
+    most 25 degrees: on a 35 degree slope the sole stays 10 degrees off it."""
+    pitches = {}
+    for deg in (0.0, 10.0, 35.0):
+        fn = G.slope(deg)
+        ctrl = Controller(library, ground=fn)
+        duration, events = sim.parse_script({"duration": 3.0, "events": [{"t": 0.0, "move": [0.0, 0.4]}]})
+        tr = sim.run(ctrl, duration, events)
+        pitches[deg] = np.median(_sole_pitch(tr["joints"], tr["contacts"], ctrl.foot_lock, fn))
+    assert abs(pitches[10.0] - pitches[0.0]) < 2.0
+    assert abs(pitches[35.0] - pitches[0.0] + 10.0) < 3.0
