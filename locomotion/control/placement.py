@@ -30,10 +30,13 @@ WALL_LEAVE_M = 0.05    # a wall is forgotten once the root is this far off it ..
 WALL_SPAN_M = 0.5      # ... or this far along it from where it last pushed back
 
 
-def ground_height(x, z):
-    """Height (m) of the ground under world points (x, z) (arrays), the one place the
-    controller reads it: the flat floor y = 0 until the ground issue plugs its function in."""
-    return np.zeros(np.broadcast(x, z).shape)
+def ground_height(crowd, x, z):
+    """Height (m) of the crowd's ground under world points (x, z) (arrays): the flat floor
+    y = 0, or its ground function (`Crowd(ground=fn)`)."""
+    x, z = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(z, np.float64))
+    if crowd.ground_follow is None:
+        return np.zeros(x.shape)
+    return crowd.ground_follow.under(np.stack([x.ravel(), z.ravel()], -1)).reshape(x.shape)
 
 
 def wrap_heading(yaw):
@@ -46,7 +49,7 @@ def wrap_yaw(yaw):
     return -((math.pi - yaw) % (2.0 * math.pi) - math.pi)
 
 
-def ground_points(position, R, field="position"):
+def ground_points(crowd, position, R, field="position"):
     """(R, 3) finite positions ((3,) or (R, 3)), y replaced by the ground height under them."""
     try:
         p = np.array(np.broadcast_to(np.asarray(position, np.float64), (R, 3)))
@@ -54,7 +57,7 @@ def ground_points(position, R, field="position"):
         raise LocomotionError(field, f"must be (x, y, z) or ({R}, 3) positions") from None
     if not np.isfinite(p).all():
         raise LocomotionError(field, "must be finite")
-    p[:, 1] = ground_height(p[:, 0], p[:, 2])
+    p[:, 1] = ground_height(crowd, p[:, 0], p[:, 2])
     return p
 
 
@@ -106,7 +109,7 @@ class Rigid:
 def teleport(crowd, rows, position, heading=None):
     """Move the rows (a rigid move of their whole state; see the module docstring)."""
     s, R = crowd.s, len(rows)
-    new = ground_points(position, R)
+    new = ground_points(crowd, position, R)
     yaw = headings(heading, R, s.root_yaw[rows])
     m = Rigid(s.root_pos[rows].copy(), new, yaw - s.root_yaw[rows])
     s.root_pos[rows] = new
@@ -120,12 +123,14 @@ def teleport(crowd, rows, position, heading=None):
     s.prev_world_pos[rows], s.prev_world_rot[rows] = s.world_pos[rows], s.world_rot[rows]
     if crowd.foot_lock is not None:
         crowd.foot_lock.move(rows, m)
+    crowd.settle_ground(rows)     # uneven ground: stood at the level a step gives, no easing
 
 
 def correct(crowd, rows, position):
     """Move the rows' motion roots to the game's positions; the posture follows next step."""
     s, R = crowd.s, len(rows)
-    new = ground_points(position, R)
+    new = ground_points(crowd, position, R)
+    new[:, 1] = s.root_pos[rows, 1]     # the level stays: the ground follow eases it on
     d = new - s.root_pos[rows]
     step = s.root_pos[rows] - s.prev_root_pos[rows]
     s.root_pos[rows] = new

@@ -21,6 +21,10 @@ ground offset of the pose that drifts back onto the motion root), so a planted f
 under a body turning on the spot instead of sliding. Contact labels are the clip library's,
 of the clip shown most (the controller passes them).
 
+On uneven ground the controller passes `ground=` (control/ground_follow.py): the floor
+under each foot is the ground there, soles turn to its normal (at most MAX_TILT), and the
+pelvis may go down as far as the lowest foot's ground lies below the root's.
+
     lock = FootLock.for_controller(library)   # what Controller does; warmed up
     lock(bufs, contacts, dt)                              # stage 11; --no-footlock skips it
     lock(bufs, contacts, dt, parallel=True)               # a large batch, over threads
@@ -45,6 +49,7 @@ PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 # per-character arrays each step overwrites before reading: no part of a snapshot
 SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight")
+MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
 class FootLock:
@@ -63,7 +68,7 @@ class FootLock:
     def __init__(self, skeleton, legs, toes, rest, height, num_characters=1, radius=RADIUS,
                  max_lag=MAX_LAG, max_drop=MAX_DROP, halflife=HALFLIFE,
                  drop_halflife=DROP_HALFLIFE, soften=0.97, near=K.NEAR, step_max=STEP_MAX,
-                 pivot=PIVOT, pivot_halflife=PIVOT_HALFLIFE):
+                 pivot=PIVOT, pivot_halflife=PIVOT_HALFLIFE, max_tilt=MAX_TILT):
         if len(legs) != 2 or len(toes) != 2:
             raise ValueError("foot locking needs two legs (left, right) and their two toes")
         for name, v in (("height", height), ("halflife", halflife),
@@ -75,6 +80,8 @@ class FootLock:
         for name, v in (("max_drop", max_drop), ("step_max", step_max)):
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be >= 0, got {v!r}")
+        if not 0.0 <= max_tilt <= 90.0:
+            raise ValueError(f"max_tilt must be in [0, 90] degrees, got {max_tilt!r}")
         if not 0.0 <= pivot <= 1.0:
             raise ValueError(f"pivot must be in [0, 1], got {pivot!r}")
         if not 0.0 < soften <= 1.0:
@@ -98,6 +105,7 @@ class FootLock:
         self.pivot, self.pivot_halflife = float(pivot), float(pivot_halflife)
         self.halflife, self.drop_halflife = float(halflife), float(drop_halflife)
         self.soften = float(soften)
+        self.max_tilt = float(np.radians(max_tilt))
         self.num_characters = N = int(num_characters)
         self.contact = np.zeros((N, 2), np.bool_)
         self._bufs = None
@@ -125,6 +133,8 @@ class FootLock:
         self.pole = np.zeros((N, 2, 3))
         self.foot_goal = np.zeros((N, 2, 4))
         self.foot_weight = np.zeros((N, 2))
+        # uneven ground's scratch, allocated on first use
+        self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
 
     @classmethod
     def from_library(cls, library, num_characters=1, **kw):
@@ -190,10 +200,22 @@ class FootLock:
                    if isinstance(a, np.ndarray) and a.shape[:1] == (self.num_characters,))
 
     # ---------------------------------------------------------------- per step
-    def __call__(self, bufs, contacts, dt, parallel=False):
+    def __call__(self, bufs, contacts, dt, parallel=False, ground=None):
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
-        controller was reset) start with no lock."""
+        controller was reset) start with no lock. ground: None (flat), or a function called
+        after the pivot with no arguments that returns `run`'s (ground, normal)."""
+        self.pivot_body(bufs, dt, parallel)
+        if ground is None:
+            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
+                     dt, False, parallel)
+        else:
+            g, nrm = ground()
+            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
+                     dt, False, parallel, g, nrm)
+
+    def pivot_body(self, bufs, dt, parallel=False):
+        """The first half of the hook: the body turns about last step's held feet."""
         if bufs is not self._bufs:
             self.check(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos)
             self.reset()
@@ -204,8 +226,6 @@ class FootLock:
                        bufs.root_pos, bufs.heading_step, bufs.delta, bufs.prev_world_pos,
                        self.keep, self.pin_point, self.leg_joints, self.toes, self.pivot,
                        self.pivot_halflife, float(dt))
-        self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts, dt,
-                 check=False, parallel=parallel)
 
     def check(self, rot_ls, pos_ls, rot_ws, pos_ws):
         N, J = self.num_characters, self.parents.shape[0]
@@ -216,10 +236,13 @@ class FootLock:
                 raise ValueError(f"{name} must be a writeable C-contiguous float64 "
                                  f"({N}, {J}, {w}) array")
 
-    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False):
+    def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False,
+            ground=None, normal=None):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
-        for one character. Returns `locked` (N, 2)."""
+        for one character. Uneven ground: ground (N, 2, 3) per foot the ground heights under
+        its ankle and toe and the foot's ground level over the root's, normal (N, 2, 3) unit
+        normals under the feet (None: the flat floor y = 0). Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
             if not (np.isfinite(dt) and dt > 0):
@@ -237,14 +260,27 @@ class FootLock:
         else:
             np.copyto(contact, contacts)
         foot_lock = K.foot_lock_into_par if parallel else K.foot_lock_into
-        foot_lock(rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
-                  self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
-                  self.prev_anim, self.was_contact, self.fresh, self.drop, self.drop_vel,
-                  self.primed, self.reached, self.target, self.pole, self.foot_goal,
-                  self.foot_weight, contact, self.parents, self.leg_joints, self.toes,
-                  self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
-                  self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
-                  self.halflife, self.drop_halflife, float(dt))
+        args = (rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
+                self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
+                self.prev_anim, self.was_contact, self.fresh, self.drop, self.drop_vel,
+                self.primed, self.reached, self.target, self.pole, self.foot_goal,
+                self.foot_weight, contact, self.parents, self.leg_joints, self.toes,
+                self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
+                self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
+                self.halflife, self.drop_halflife, float(dt))
+        if ground is None:
+            foot_lock(*args)
+            return self.locked
+        N = self.num_characters
+        if check:
+            for name, a in (("ground", ground), ("normal", normal)):
+                if not (isinstance(a, np.ndarray) and a.dtype == np.float64
+                        and a.flags.c_contiguous and a.shape == (N, 2, 3)):
+                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, 3) array")
+        if self.floor.shape[0] != N:
+            self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
+        on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
+        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt)
         return self.locked
 
     @property

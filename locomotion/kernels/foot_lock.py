@@ -28,17 +28,25 @@ The pelvis (the body root) moves down, on a rate-capped spring, as far as the ho
 need to stay within their exact zone; feet never go below their resting heights and settle
 onto the floor smoothly.
 
+On uneven ground (`foot_lock_ground_into`; kernels/ground.py follows the levels) the floor
+under each foot's ankle and toe is the ground there: before the lock reads them, the
+animated feet go up by their ground level over the root's and their soles turn to the
+normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may go down
+further by the lowest foot's level under the root's; a foot lands only close to the ground.
+`foot_lock_into` runs the flat code as it did, bit for bit.
+
 `pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
 body about the held feet, as a decaying ground offset of the pose.
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
 from .spring import h_rotate, smoothstep, spring_decay_snap
-from .quat import q_rotate
+from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
 ANKLE, TOE = 0, 1
@@ -55,6 +63,7 @@ STEP_FREE_M = 0.02    # ... beyond about this much (a smooth dead zone)
 DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
+GROUND_NEAR_M = 0.01  # on uneven ground a foot lands only with a point this close to it
 
 
 # ---------------------------------------------------------------- one foot
@@ -101,7 +110,7 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
     elif p == LANDING and (not contact or lag[n, leg] > max_lag):
         _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
-    elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact:
+    elif p == LANDING and phase_time[n, leg] >= LAND_S - 1e-9 and contact and near:
         _enter(phase, phase_time, keep_from, keep, n, leg, LOCKED)
     elif (p == SWING or p == LIFTING) and contact and near:
         size2 = h2 + corr[n, leg, 1] ** 2
@@ -115,14 +124,14 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
 @njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
-               first, halflife, dt):
+               first, halflife, dt, land_m):
     """Advance one foot's phase and correction by one step (before any IK). On the first
     step (`first`: nothing moved before) a foot in contact starts locked."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
     j = ankle if k == ANKLE else toe
     pin_point[n, leg] = k
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
-    near = height <= near_m
+    near = height <= land_m
     _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
              near, radius, max_lag)
     if first and contact and near:
@@ -289,14 +298,76 @@ def _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, hip, knee, ankle):
     pole[n, leg, 2] = oz + s * fz
 
 
+# ---------------------------------------------------------------- uneven ground
+@njit(cache=True, inline="always")
+def _tilt_to(normal, n, leg, max_tilt):
+    """The rotation turning +Y towards the ground normal under a foot, by at most max_tilt
+    radians (about the horizontal axis up x normal)."""
+    nx, ny, nz = normal[n, leg, 0], normal[n, leg, 1], normal[n, leg, 2]
+    s = math.sqrt(nx * nx + nz * nz)
+    if s < 1e-9:
+        return 1.0, 0.0, 0.0, 0.0
+    h = 0.5 * min(math.atan2(s, ny), max_tilt)
+    k = math.sin(h) / s
+    return math.cos(h), nz * k, 0.0, -nx * k
+
+
+@njit(cache=True, inline="always")
+def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, up):
+    """Uneven ground, one character. With up = 1, before the lock reads the animated feet:
+    each foot goes up by its ground level over the root's and its toe turns with the sole's
+    tilt to the normal about the ankle, so locks hold the foot as it will be placed and it
+    lands on the ground; floor[n] (ground + rest under ankle and toe) is the floor the flat
+    code reads `rest` as. With up = -1, before the IK solves from the animated leg: the
+    ankle goes back down (the toe is posed again by the IK)."""
+    for leg in range(legs.shape[0]):
+        ankle, toe = legs[leg, 2], toes[leg]
+        pos_ws[n, ankle, 1] += up * ground[n, leg, 2]
+        if up < 0.0:
+            continue
+        q = _tilt_to(normal, n, leg, max_tilt)
+        for c in range(4):
+            tilt[n, leg, c] = q[c]
+        t = q_rotate(q[0], q[1], q[2], q[3], pos_ws[n, toe, 0] - pos_ws[n, ankle, 0],
+                     pos_ws[n, toe, 1] + ground[n, leg, 2] - pos_ws[n, ankle, 1],
+                     pos_ws[n, toe, 2] - pos_ws[n, ankle, 2])
+        for c in range(3):
+            pos_ws[n, toe, c] = pos_ws[n, ankle, c] + t[c]
+        floor[n, leg, 0] = rest[leg, 0] + ground[n, leg, 0]
+        floor[n, leg, 1] = rest[leg, 1] + ground[n, leg, 1]
+
+
+@njit(cache=True, inline="always")
+def _ground_targets(foot_goal, tilt, ground, n, legs):
+    """Soles turned to the ground; how much further than on flat ground the pelvis may go
+    down (the lowest foot's ground level under the root's)."""
+    low = 0.0
+    for leg in range(legs.shape[0]):
+        low = min(low, ground[n, leg, 2])
+        q = q_mul(tilt[n, leg, 0], tilt[n, leg, 1], tilt[n, leg, 2], tilt[n, leg, 3],
+                  foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2],
+                  foot_goal[n, leg, 3])
+        for c in range(4):
+            foot_goal[n, leg, c] = q[c]
+    return -low
+
+
 @njit(cache=True)
 def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    start, stop):
+                    ground, normal, floor, tilt, max_tilt, start, stop):
+    grounded = ground.shape[0] > 0
+    fl = rest
+    # a foot placed on uneven ground can be far from it where the animation has it down
+    # (straddling a stair's edge): it lands only close to the ground
+    land_m = min(near_m, GROUND_NEAR_M) if grounded else near_m
     for n in range(start, stop):
+        if grounded:
+            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
+            fl = floor[n]
         for leg in range(legs.shape[0]):
             ankle, toe = legs[leg, 2], toes[leg]
             if not primed[n]:
@@ -307,11 +378,15 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                 fresh[n, leg] = True
             was_contact[n, leg] = contact[n, leg]
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
-                       prev_anim, fresh, pos_ws, rest, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], halflife, dt)
+                       prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
+                       radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
         primed[n] = 1
-        goal = min(_targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
-                            n, legs, soften, step_max), max_drop)
+        goal = _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
+                        n, legs, soften, step_max)
+        cap = max_drop
+        if grounded:
+            cap += _ground_targets(foot_goal, tilt, ground, n, legs)
+        goal = min(goal, cap)
         x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
         # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
         step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
@@ -319,9 +394,11 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         drop[n] = max(0.0, drop[n] + step)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
-        _ground(keep, target, pos_ws, n, legs, toes, rest, drop[n])
+        _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
         _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n,
                              legs, soften)
+        if grounded:
+            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, -1.0)
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
@@ -346,13 +423,16 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     target, pole, foot_goal, foot_weight. Inputs: contact (N, L) bool labels this step;
     legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2)
     lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
-    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s."""
+    step_max, max_drop in metres; halflife (released correction) and drop_halflife in s.
+    The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
+    L = legs.shape[0]
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    0, rot_ls.shape[0])
+                    np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
+                    np.zeros((0, L, 4)), 0.0, 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -363,6 +443,9 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
     """`foot_lock_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
+    L = legs.shape[0]
+    ground, normal = np.zeros((0, L, 3)), np.zeros((0, L, 3))
+    floor, tilt = np.zeros((0, L, 2)), np.zeros((0, L, 4))
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
         _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
@@ -370,7 +453,46 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        start, stop)
+                        ground, normal, floor, tilt, 0.0, start, stop)
+
+
+@njit(cache=True)
+def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from,
+                          lag, pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop,
+                          drop_vel, primed, out_reached, target, pole, foot_goal, foot_weight,
+                          contact, parents, legs, toes, knee_axis, rest, body, body_stop,
+                          radius, max_lag, near_m, step_max, max_drop, soften, halflife,
+                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
+    """`foot_lock_into` on uneven ground: ground (N, L, 3) per foot the ground heights under
+    its ankle and toe and its followed ground level over the root's (kernels/ground.py),
+    normal (N, L, 3) the ground's normal under it; floor (N, L, 2) and tilt (N, L, 4)
+    scratch; max_tilt (rad) how far a sole turns to the normal."""
+    _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                    ground, normal, floor, tilt, max_tilt, 0, rot_ls.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep,
+                              keep_from, lag, pin_point, corr, corr_vel, prev_anim, was_contact,
+                              fresh, drop, drop_vel, primed, out_reached, target, pole,
+                              foot_goal, foot_weight, contact, parents, legs, toes, knee_axis,
+                              rest, body, body_stop, radius, max_lag, near_m, step_max,
+                              max_drop, soften, halflife, drop_halflife, dt, ground, normal,
+                              floor, tilt, max_tilt):
+    """`foot_lock_ground_into` with the characters spread over threads."""
+    n = rot_ls.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                        ground, normal, floor, tilt, max_tilt, start, stop)
 
 
 @njit(cache=True)

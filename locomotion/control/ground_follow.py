@@ -1,0 +1,126 @@
+"""Ground following for a crowd: the ground function sampled once per step for every
+character (its motion root and, with foot locking, each foot's ankle, toe and the point the
+foot is heading for), the motion root raised onto its followed ground level and each foot's
+level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
+
+    follow = GroundFollow(ground_fn, n, feet=(ankles, toes))
+    feet_ground, feet_normal = follow.step(crowd_state, lock.corr, lock.corr_vel, lock.keep, dt)
+"""
+import numpy as np
+
+from ..ground import Sampler
+from ..kernels.ground import ground_follow_into
+
+ROOT_HALFLIFE = 0.18  # s: the root eases onto a new ground height (a stair) this fast
+FOOT_HALFLIFE = 0.025  # s: a foot's ground level eases onto a new height this fast
+AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
+# the root's level is the ground's mean over this window along its way (m): on stairs a ramp
+WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
+MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
+ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
+TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
+
+
+class GroundFollow:
+    """State (N rows) and samples of ground following; feet (ankles (L,), toes (L,)) or None
+    (the root only: no foot lock)."""
+
+    def __init__(self, fn, n, feet=None):
+        self.sampler = Sampler(fn)
+        self.fn = fn
+        self.ankles, self.toes = (np.asarray(f, np.int64) for f in (feet or ((), ())))
+        L = len(self.ankles)
+        W = self.window = len(WINDOW_M)
+        P = W + 4 * L   # the root's window, then per foot: ankle, toe, ahead, toe front
+        self.columns = np.array([0] + [W + 2 + 4 * leg for leg in range(L)], np.int64)
+        self.off, self.off_vel = np.zeros((n, 1 + L)), np.zeros((n, 1 + L))
+        self.prev_h, self.prev_xz = np.zeros((n, 1 + L)), np.zeros((n, 1 + L, 2))
+        self.primed = np.zeros(n, np.uint8)
+        self.xz = np.zeros((n, P, 2))
+        self.lift = np.zeros((n, L))
+        self.feet_ground, self.feet_normal = np.zeros((n, L, 3)), np.zeros((n, L, 3))
+
+    def under(self, xz):
+        """Ground heights (R,) at ground points (R, 2)."""
+        return self.sampler(xz[:, 0], xz[:, 1])[0]
+
+    def settle(self, s, rows):
+        """The ground level (R,) the rows' roots stand at as a step would place them (not
+        moving); they start from there with nothing to ease (after a reset or a move)."""
+        root = s.root_pos[rows][:, ::2]
+        way = np.stack([np.sin(s.root_yaw[rows]), np.cos(s.root_yaw[rows])], -1)
+        xz = root[:, None] + WINDOW_M[:, None] * way[:, None]
+        if len(self.ankles):
+            xz = np.concatenate([xz, s.world_pos[rows][:, self.ankles][..., ::2]], 1)
+        h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        W = self.window
+        self.primed[rows] = 0
+        return self._root_level(h[:, :W], h[:, W:], normal[:, W:], way)[0]
+
+    def _root_level(self, window, ankles, ankle_normals, way):
+        """The root's level (R,) and its normal (R, 3) from the heights of its window
+        (R, W) and under the ankles (R, L) (normals (R, L, 3)): the window's mean, its
+        least-squares slope along the way as the normal (so a ramp is followed, not eased
+        into), but low enough for the lower leg (on stairs: the one on the lower step)."""
+        rise = window @ WINDOW_M / (WINDOW_M @ WINDOW_M)
+        n = np.stack([-rise * way[:, 0], np.ones_like(rise), -rise * way[:, 1]], -1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        level = window.mean(1)
+        if ankles.shape[1]:
+            k = np.argmin(ankles, 1)
+            low = ankles[np.arange(len(k)), k] + ABOVE_FEET_M
+            under = low < level
+            level = np.where(under, low, level)
+            n = np.where(under[:, None], ankle_normals[np.arange(len(k)), k], n)
+        return level, n
+
+    def step(self, s, corr, corr_vel, keep, dt):
+        """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
+        local_pos joint 0, world_pos); returns the feet's (ground (N, L, 3), normal (N, L, 3))
+        for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
+        3) moving at corr_vel: the ground under ankle and toe, and the foot's level over the
+        root's, the ground's ahead of a swinging foot, under a held one (keep (N, L) the
+        lock's hold shares)."""
+        xz, W = self.xz, self.window
+        root = s.root_pos[:, ::2]
+        way = root - self.prev_xz[:, 0]
+        length = np.hypot(way[:, 0], way[:, 1])
+        moving = (length > MOVING_M) & (self.primed == 1)
+        way = np.where(moving[:, None], way / np.maximum(length, 1e-12)[:, None],
+                       np.stack([np.sin(s.root_yaw), np.cos(s.root_yaw)], -1))
+        xz[:, :W] = root[:, None] + WINDOW_M[:, None] * way[:, None]
+        if len(self.ankles):
+            # where the lock will put them: the correction a step on at its rate
+            c = corr[..., ::2] + corr_vel[..., ::2] * dt
+            a = s.world_pos[:, self.ankles][..., ::2] + c
+            t = s.world_pos[:, self.toes][..., ::2] + c
+            # the level is the ankle's: the sole turns to the normal about it
+            was = s.prev_world_pos[:, self.ankles][..., ::2]
+            xz[:, W::4], xz[:, W + 1::4] = a, t
+            xz[:, W + 2::4] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
+            # a swinging toe about to pass a riser's edge is on the step already
+            along = t - a
+            along *= ((1.0 - keep) * TOE_FRONT_M
+                      / np.maximum(np.hypot(along[..., 0], along[..., 1]), 1e-9))[..., None]
+            xz[:, W + 3::4] = t + along
+        h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        level, n = self._root_level(h[:, :W], h[:, W::4], normal[:, W::4], way)
+        h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
+        ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
+                           self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
+                           self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, dt)
+        g = self.feet_ground
+        g[..., 0], g[..., 1] = h[:, W::4], np.maximum(h[:, W + 1::4], h[:, W + 3::4])
+        g[..., 2] = self.lift
+        if len(self.ankles):
+            # a held foot's level is the ground under its ankle (by the hold share): it lands
+            # where it stands, not where it was heading
+            g[..., 2] += keep * (g[..., 0] - s.root_pos[:, 1:2] - g[..., 2])
+        self.feet_normal[:] = normal[:, W + 2::4]
+        return g, self.feet_normal
+
+    @property
+    def nbytes(self):
+        return sum(a.nbytes for a in (self.off, self.off_vel, self.prev_h, self.prev_xz,
+                                      self.primed, self.xz, self.lift, self.feet_ground,
+                                      self.feet_normal))
