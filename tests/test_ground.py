@@ -222,6 +222,24 @@ def test_ground_under_root(library):
     assert np.allclose(Crowd(library, 1).ground_under_root(0), 0.0)
 
 
+def test_teleport_stands_on_the_ground_and_walks_on(library):
+    """A teleport up the slope: the root is put on the ground there, the pose relative to the
+    root (horizontally) is kept, and the walk that follows keeps its feet on the surface."""
+    fn = G.slope(10.0)
+    ctrl = Controller(library, ground=fn)
+    for _ in range(90):
+        ctrl.step(Input(move=(0.0, 1.0)))
+    before = ctrl.pose.positions - ctrl.root_position
+    ctrl.teleport((2.0, 0.0, 5.0))
+    assert abs(ctrl.root_position[1] - fn(2.0, 5.0)[0]) < 0.03
+    after = ctrl.pose.positions - ctrl.root_position
+    assert np.abs(after[:, ::2] - before[:, ::2]).max() < 1e-9
+    duration, events = sim.parse_script({"duration": 2.0, "events": [
+        {"t": 0.0, "move": [0.0, 1.0]}]})
+    tr = sim.run(ctrl, duration, events)
+    _check_walk(tr["joints"], tr["contacts"], tr["root_yaw"], ctrl.foot_lock, fn)
+
+
 # ---------------------------------------------------------------- CLI
 def test_simulate_ground_flag(tmp_path):
     from locomotion.cli import main
