@@ -67,6 +67,20 @@ def test_save_at_300_restore_continues_bit_identical(library, machine):
     assert np.array_equal(ctrl.render_pose(0.3).positions, again.render_pose(0.3).positions)
 
 
+def test_save_restore_on_uneven_ground_is_bit_identical(library):
+    """The ground follow's springs are in the snapshot: on stairs a restore continues bit for
+    bit, and a snapshot of a flat-floor controller does not fit one on uneven ground."""
+    from locomotion import ground
+    ctrl = Controller(library, ground=ground.stairs(0.15, 0.3))
+    _continue(ctrl, 0, 200)
+    data = ctrl.save()
+    first = _continue(ctrl, 200, 400)
+    ctrl.restore(data)
+    assert _same(first, _continue(ctrl, 200, 400))
+    with pytest.raises(LocomotionError, match="snapshot"):
+        Controller(library).restore(data)
+
+
 CHILD = r"""
 import sys, numpy as np
 sys.path.insert(0, "tests")

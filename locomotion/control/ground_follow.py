@@ -119,6 +119,11 @@ class GroundFollow:
         self.feet_normal[:] = normal[:, W + 2::4]
         return g, self.feet_normal
 
+    def state_arrays(self):
+        """(name, array) of the per-character state a snapshot keeps (the springs and what
+        they follow from); the samples and the levels handed on are rewritten every step."""
+        return [(k, getattr(self, k)) for k in ("off", "off_vel", "prev_h", "prev_xz", "primed")]
+
     @property
     def nbytes(self):
         return sum(a.nbytes for a in (self.off, self.off_vel, self.prev_h, self.prev_xz,

@@ -52,6 +52,8 @@ class Layout:
         self._add("state", crowd.s, crowd.s.arrays(), ST.SCRATCH)
         if crowd.foot_lock is not None:
             self._add("foot_lock", crowd.foot_lock, crowd.foot_lock.state_arrays(), FL.SCRATCH)
+        if crowd.ground_follow is not None:
+            self._add("ground", crowd.ground_follow, crowd.ground_follow.state_arrays(), ())
         for src, rows in zip(crowd.sources, crowd.rows):
             self._add(f"source.{src.name}", rows, rows.own_arrays(), ())
             self._add(f"source.{src.name}.state", rows.state, rows.state_arrays(), ())
