@@ -32,19 +32,25 @@ def drive(out):
         for k in codes:
             pygame.event.post(pygame.event.Event(kind, key=k, mod=0, unicode="", scancode=0))
 
+    # the heading readout is wrapped to (-pi, pi]: the turn is summed frame by frame
+    turn = {"total": 0.0, "last": c.heading}
+
     def frames_for(seconds):
         end = app.time + seconds
         frames = 0
         while app.time < end and app.running:
             win.frame()
             frames += 1
+            d = c.heading - turn["last"]
+            turn["total"] += (d + np.pi) % (2 * np.pi) - np.pi
+            turn["last"] = c.heading
         return frames
 
     def snapshot(name):
         shot = win.frame(capture=True)
         from PIL import Image
         Image.fromarray(shot).save(os.path.join(out, name + ".png"))
-        report[name] = {"root": c.root_position.tolist(), "heading": c.heading,
+        report[name] = {"root": c.root_position.tolist(), "heading": turn["total"],
                         "state": c.state, "time": app.time,
                         "hips_px": app.view.world_to_screen(c.pose.positions[app.body_root],
                                                             app.size)[0][0].tolist()}
