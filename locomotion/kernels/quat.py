@@ -15,6 +15,27 @@ from numba import njit
 
 EPS = 1e-12
 
+HALF_PI2 = (0.5 * math.pi) ** 2
+
+
+# 1/k! of the Taylor series of sin a / a and cos a in x = a * a, highest power first
+SINC_TERMS = tuple(1.0 / math.factorial(k) for k in range(21, 2, -2))   # 1/21! .. 1/3!
+COS_TERMS = tuple(1.0 / math.factorial(k) for k in range(22, 1, -2))    # 1/22! .. 1/2!
+
+
+@njit(cache=True, inline="always")
+def sinc_cos2(x):
+    """(sin a / a, cos a) from x = a * a, for a * a <= (pi/2)^2: Taylor series (sin to a^21,
+    cos to a^22; the first dropped terms are below 1e-18 there). Branch-free multiply-adds
+    instead of two libm calls and a square root."""
+    s = SINC_TERMS[0]
+    for k in range(1, len(SINC_TERMS)):
+        s = SINC_TERMS[k] - x * s        # Horner with alternating signs
+    c = COS_TERMS[0]
+    for k in range(1, len(COS_TERMS)):
+        c = COS_TERMS[k] - x * c
+    return 1.0 - x * s, 1.0 - x * c
+
 
 # ---------------------------------------------------------------- scalar helpers (inlined)
 @njit(cache=True, inline="always")
@@ -59,10 +80,12 @@ def q_slerp(aw, ax, ay, az, bw, bx, by, bz, t):
     if d > 0.9995:  # nearly parallel: nlerp is exact to rounding and avoids 0/0
         return q_normalize(aw + t * (bw - aw), ax + t * (bx - ax),
                            ay + t * (by - ay), az + t * (bz - az))
+    # sin((1-t) th) = sin th cos(t th) - cos th sin(t th); t th <= th <= pi/2 (d >= 0)
     th = math.acos(d)
-    s = math.sin(th)
-    ka = math.sin((1.0 - t) * th) / s
-    kb = math.sin(t * th) / s
+    a = t * th
+    sn, cs = sinc_cos2(a * a)
+    kb = sn * a / math.sqrt((1.0 - d) * (1.0 + d))
+    ka = cs - d * kb
     return ka * aw + kb * bw, ka * ax + kb * bx, ka * ay + kb * by, ka * az + kb * bz
 
 
@@ -81,9 +104,11 @@ def q_log(w, x, y, z):
 
 @njit(cache=True, inline="always")
 def q_exp(x, y, z):
-    a = math.sqrt(x * x + y * y + z * z)
-    if a < 1e-9:
-        return q_normalize(1.0, x, y, z)
+    a2 = x * x + y * y + z * z
+    if a2 <= HALF_PI2:  # offsets and steps are small angles: series, no libm
+        k, c = sinc_cos2(a2)
+        return c, x * k, y * k, z * k
+    a = math.sqrt(a2)
     k = math.sin(a) / a
     return math.cos(a), x * k, y * k, z * k
 
