@@ -68,6 +68,17 @@ def _axis_angle(a, angle):
 
 
 @njit(cache=True, inline="always")
+def half_angle(c, s):
+    """(cos, sin) of half the angle whose (cos, sin) are (c, s) (a unit pair), the half angle
+    in (-pi/2, pi/2]: square roots on the well-conditioned side, then the double-angle rule."""
+    if c >= 0.0:
+        ch = math.sqrt(0.5 * (1.0 + c))
+        return ch, s / (2.0 * ch)
+    sh = math.copysign(math.sqrt(0.5 * (1.0 - c)), s)
+    return s / (2.0 * sh), sh
+
+
+@njit(cache=True, inline="always")
 def _arc(u, v):
     """Shortest rotation taking direction u to direction v (identity if either is ~0)."""
     nu, nv = math.sqrt(_dot(u, u)), math.sqrt(_dot(v, v))
@@ -291,7 +302,8 @@ def _soften(d, d_min, d_max, start):
 
 @njit(cache=True, inline="always")
 def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
-    """World-space hip rotation, knee flexion change and reached flag for one leg.
+    """World-space hip rotation, world knee rotation, (cos, sin) of half the knee's flexion
+    change and the reached flag for one leg.
 
     The knee turns only about its hinge (knee_axis in the knee's frame, positive = flexion),
     solved exactly in 3D: |thigh + R(phi) shin|^2 = base + 2 r cos(phi - psi), phi = psi + bend
@@ -316,12 +328,15 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
     ext = _axpy(1.0, thigh, shin)
     start = min((1.0 - min_rest) * d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
     span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)), d_max, start)
-    phi = 0.0
+    # phi = psi + bend, psi = atan2(q_c, q_b), bend = acos(cos_bend) in [0, pi], taken as
+    # (cos, sin) pairs by the angle-sum rule, then halved for the quaternion: no libm call
+    c_half, s_half = 1.0, 0.0
     if r > EPS:
-        cos_bend = min(1.0, max(-1.0, (span * span - base) / (2.0 * r)))
-        phi = math.atan2(q_c, q_b) + math.acos(cos_bend)
-        phi = math.atan2(math.sin(phi), math.cos(phi))
-    knee_q = _axis_angle(h, phi)
+        cb = min(1.0, max(-1.0, (span * span - base) / (2.0 * r)))
+        sb = math.sqrt((1.0 - cb) * (1.0 + cb))
+        cpsi, spsi = q_b / r, q_c / r
+        c_half, s_half = half_angle(cpsi * cb - spsi * sb, spsi * cb + cpsi * sb)
+    knee_q = (c_half, h[0] * s_half, h[1] * s_half, h[2] * s_half)
     to_c = _axpy(1.0, _qr(knee_q, shin), thigh)  # hip -> ankle after the knee turned
     if d > EPS:
         goal = (to_t[0] * span / d, to_t[1] * span / d, to_t[2] * span / d)
@@ -339,9 +354,17 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
         fade = POLE_FADE * math.sqrt(_dot(thigh, thigh))
         w = smoothstep(math.sqrt(_dot(kp, kp)) / fade) * smoothstep(math.sqrt(_dot(pp, pp)) / fade)
         if w > 0.0:
-            twist = w * math.atan2(_dot(u, _cross(kp, pp)), _dot(kp, pp))
-            hip_q = _qn(_qm(_axis_angle(u, twist), hip_q))
-    return hip_q, knee_q, phi, reached
+            sin_t, cos_t = _dot(u, _cross(kp, pp)), _dot(kp, pp)
+            if w >= 1.0:  # the whole twist: (cos, sin) of it halved, as for the knee
+                n = math.sqrt(sin_t * sin_t + cos_t * cos_t)
+                tw = (1.0, 0.0, 0.0, 0.0)
+                if n > 0.0:
+                    ch, sh = half_angle(cos_t / n, sin_t / n)
+                    tw = (ch, u[0] * sh, u[1] * sh, u[2] * sh)
+            else:
+                tw = _axis_angle(u, w * math.atan2(sin_t, cos_t))
+            hip_q = _qn(_qm(tw, hip_q))
+    return hip_q, knee_q, c_half, s_half, reached
 
 
 @njit(cache=True, inline="always")
@@ -371,7 +394,7 @@ def two_bone_into(out_hip_delta, out_knee_delta, out_foot_delta, out_reached,
         kr = (knee_rot[i, 0], knee_rot[i, 1], knee_rot[i, 2], knee_rot[i, 3])
         hr = (hip_rot[i, 0], hip_rot[i, 1], hip_rot[i, 2], hip_rot[i, 3])
         axis = (knee_axis[i, 0], knee_axis[i, 1], knee_axis[i, 2])
-        hip_q, knee_q, phi, reached = _two_bone(
+        hip_q, knee_q, c_half, s_half, reached = _two_bone(
             (hip_pos[i, 0], hip_pos[i, 1], hip_pos[i, 2]),
             (knee_pos[i, 0], knee_pos[i, 1], knee_pos[i, 2]),
             (ankle_pos[i, 0], ankle_pos[i, 1], ankle_pos[i, 2]), kr,
@@ -380,7 +403,7 @@ def two_bone_into(out_hip_delta, out_knee_delta, out_foot_delta, out_reached,
         out_hip_delta[i, 0], out_hip_delta[i, 1], out_hip_delta[i, 2], out_hip_delta[i, 3] = \
             _qn(_qm(_qc(hr), _qm(hip_q, hr)))
         out_knee_delta[i, 0], out_knee_delta[i, 1], out_knee_delta[i, 2], out_knee_delta[i, 3] = \
-            _axis_angle(axis, phi)
+            c_half, axis[0] * s_half, axis[1] * s_half, axis[2] * s_half
         out_foot_delta[i, 0], out_foot_delta[i, 1], out_foot_delta[i, 2], out_foot_delta[i, 3] = _foot_delta(
             hip_q, knee_q, (ankle_rot[i, 0], ankle_rot[i, 1], ankle_rot[i, 2], ankle_rot[i, 3]),
             (foot_goal[i, 0], foot_goal[i, 1], foot_goal[i, 2], foot_goal[i, 3]), foot_weight[i])
@@ -402,7 +425,7 @@ def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, p
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
             hr = (rot_ws[n, hip, 0], rot_ws[n, hip, 1], rot_ws[n, hip, 2], rot_ws[n, hip, 3])
             axis = (knee_axis[leg, 0], knee_axis[leg, 1], knee_axis[leg, 2])
-            hip_q, knee_q, phi, reached = _two_bone(
+            hip_q, knee_q, c_half, s_half, reached = _two_bone(
                 (pos_ws[n, hip, 0], pos_ws[n, hip, 1], pos_ws[n, hip, 2]),
                 (pos_ws[n, knee, 0], pos_ws[n, knee, 1], pos_ws[n, knee, 2]),
                 (pos_ws[n, ankle, 0], pos_ws[n, ankle, 1], pos_ws[n, ankle, 2]),
@@ -415,7 +438,7 @@ def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, p
                 (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
                 foot_weight[n, leg])
             _post_mul(rot_ls, n, hip, _qm(_qc(hr), _qm(hip_q, hr)))
-            _post_mul(rot_ls, n, knee, _axis_angle(axis, phi))
+            _post_mul(rot_ls, n, knee, (c_half, axis[0] * s_half, axis[1] * s_half, axis[2] * s_half))
             _post_mul(rot_ls, n, ankle, fd)
             for j in range(hip, legs[leg, 3]):
                 fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
