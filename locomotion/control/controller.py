@@ -23,6 +23,8 @@ The game owns the character (control/placement.py, control/snapshot.py): `telepo
 `local_pose`, and `save` / `restore`. `queue(clip_or_role)` plays clips next, in
 order, each once, connected at the blend windows as the course's demo does; the state
 machine resumes when the queue is empty (input is ignored meanwhile, state "queue").
+`play(clip)` starts one now instead, `cancel()` returns to the machine. The machine's
+parameters are the game's inputs: `set(name, value)`, `trigger(name)`.
 
 A state of the machine may be a blend space (control/blend_state.py): the input's magnitude
 and run flag set a desired speed, the steering's turn rate a desired turn rate, and the state
@@ -113,6 +115,31 @@ class Controller:
     def queue(self, clip_or_role):
         """Play a clip (name or role) next; consumed on the next step."""
         self.crowd.queue(0, clip_or_role)
+
+    def play(self, clip_or_role, interrupt=True, fade=0.2):
+        """Start a clip now from any state (crossfaded over `fade` s, or inertialized when
+        the machine's transitions are); the machine resumes when it ends. interrupt=False
+        queues it (`queue`)."""
+        self.crowd.play(0, clip_or_role, interrupt, fade)
+
+    def cancel(self):
+        """Stop queued and played clips (and a one-shot state): the machine's state returns
+        on the next step, with a transition."""
+        self.crowd.cancel(0)
+
+    def set(self, name, value):
+        """Set a machine parameter (a bool or a float; see the machine's "parameters")."""
+        self.crowd.set(0, name, value)
+
+    def trigger(self, name):
+        """Fire a trigger parameter: consumed by the transition it enables, else dropped at
+        the end of the next step."""
+        self.crowd.trigger(0, name)
+
+    def parameter(self, name):
+        """A machine parameter's value now (a trigger: whether it is still set)."""
+        v = self.crowd.parameter(name)[0]
+        return bool(v) if isinstance(v, np.bool_) else float(v)
 
     def update(self, dt, inp=None):
         """Advance the wall-clock dt in fixed steps; the render pose between the last two.

@@ -130,6 +130,8 @@ class Crowd:
             raise LocomotionError("machine.initial", f"the library has no clip for state "
                                   f"{self.machine.initial!r}")
         self._source_tables()
+        self._P = self.tables.param.shape[0]
+        self._triggers = self.tables.triggers
         self._footlock = boolean(footlock, "footlock")
         # rows are independent, so the parallel twins give the same bits for any thread count
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
@@ -137,7 +139,7 @@ class Crowd:
         self.foot_lock = FootLock.for_controller(library, self.n, self.parallel)   # None: no legs
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
-        self.s = CrowdState(self.n, J, len(self.sources), self._K)
+        self.s = CrowdState(self.n, J, len(self.sources), self._K, self._P)
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
         self.listeners, self.watch = events.Listeners(), events.Watch()
@@ -216,11 +218,13 @@ class Crowd:
         pos = rows_of(position, (R, 3), "position", MAX_COORD)
         yaw = rows_of(heading, (R,), "heading", MAX_COORD)
         s, t = self.s, self.tables
-        fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K)
+        fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K,
+                           self._P)
         rate = s.play_rate[rows].copy()        # a setting of the character, not its state
         for name, a in s.arrays():
             a[rows] = getattr(fresh, name)[0]
         s.play_rate[rows] = rate
+        s.params[rows] = t.param[:, KP.PT_DEFAULT]
         s.root_pos[rows, 0], s.root_pos[rows, 2] = pos[:, 0], pos[:, 2]
         s.root_pos[rows, 1] = placement.ground_height(pos[:, 0], pos[:, 2])
         s.root_yaw[rows] = yaw
@@ -269,6 +273,70 @@ class Crowd:
         slot = (s.queue_head[rows] + s.queue_len[rows]) % QUEUE_SIZE
         s.queue[rows, slot] = c
         s.queue_len[rows] += 1
+
+    def play(self, i, clip_or_role, interrupt=True, fade=0.2):
+        """Start a clip (name or role) on the next step for the selected characters, from
+        whatever they play (queued clips are dropped): crossfaded over `fade` s, or
+        inertialized when the machine's transitions are; the machine's state resumes when
+        it ends (at its blend window). interrupt=False queues it instead (`queue`)."""
+        if not boolean(interrupt, "interrupt"):
+            return self.queue(i, clip_or_role)
+        c = self.store.find(clip_or_role, "play")
+        f = number(fade, "fade", 0.0, 10.0, what="a fade in seconds")
+        rows = self._rows(i)
+        s = self.s
+        s.queue_len[rows] = 0
+        s.queue[rows, s.queue_head[rows]] = c
+        s.queue_len[rows] = 1
+        s.cut[rows], s.cancel[rows], s.play_fade[rows] = 1, 0, f
+
+    def cancel(self, i):
+        """Stop the selected characters' queued and played clips (and a one-shot state):
+        on the next step the machine's state returns, with a transition."""
+        rows = self._rows(i)
+        self.s.cut[rows], self.s.cancel[rows] = 0, 1
+
+    def set(self, i, name, values):
+        """Set a machine parameter (`parameters` in the machine file) for the selected
+        characters: a bool or float, one or one per selected row (triggers: `trigger`)."""
+        p, kind = self._parameter(name)
+        if kind == "trigger":
+            raise LocomotionError(name, "is a trigger: fire it with trigger(i, name)")
+        rows = self._rows(i)
+        a = np.asarray(values)
+        if kind == "bool":
+            if a.dtype != np.bool_:
+                raise LocomotionError(name, f"is a bool parameter: give True/False (or one "
+                                      f"per selected character), got {shown(values)}")
+            try:
+                a = np.broadcast_to(a, (len(rows),))
+            except ValueError:
+                raise LocomotionError(name, f"must be one value or {len(rows)}, got shape "
+                                      f"{a.shape}") from None
+            self.s.params[rows, p] = a
+        else:
+            self.s.params[rows, p] = rows_of(values, (len(rows),), name, MAX_COORD)
+
+    def trigger(self, i, name):
+        """Fire a trigger parameter for the selected characters: it holds until the
+        transition it enables is chosen, or to the end of the next step."""
+        p, kind = self._parameter(name)
+        if kind != "trigger":
+            raise LocomotionError(name, f"is a {kind} parameter, not a trigger: use set()")
+        self.s.params[self._rows(i), p] = 1.0
+
+    def parameter(self, name):
+        """(N,) the characters' values of a machine parameter (a copy)."""
+        p, kind = self._parameter(name)
+        v = self.s.params[:, p].copy()
+        return v if kind == "float" else v != 0.0
+
+    def _parameter(self, name):
+        params = self.machine.parameters
+        if not isinstance(name, str) or name not in params:
+            raise LocomotionError("parameter", f"unknown parameter {name!r} (the machine has: "
+                                  f"{', '.join(params) or 'none'})")
+        return list(params).index(name), params[name].type
 
     def step(self, move, run, facing=None):
         """One fixed step for every character: move (N, 2) desired ground velocity direction
@@ -515,14 +583,17 @@ class Crowd:
                        s.slot_loop, s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing,
                        store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
                        t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
-                       self.src_seg, self.src_period, dt)
+                       self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
+                       s.latch, s.cut, s.cancel, dt)
+        if self._triggers.size:     # a trigger no transition took this step is dropped
+            s.params[:, self._triggers] = 0.0
         if self.sources:
             self._prepare_sources()
         KP.switch_into(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late, s.go_entry,
                        s.state, s.time_in_state, s.pend, s.fade, s.fade_curve, s.slot_clip,
                        s.slot_time, s.slot_loop, s.slot_rate, s.weight, s.last_times,
                        store.table, t.settings, self.src_f, s.src_w, self.src_seg,
-                       self.src_period, t.loop_settings)
+                       self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
         if s.rec.any():
@@ -645,7 +716,8 @@ class Crowd:
     def _pose_rows(self, rows):
         """The rows' posture now (no time passes), as the previous one too: after a reset."""
         s, store = self.s, self.store
-        sub = CrowdState(len(rows), self.skeleton.num_joints, len(self.sources), self._K)
+        sub = CrowdState(len(rows), self.skeleton.num_joints, len(self.sources), self._K,
+                         self._P)
         for name in ("slot_clip", "slot_time", "weight", "root_pos", "root_yaw", "off_rot",
                      "off_rot_vel", "off_pos", "off_pos_vel", "halflife"):
             getattr(sub, name)[:] = getattr(s, name)[rows]

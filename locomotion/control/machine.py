@@ -8,9 +8,14 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   steering     max_turn_rate_deg, turn_halflife (s: how fast the heading settles),
                deadzone (|move| below it is no input),
                turn_enter_deg / turn_exit_deg (heading error that starts / ends a turn clip)
+  parameters   name -> {"type": "bool" | "float" | "trigger", "default": value}: the game's
+               own inputs (Controller.set / trigger), usable in conditions. A trigger is
+               true for one step: consumed by the transition it fires, else dropped
   states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND}, and
                "steer": "move" (face the move direction) or "facing" (keep Input.facing,
-               e.g. strafing). BLEND plays a blend space (control/blend_state.py):
+               e.g. strafing); "loop": false plays the clip once (a one-shot), then
+               "then": STATE follows at its blend window (absent: the machine's rules,
+               whose "*" transitions wait for a one-shot to reach its blend window). BLEND plays a blend space (control/blend_state.py):
                clips        roles or clip names blended (at least two), e.g. walk, run
                params       what drives the weights: ["speed"] or ["speed", "turn_rate"]
                halflife     seconds: how fast speed and turn rate follow the input and
@@ -19,7 +24,9 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
                to        a state
-               when      condition names that must all hold; "!name" negates (CONDITIONS)
+               when      conditions that must all hold: a built-in name (CONDITIONS), a
+                         parameter name, "!" before either negates, or a comparison of a
+                         parameter with a number ("aim > 0.5"; < <= > >= == !=)
                min_time  seconds the current state must have lasted
                mode      overlap | endpose | inertialize
                duration  seconds of the blend, or "window" for the clips' blend windows
@@ -40,6 +47,7 @@ Validation happens once, on load, and every error names its field.
 import math
 import os
 import pathlib
+import re
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -62,6 +70,9 @@ BLEND_PARAMS = ("speed", "turn_rate")
 BLEND_SYNCS = ("auto", "all", "downs")
 QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
 RESERVED_NAMES = (QUEUE_STATE, "*")   # no state may take these names
+PARAM_TYPES = ("bool", "float", "trigger")
+COMPARISONS = ("<", "<=", ">", ">=", "==", "!=")     # kernel op codes: their index
+MAX_CONDITION_BITS = 63    # built-ins, parameters and comparisons share one int64 of bits
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 BLEND_PATH = pathlib.Path(__file__).with_name("blend_machine.json")   # walk/run as a blend space
 
@@ -70,6 +81,11 @@ _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "non
 _STEERING = {"max_turn_rate_deg": 200.0, "turn_halflife": 0.15, "deadzone": 0.1,
              "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
 _TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
+_STATE_KEYS = ("role", "clip", "blend_space", "steer", "loop", "then")
+# a comparison: a parameter name, an operator, a number (nothing else is read: no eval)
+_COMPARISON = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|==|!=|<|>)\s*"
+                         r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _BLEND_KEYS = ("clips", "params", "halflife", "sync")
 
 
@@ -85,7 +101,7 @@ class Transition:
     curve: str = "smooth"
     sync: str = "none"
     halflife: float = 0.08
-    index: int = -1         # position in the file, for messages
+    index: int = -1         # position in the file, for messages (-1: a state's "then")
 
 @dataclass(frozen=True)
 class BlendSpec:
@@ -103,6 +119,32 @@ class State:
     clip: str = None
     steer: str = "move"
     blend: BlendSpec = None
+    loop: bool = True       # False: a one-shot
+    then: str = None        # a one-shot's next state (None: the machine's rules)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    type: str               # PARAM_TYPES
+    default: float = 0.0
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """`parameter op value`, e.g. aim > 0.5; its key (the normalized text) names it in a
+    transition's `when`."""
+    parameter: str
+    op: str
+    value: float
+
+    @property
+    def key(self):
+        return f"{self.parameter} {self.op} {self.value!r}"
+
+    def holds(self, x):
+        return {"<": x < self.value, "<=": x <= self.value, ">": x > self.value,
+                ">=": x >= self.value, "==": x == self.value, "!=": x != self.value}[self.op]
 
 
 @dataclass(frozen=True)
@@ -122,6 +164,10 @@ class Machine:
     loop: Transition        # settings for crossfaded loops (sources/target unused)
     steering: Steering
     queue: Transition       # settings for `Controller.queue`: the defaults, course timing
+    parameters: dict = None     # name -> Parameter, in file order
+    comparisons: dict = None    # key -> Comparison used by the transitions
+    play: Transition = None     # settings for `Controller.play`: now, the fade per call
+    cancel: Transition = None   # settings for `Controller.cancel`: now, the defaults
 
     @classmethod
     def load(cls, path=None):
@@ -139,19 +185,33 @@ class Machine:
     @classmethod
     def from_dict(cls, data, where="machine"):
         _expect(isinstance(data, dict), where, "must be a JSON object")
-        _unknown(data, ("initial", "defaults", "loop", "steering", "states", "transitions"), where)
+        _unknown(data, ("initial", "defaults", "loop", "steering", "parameters", "states",
+                        "transitions"), where)
         defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
+        params = _parameters(data.get("parameters", {}), f"{where}:parameters")
         states = _states(data.get("states"), f"{where}:states")
         initial = _state_name(data.get("initial"), states, f"{where}:initial")
         raw = data.get("transitions")
         _expect(isinstance(raw, list), f"{where}:transitions", "must be a list")
-        transitions = tuple(_transition(t, i, defaults, states, f"{where}:transitions[{i}]")
-                            for i, t in enumerate(raw))
+        comparisons = {}
+        # a one-shot's "then" comes first: it fires when the clip reaches its blend window
+        then = tuple(Transition((s.name,), s.then, (("clip_done", True),),
+                                **dict(defaults, duration="window", sync="none"))
+                     for s in states.values() if s.then is not None)
+        transitions = then + tuple(
+            _transition(t, i, defaults, states, params, comparisons,
+                        f"{where}:transitions[{i}]") for i, t in enumerate(raw))
+        bits = len(CONDITIONS) + len(params) + len(comparisons)
+        _expect(bits <= MAX_CONDITION_BITS, f"{where}:parameters", f"{bits} conditions in "
+                f"all (built-ins, parameters, comparisons): at most {MAX_CONDITION_BITS}")
         loop_settings = _settings(data.get("loop", {}), dict(defaults), f"{where}:loop")
         loop = Transition(("*",), "*", (), **loop_settings)
         queue = Transition(("*",), "queue", (), **dict(defaults, sync="window", duration="window"))
+        play = Transition(("*",), "queue", (), **dict(defaults, sync="none", duration="play"))
+        cancel = Transition(("*",), "*", (), **dict(defaults, sync="none"))
         return cls(initial, states, transitions, loop,
-                   _steering(data.get("steering", {}), f"{where}:steering"), queue)
+                   _steering(data.get("steering", {}), f"{where}:steering"), queue, params,
+                   comparisons, play, cancel)
 
     def with_mode(self, mode):
         """The same machine with every transition and the loop in one mode (the simulate
@@ -160,7 +220,33 @@ class Machine:
         _expect(mode in MODES, "transition", f"unknown mode {mode!r} (use {', '.join(MODES)})")
         loop = self.loop if mode == "endpose" else replace(self.loop, mode=mode)
         return replace(self, transitions=tuple(replace(t, mode=mode) for t in self.transitions),
-                       loop=loop, queue=replace(self.queue, mode=mode))
+                       loop=loop, queue=replace(self.queue, mode=mode),
+                       play=replace(self.play, mode=mode), cancel=replace(self.cancel, mode=mode))
+
+    def condition_bit(self, name):
+        """The bit of a condition key (built-in, parameter or comparison) in the kernel's
+        condition bits: built-ins first, then parameters, then comparisons."""
+        if name in CONDITIONS:
+            return CONDITIONS.index(name)
+        params = list(self.parameters)
+        if name in self.parameters:
+            return len(CONDITIONS) + params.index(name)
+        return len(CONDITIONS) + len(params) + list(self.comparisons).index(name)
+
+    def parameter_tables(self):
+        """(param (P, PT_COLUMNS) float: bit, trigger, default; cmp (Q, CMP_COLUMNS): column,
+        op, threshold, bit) for the kernels (P at least 1: an unused column has bit -1)."""
+        P = max(len(self.parameters), 1)
+        param = np.zeros((P, KP.PT_COLUMNS))
+        param[:, KP.PT_BIT] = -1
+        for p, x in enumerate(self.parameters.values()):
+            param[p] = (self.condition_bit(x.name), x.type == "trigger", x.default)
+        cmp = np.zeros((len(self.comparisons), KP.CMP_COLUMNS))
+        names = list(self.parameters)
+        for q, (key, c) in enumerate(self.comparisons.items()):
+            cmp[q] = (names.index(c.parameter), COMPARISONS.index(c.op), c.value,
+                      self.condition_bit(key))
+        return param, cmp
 
     @property
     def state_names(self):
@@ -174,17 +260,19 @@ class Machine:
         names = list(self.states)
         ids = {n: i for i, n in enumerate(names)}
         T = len(self.transitions)
-        settings = np.zeros((T + 3, KP.S_COLUMNS))
+        settings = np.zeros((T + 5, KP.S_COLUMNS))
         tr = np.zeros((T, KP.TR_COLUMNS), np.int64)
         tr_from = np.zeros((T, len(names)), np.uint8)
         tr_min = np.zeros(T)
         seam = replace(self.loop, mode="inertialize")
-        for k, t in enumerate(self.transitions + (self.loop, self.queue, seam)):
+        for k, t in enumerate(self.transitions + (self.loop, self.queue, seam, self.play,
+                                                  self.cancel)):
             settings[k] = _settings_row(t)
         for k, t in enumerate(self.transitions):
             tr[k, KP.TR_TARGET], tr[k, KP.TR_SETTINGS] = ids[t.target], k
+            tr[k, KP.TR_WILD] = t.sources == ("*",)
             for name, wanted in t.when:
-                tr[k, KP.TR_REQUIRE if wanted else KP.TR_FORBID] |= 1 << CONDITIONS.index(name)
+                tr[k, KP.TR_REQUIRE if wanted else KP.TR_FORBID] |= 1 << self.condition_bit(name)
             tr_from[k] = 1 if t.sources == ("*",) else [n in t.sources for n in names]
             tr_min[k] = t.min_time
         clips = [clip_of(n) for n in names]
@@ -193,20 +281,31 @@ class Machine:
         steering[[KP.ST_DEADZONE, KP.ST_TURN_ENTER, KP.ST_TURN_EXIT, KP.ST_MAX_RATE,
                   KP.ST_HALFLIFE]] = (st.deadzone, st.turn_enter, st.turn_exit,
                                       st.max_turn_rate, st.turn_halflife)
+        param, cmp = self.parameter_tables()
         return MachineTables(
             self.state_names, ids[self.initial], frozen(settings), frozen(tr, np.int64),
             frozen(tr_from, np.uint8), frozen(tr_min),
             frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
             frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
-                     for n in names], np.int64), frozen(steering))
+                     for n in names], np.int64), frozen(steering), frozen(param),
+            frozen(cmp.reshape(-1, KP.CMP_COLUMNS)),
+            frozen([self.states[n].loop for n in names], np.int64))
 
     def choose(self, state, conditions, time_in_state, available):
         """The transition the compiled machine takes now from `state` (None: stay), with
-        `conditions` {name: bool} and `available(name)` whether the library plays a state."""
+        `conditions` {name: value} (built-ins and parameters: bools; a float parameter's
+        value also decides its comparisons) and `available(name)` whether the library plays
+        a state."""
         tables = self.compile(lambda name: 0 if available(name) else None)
         bits = sum(1 << i for i, c in enumerate(CONDITIONS) if conditions.get(c))
+        for name in self.parameters:
+            bits |= (1 << self.condition_bit(name)) if conditions.get(name) else 0
+        for key, c in self.comparisons.items():
+            if c.parameter in conditions and c.holds(float(conditions[c.parameter])):
+                bits |= 1 << self.condition_bit(key)
         t = KP.choose.py_func(tables.state_names.index(state), bits, time_in_state, tables.tr,
-                              tables.tr_from, tables.tr_min, tables.state_clip)
+                              tables.tr_from, tables.tr_min, tables.state_clip,
+                              tables.state_loop)
         return None if t < 0 else self.transitions[t]
 
 
@@ -222,6 +321,14 @@ class MachineTables:
     state_clip: np.ndarray
     state_steer: np.ndarray
     steering: np.ndarray
+    param: np.ndarray      # (P, PT_COLUMNS) the parameters' bits, trigger flags, defaults
+    cmp: np.ndarray        # (Q, CMP_COLUMNS) the comparisons
+    state_loop: np.ndarray  # (states,) 1 loops, 0 a one-shot
+
+    @property
+    def triggers(self):
+        """Parameter columns that are triggers (dropped at the end of each step)."""
+        return np.flatnonzero(self.param[:, KP.PT_TRIGGER] != 0)
 
     @property
     def loop_settings(self):
@@ -235,7 +342,8 @@ class MachineTables:
 def _settings_row(t):
     row = np.zeros(KP.S_COLUMNS)
     row[KP.S_MODE] = MODES.index(t.mode)
-    row[KP.S_DURATION] = KP.WINDOW if t.duration == "window" else float(t.duration)
+    row[KP.S_DURATION] = (KP.WINDOW if t.duration == "window" else KP.PLAY_FADE
+                          if t.duration == "play" else float(t.duration))
     row[KP.S_CURVE] = CURVES.index(t.curve)
     row[KP.S_SYNC] = SYNCS.index(t.sync)
     row[KP.S_HALFLIFE] = t.halflife
@@ -287,7 +395,7 @@ def _states(obj, where):
         _expect(isinstance(name, str) and name.strip() == name and name, f, "a state name must "
                 "be a non-empty string without leading or trailing spaces")
         _expect(isinstance(s, dict), f, "must be a JSON object")
-        _unknown(s, ("role", "clip", "blend_space", "steer"), f)
+        _unknown(s, _STATE_KEYS, f)
         _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1, f,
                 "needs exactly one of 'role', 'clip' or 'blend_space'")
         role = _choice(s["role"], ROLES, f"{f}.role") if "role" in s else None
@@ -295,8 +403,64 @@ def _states(obj, where):
         _expect(clip is None or (isinstance(clip, str) and clip), f"{f}.clip", "must be a clip name")
         blend = _blend_space(s["blend_space"], f"{f}.blend_space") if "blend_space" in s else None
         steer = _choice(s.get("steer", "move"), STEERS, f"{f}.steer")
-        states[name] = State(name, role, clip, steer, blend)
+        loop = s.get("loop", True)
+        _expect(isinstance(loop, bool), f"{f}.loop", f"must be true or false, got {shown(loop)}")
+        _expect(loop or blend is None, f"{f}.loop", "a blend space always loops")
+        then = s.get("then")
+        _expect(then is None or not loop, f"{f}.then", "only a one-shot (\"loop\": false) "
+                "has a next state")
+        states[name] = State(name, role, clip, steer, blend, loop, then)
+    for name, st in states.items():
+        if st.then is not None:
+            _state_name(st.then, states, f"{where}.{name}.then")
     return states
+
+
+def _parameters(obj, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object (name -> {\"type\": ...})")
+    out = {}
+    for name, p in obj.items():
+        f = f"{where}.{name}"
+        _expect(isinstance(name, str) and _NAME.match(name) is not None, f,
+                "a parameter name must be letters, digits and _ (not starting with a digit)")
+        _expect(name not in CONDITIONS, f, f"{name!r} shadows the built-in condition of that "
+                "name: rename the parameter")
+        _expect(isinstance(p, dict), f, "must be a JSON object with a \"type\"")
+        _unknown(p, ("type", "default"), f)
+        kind = _choice(p.get("type"), PARAM_TYPES, f"{f}.type")
+        d = p.get("default", False if kind != "float" else 0.0)
+        if kind == "float":
+            d = _number(d, f"{f}.default", low=None)
+        else:
+            _expect(isinstance(d, bool), f"{f}.default", f"must be true or false, got {shown(d)}")
+            _expect(kind == "bool" or not d, f"{f}.default", "a trigger starts unset")
+        out[name] = Parameter(name, kind, float(d))
+    return out
+
+
+def condition(text, params, comparisons, where):
+    """(key, wanted) of one `when` entry: a built-in or parameter name, "!" negating, or a
+    comparison "name op number" (registered in `comparisons`). Parsed, never evaluated."""
+    _expect(isinstance(text, str), where, f"must be a condition (a string), got {shown(text)}")
+    m = _COMPARISON.match(text)
+    if m:
+        name, op, value = m.group(1), m.group(2), float(m.group(3))
+        _expect(name in params, where, f"unknown parameter {name!r} in {text!r} (parameters: "
+                f"{', '.join(params) or 'none declared'})")
+        _expect(params[name].type != "trigger", where, f"{name!r} is a trigger: use it as a "
+                "name, not in a comparison")
+        c = Comparison(name, op, value)
+        comparisons.setdefault(c.key, c)
+        return c.key, True
+    name = text[1:] if text.startswith("!") else text
+    if name in CONDITIONS or name in params:
+        return name, not text.startswith("!")
+    if _NAME.match(name) is None:
+        raise LocomotionError(where, f"cannot read condition {text!r}: a name, '!name' or "
+                              f"'name op number' (op: {' '.join(COMPARISONS)})")
+    raise LocomotionError(where, f"unknown condition or parameter {name!r} (built-ins: "
+                          f"{', '.join(CONDITIONS)}; parameters: "
+                          f"{', '.join(params) or 'none declared'}; '!' negates)")
 
 
 def _state_name(v, states, where):
@@ -331,7 +495,7 @@ def _blend_space(obj, where):
     return BlendSpec(clips, params, halflife, sync)
 
 
-def _transition(obj, index, defaults, states, where):
+def _transition(obj, index, defaults, states, params, comparisons, where):
     _expect(isinstance(obj, dict), where, "must be a JSON object")
     _unknown(obj, _TRANSITION_KEYS, where)
     src = obj.get("from")
@@ -344,14 +508,7 @@ def _transition(obj, index, defaults, states, where):
     target = _state_name(obj.get("to"), states, f"{where}.to")
     when = obj.get("when", [])
     _expect(isinstance(when, list), f"{where}.when", "must be a list of condition names")
-    conds = []
-    for i, c in enumerate(when):
-        _expect(isinstance(c, str), f"{where}.when[{i}]",
-                f"must be a condition name (a string), got {shown(c)}")
-        name = c[1:] if c.startswith("!") else c
-        _expect(name in CONDITIONS, f"{where}.when[{i}]",
-                f"unknown condition {c!r} (known: {', '.join(CONDITIONS)}, '!' negates)")
-        conds.append((name, not c.startswith("!")))
+    conds = [condition(c, params, comparisons, f"{where}.when[{i}]") for i, c in enumerate(when)]
     min_time = _number(obj.get("min_time", 0.0), f"{where}.min_time")
     settings = _settings({k: v for k, v in obj.items() if k in _SETTINGS}, defaults, where)
     return Transition(sources, target, tuple(conds), min_time, index=index, **settings)

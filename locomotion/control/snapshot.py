@@ -108,8 +108,8 @@ def _fingerprint(crowd, h):
     store, t = crowd.store, crowd.tables
     for a in (store.rel_rot, store.rel_pos, store.traj, store.clip_start, store.clip_frames,
               store.clip_dt, store.clip_wrap, store.table, store.contact_rows, t.settings,
-              t.tr, t.tr_from, t.tr_min, t.state_clip, t.state_steer, t.steering,
-              crowd.src_f, crowd.src_seg, crowd.src_period):
+              t.tr, t.tr_from, t.tr_min, t.state_clip, t.state_steer, t.steering, t.param,
+              t.cmp, t.state_loop, crowd.src_f, crowd.src_seg, crowd.src_period):
         h.update(np.ascontiguousarray(a).tobytes())
     h.update(repr((crowd.skeleton.names, t.state_names, crowd.hz, crowd.footlock,
                    [s.name for s in crowd.sources])).encode())

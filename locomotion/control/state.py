@@ -8,7 +8,7 @@ ground-velocity offset), the root step, the inertialization offsets, and the pos
 stage (blend -> rel (offsets added) -> local (placed in the world) -> world (FK)), with the
 previous step's rel and world (velocities for inertialization, render interpolation).
 
-Playback columns (see kernels/playback.py): state id and its clock, the pending request
+Playback columns (see kernels/playback.py): state id and its clock, the user parameters, the pending request
 (pend: active, state, clip, settings row, loop; pend_armed), the running fade (fade: active,
 duration, elapsed, start weight, loop; fade_curve), the clip queue as a ring per character,
 the slot times at the step's start and end (last_times), this step's switch decisions.
@@ -33,9 +33,9 @@ def identity(shape):
 
 class CrowdState:
     """Every per-character array of the runtime for n characters of J joints; S blend sources
-    of at most K members each (S = 0: one unused column)."""
+    of at most K members each (S = 0: one unused column); P user parameters (at least 1)."""
 
-    def __init__(self, n, J, S=0, K=1):
+    def __init__(self, n, J, S=0, K=1, P=1):
         self.n = n
         # slots and root
         self.slot_clip = np.full((n, 2), -1, np.int64)
@@ -80,6 +80,12 @@ class CrowdState:
         self.fade_curve = np.zeros(n, np.int64)
         self.last_times = np.zeros((n, 2, 2))
         self.conds = np.zeros(n, np.int64)
+        # the game's parameters (machine "parameters", as floats; triggers 1 until consumed)
+        self.params = np.zeros((n, P))
+        self.latch = np.zeros(n, np.int64)       # a trigger's request waits for its sync
+        self.cut = np.zeros(n, np.int64)         # play: the queued clip starts next step
+        self.cancel = np.zeros(n, np.int64)      # cancel: asked for, done next step
+        self.play_fade = np.zeros(n)             # seconds of the last play's fade
         # this step's decisions and events
         self.go = np.zeros(n, np.int64)
         self.go_late = np.zeros(n)

@@ -13,9 +13,14 @@ Tables (shared, frozen; built by control/store.py and control/machine.py):
                        inertialized: a clip without a full stride loops by a jump whose
                        difference decays, since no crossfade can hide it)
   tr (T, TR_COLUMNS)   per transition: target state, required and forbidden condition bits,
-                       settings row; tr_from (T, states) the source-state mask; tr_min (T,)
+                       settings row, from "*" (which waits for a one-shot's blend window);
+                       tr_from (T, states) the source-state mask; tr_min (T,)
+  param (P, PT_COLUMNS) per user parameter (a column of the characters' `params`): its
+                       condition bit (-1: unused), trigger flag, default; cmp (Q,
+                       CMP_COLUMNS) per comparison: parameter column, op, threshold, bit
   state_clip (states,) what plays a state (clip index, blend-source code, or EMPTY when the
-                       library cannot play it); state_steer (states,) STEER_MOVE / _FACING
+                       library cannot play it); state_steer (states,) STEER_MOVE / _FACING;
+                       state_loop (states,) 0 for a one-shot
   steering (STEERING_COLUMNS,) deadzone, turn enter / exit angles, max rate, halflife
 A blend-space source s (slot code -2 - s) is read through src_f (S, Kmax, F_COLUMNS) per
 member (travel direction, lift phases, blend-window marks in phase, synchronised flag, stance
@@ -37,6 +42,7 @@ OVERLAP, ENDPOSE, INERTIALIZE = 0, 1, 2
 LINEAR, SMOOTH = 0, 1
 SYNC_NONE, SYNC_PHASE, SYNC_FOOT, SYNC_WINDOW = 0, 1, 2, 3
 WINDOW = -1.0                       # duration "window"
+PLAY_FADE = -2.0                    # duration of `play`: the character's play_fade
 STEER_MOVE, STEER_FACING = 0, 1
 MARKS = ("begin", "blend_end", "blend_begin", "end")
 
@@ -49,8 +55,14 @@ C_COLUMNS = 18
 S_MODE, S_DURATION, S_CURVE, S_SYNC, S_HALFLIFE = range(5)
 S_COLUMNS = 5
 # transition columns
-TR_TARGET, TR_REQUIRE, TR_FORBID, TR_SETTINGS = range(4)
-TR_COLUMNS = 4
+TR_TARGET, TR_REQUIRE, TR_FORBID, TR_SETTINGS, TR_WILD = range(5)
+TR_COLUMNS = 5
+# parameter and comparison columns; comparison ops in machine.COMPARISONS order
+PT_BIT, PT_TRIGGER, PT_DEFAULT = range(3)
+PT_COLUMNS = 3
+CMP_PARAM, CMP_OP, CMP_VALUE, CMP_BIT = range(4)
+CMP_COLUMNS = 4
+OP_LT, OP_LE, OP_GT, OP_GE, OP_EQ, OP_NE = range(6)
 # steering columns
 ST_DEADZONE, ST_TURN_ENTER, ST_TURN_EXIT, ST_MAX_RATE, ST_HALFLIFE = range(5)
 STEERING_COLUMNS = 5
@@ -275,6 +287,35 @@ def conditions(mx, mz, run, facing, heading, steering, clip_done):
 
 
 @njit(cache=True, inline="always")
+def _compare(x, op, value):
+    if op == OP_LT:
+        return x < value
+    if op == OP_LE:
+        return x <= value
+    if op == OP_GT:
+        return x > value
+    if op == OP_GE:
+        return x >= value
+    if op == OP_EQ:
+        return x == value
+    return x != value
+
+
+@njit(cache=True, inline="always")
+def parameter_bits(n, params, param, cmp):
+    """The condition bits of character n's parameters (set when non-zero) and comparisons."""
+    bits = 0
+    for p in range(param.shape[0]):
+        b = int(param[p, PT_BIT])
+        if b >= 0 and params[n, p] != 0.0:
+            bits |= 1 << b
+    for q in range(cmp.shape[0]):
+        if _compare(params[n, int(cmp[q, CMP_PARAM])], int(cmp[q, CMP_OP]), cmp[q, CMP_VALUE]):
+            bits |= 1 << int(cmp[q, CMP_BIT])
+    return bits
+
+
+@njit(cache=True, inline="always")
 def heading_step(error, rate, halflife, max_rate, dt):
     """(heading change, new turn rate) over dt: a critically damped spring pulls the heading
     onto the target `error` rad ahead, its rate capped at max_rate."""
@@ -338,17 +379,21 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                src_f, src_w, src_seg, src_period, dt, start, stop):
+                src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
+                cancel, dt, start, stop):
     """Characters [start, stop) of `decide_into`."""
     queue_state = state_clip.shape[0]
     for n in range(start, stop):
         go[n], prep[n] = GO_NONE, -1
         c0 = slot_clip[n, 0]
+        s_now = state[n]
         done = (slot_loop[n, 0] == 0
                 and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
+        if cancel[n] and s_now < queue_state and state_loop[s_now] == 0:
+            done = True     # a cancelled one-shot state ends now
         bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
+        bits |= parameter_bits(n, params, param, cmp)
         conds_out[n] = bits
-        s_now = state[n]
         if s_now == queue_state:
             heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
         else:
@@ -362,14 +407,15 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
                 steering[ST_MAX_RATE], dt)
         _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
-                 queue_len, st, tr, tr_from, tr_min, state_clip)
+                 queue_len, st, tr, tr_from, tr_min, state_clip, state_loop, params, param,
+                 latch, cut, cancel)
         if pend[n, 0]:
             ok, excess = _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop,
                                       weight, last_times, ct, downs, st, src_f, src_w, src_seg,
                                       src_period)
             pend_armed[n] = 1
             if ok:
-                go[n], go_late[n] = GO_PENDING, excess
+                go[n], go_late[n], latch[n] = GO_PENDING, excess, 0
                 c = pend[n, 2]
                 if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
                     prep[n] = -2 - c
@@ -383,18 +429,23 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                src_f, src_w, src_seg, src_period, dt):
+                src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
+                cancel, dt):
     """Per character: steer (heading step and rate), the condition bits, the state machine's
     request (or the queue's), and whether a switch starts this step: go (GO_PENDING: the
     pending request's sync point passed go_late s ago; GO_LOOP: the clip is connected to
     itself, entering at go_entry) and prep (blend source to prepare, else -1).
     pend (N, 5) int: active, state, clip, settings row, loop; pend_armed (N,): clip time has
-    passed since the request."""
+    passed since the request. params (N, P) the user parameters (triggers consumed here by
+    the transition they fire); latch (N,) a trigger's request stays pending until it
+    starts; cut (N,) `play`: the queued clip starts now; cancel (N,) `cancel`: the queue
+    and one-shots end, the machine's state returns."""
     _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                  queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                  slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
                  facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                 src_f, src_w, src_seg, src_period, dt, 0, go.shape[0])
+                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
+                 cancel, dt, 0, go.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -402,7 +453,8 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                src_f, src_w, src_seg, src_period, dt):
+                src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
+                cancel, dt):
     """`decide_into` over characters in parallel (rows are independent)."""
     n = go.shape[0]
     for c in prange(num_chunks(n)):
@@ -412,7 +464,8 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                      heading_step_out, heading_rate, fade, slot_clip, slot_time,
                      slot_loop, weight, last_times, root_yaw, move, run, facing, ct,
                      downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                     src_f, src_w, src_seg, src_period, dt, start, stop)
+                     src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch,
+                     cut, cancel, dt, start, stop)
 
 
 @njit(cache=True, inline="always")
@@ -433,12 +486,14 @@ def _pop(n, queue, queue_head, queue_len):
 
 
 @njit(cache=True, inline="always")
-def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip):
+def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip, state_loop):
     """The first transition from s_now whose target the library can play and whose
-    conditions hold, or -1 (none, or it leads to s_now: stay)."""
+    conditions hold, or -1 (none, or it leads to s_now: stay). A one-shot state leaves by
+    a "*" transition only once its clip is done."""
+    waiting = state_loop[s_now] == 0 and (bits >> B_CLIP_DONE) & 1 == 0
     for t in range(tr.shape[0]):
         target = tr[t, TR_TARGET]
-        if not tr_from[t, s_now] or state_clip[target] == EMPTY:
+        if not tr_from[t, s_now] or state_clip[target] == EMPTY or (waiting and tr[t, TR_WILD]):
             continue
         if (time_in_state >= tr_min[t] and (bits & tr[t, TR_REQUIRE]) == tr[t, TR_REQUIRE]
                 and (bits & tr[t, TR_FORBID]) == 0):
@@ -448,10 +503,33 @@ def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip):
 
 @njit(cache=True, inline="always")
 def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
-             queue_len, st, tr, tr_from, tr_min, state_clip):
-    """Stage 3: queued clips first (input is ignored meanwhile), else the machine's rules."""
+             queue_len, st, tr, tr_from, tr_min, state_clip, state_loop, params, param, latch,
+             cut, cancel):
+    """Stage 3: `cancel` and `play` first, then queued clips (input is ignored meanwhile),
+    else the machine's rules."""
     queue_state, queue_set = state_clip.shape[0], tr.shape[0] + 1
+    play_set, cancel_set = tr.shape[0] + 3, tr.shape[0] + 4
     s_now = state[n]
+    if cancel[n]:
+        cancel[n] = 0
+        queued = s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state)
+        queue_len[n] = 0
+        if queued:
+            r = resume[n]
+            pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = (
+                1, r, state_clip[r], cancel_set, state_loop[r])
+            pend_armed[n], latch[n] = 0, 0
+            return
+    if cut[n]:
+        cut[n] = 0
+        if s_now != queue_state:
+            resume[n] = s_now
+        pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = (
+            1, queue_state, _pop(n, queue, queue_head, queue_len), play_set, 0)
+        pend_armed[n], latch[n] = 0, 0
+        return
+    if pend[n, 0] and latch[n]:
+        return      # a trigger's transition waits for its sync point
     if s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state):
         if not pend[n, 0]:
             if queue_len[n] > 0:
@@ -459,19 +537,25 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
                          queue_set, 0)
             else:
                 r = resume[n]
-                _request(n, pend, pend_armed, r, state_clip[r], queue_set, 1)
+                _request(n, pend, pend_armed, r, state_clip[r], queue_set, state_loop[r])
         return
     if queue_len[n] > 0:
         resume[n] = s_now
         _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
                  queue_set, 0)
         return
-    t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip)
+    t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip, state_loop)
     if t < 0:
         pend[n, 0] = 0
     else:
         target = tr[t, TR_TARGET]
-        _request(n, pend, pend_armed, target, state_clip[target], tr[t, TR_SETTINGS], 1)
+        _request(n, pend, pend_armed, target, state_clip[target], tr[t, TR_SETTINGS],
+                 state_loop[target])
+        for p in range(param.shape[0]):     # the triggers it needs are consumed
+            b = int(param[p, PT_BIT])
+            if param[p, PT_TRIGGER] != 0.0 and b >= 0 and (tr[t, TR_REQUIRE] >> b) & 1:
+                params[n, p] = 0.0
+                latch[n] = 1
 
 
 @njit(cache=True, inline="always")
@@ -541,12 +625,13 @@ def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, l
 def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
                 time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
                 slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
-                loop_set):
+                loop_set, play_fade):
     """Start the switches `decide_into` found due (GO_PENDING / GO_LOOP): slots, crossfade or
     inertialized jump. rec[n] = settings row + 1 when the switch is to be inertialized
     (offsets recorded; every switch is, to absorb what it changed at once); enter_src[n] the
     blend source that enters (at slot time), else -1; changed / prev_state the state events.
-    fade (N, 5): active, duration, elapsed, start weight, loop; fade_curve (N,)."""
+    fade (N, 5): active, duration, elapsed, start weight, loop; fade_curve (N,);
+    play_fade (N,) the duration of a `play` fade."""
     for n in range(go.shape[0]):
         rec[n], enter_src[n], changed[n] = 0, -1, 0
         if go[n] == GO_PENDING:
@@ -554,7 +639,8 @@ def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, stat
             pend[n, 0] = 0
             _begin(n, pend[n, 2], pend[n, 3], go_late[n], pend[n, 4], False, 0.0, False, rec,
                    enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop, slot_rate,
-                   weight, last_times, ct, st, src_f, src_w, src_seg, src_period, loop_set)
+                   weight, last_times, ct, st, src_f, src_w, src_seg, src_period, loop_set,
+                   play_fade[n])
             if new_state != state[n]:
                 changed[n], prev_state[n] = 1, state[n]
             state[n], time_in_state[n] = new_state, 0.0
@@ -563,7 +649,7 @@ def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, stat
             _begin(n, c, _loop_settings(c, ct, loop_set), go_late[n], 1, True, go_entry[n],
                    True, rec, enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop,
                    slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
-                   loop_set)
+                   loop_set, play_fade[n])
 
 
 @njit(cache=True, inline="always")
@@ -598,13 +684,17 @@ def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, sr
 @njit(cache=True, inline="always")
 def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_src, fade,
            fade_curve, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times, ct, st,
-           src_f, src_w, src_seg, src_period, loop_set):
-    """Switch to clip c with a transition's settings, its sync point `late` s ago."""
+           src_f, src_w, src_seg, src_period, loop_set, play_fade):
+    """Switch to clip c with a transition's settings, its sync point `late` s ago
+    (play_fade: the duration when the settings say PLAY_FADE)."""
     prev = _window_clip(slot_clip[n, dominant(n, slot_clip, weight)], n, src_f, src_w)
     if not has_entry:
         entry = _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f,
                        src_w, src_seg, src_period, loop_set)
     mode = st[settings, S_MODE]
+    duration = st[settings, S_DURATION]
+    if duration == PLAY_FADE:
+        duration = play_fade
     rec[n] = settings + 1
     if mode == INERTIALIZE:
         _set_slot(n, 0, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
@@ -613,13 +703,13 @@ def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_s
         if c < 0:
             enter_src[n] = -2 - c
         return
-    if fade[n, 0] != 0.0 and _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip,
-                                        slot_time, slot_loop, slot_rate, weight, last_times, st):
+    if fade[n, 0] != 0.0 and _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve,
+                                        slot_clip, slot_time, slot_loop, slot_rate, weight,
+                                        last_times, st):
         return
     if c < 0 and slot_clip[n, 0] == c:
         slot_rate[n, 0] = 1.0   # one blend state per character: the kept one resumes
         return
-    duration = st[settings, S_DURATION]
     if duration == WINDOW:
         duration = window_duration(prev, _window_clip(c, n, src_f, src_w), ct)
     _set_slot(n, 1, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
@@ -634,8 +724,8 @@ def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_s
 
 
 @njit(cache=True, inline="always")
-def _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip, slot_time, slot_loop,
-               slot_rate, weight, last_times, st):
+def _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve, slot_clip, slot_time,
+               slot_loop, slot_rate, weight, last_times, st):
     """A new switch while a fade runs. Back to the clip being left: reverse the fade from
     1 - w. Otherwise keep the dominant slot alone (the recorded offset absorbs the dropped
     part) and let the caller start a fresh fade. True when the reversal handled it."""
@@ -643,7 +733,6 @@ def _interrupt(n, c, settings, loop_fade, fade, fade_curve, slot_clip, slot_time
     if (not loop_fade and fade[n, 4] == 0.0 and c == slot_clip[n, 0]
             and st[settings, S_MODE] == OVERLAP and slot_rate[n, 0] != 0.0):
         _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times)
-        duration = st[settings, S_DURATION]
         if duration == WINDOW:
             duration = fade[n, 1]
         fade[n, 0], fade[n, 1], fade[n, 2] = 1.0, duration, 0.0
