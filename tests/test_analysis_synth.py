@@ -39,7 +39,7 @@ def _cyclic_distance(frames, marks, period):
 
 def test_speed_direction_turn(clip):
     name, c, ann, spec = clip
-    if spec["locomotion"]:
+    if spec["locomotion"] or name in synth.ONE_SHOTS:   # a jump travels, once
         assert ann.speed == pytest.approx(spec["speed"], rel=0.05), name
         d = np.angle(np.exp(1j * (ann.direction - spec["direction"])))
         assert abs(d) < 0.1, (name, ann.direction)

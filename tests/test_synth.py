@@ -11,7 +11,7 @@ from locomotion.synth.skeleton import HEEL
 from conftest import ASSETS
 
 SPECS = synth.specs()
-GAITS = [n for n in synth.NAMES if n != "idle"]
+GAITS = [n for n in synth.LOOPS if n != "idle"]
 GROUND_TOL = 0.003      # m: a planted foot's contact point sits this close to y = 0
 BALL_HEIGHT = 0.025     # toe joint (ball of the foot) height when the foot is flat
 
@@ -70,7 +70,7 @@ def test_skeleton_is_a_175m_human_in_metres_facing_z(clips):
     assert p[sk.index("LeftToeBase"), 2] > p[sk.index("LeftFoot"), 2] + 0.1
 
 
-@pytest.mark.parametrize("name", synth.NAMES)
+@pytest.mark.parametrize("name", synth.LOOPS)
 def test_last_frame_is_first_frame_moved_by_one_cycle(name, world):
     rot, pos, _ = world[name]
 

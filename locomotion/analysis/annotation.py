@@ -36,6 +36,9 @@ class Annotation:
     flight       share of frames in sustained flight, both feet off (> 0: a run)
     bounce       hips at mid-stance relative to the stance's ends, body heights (< 0: a run)
     body_height  metres, the clip's first-frame height
+    leg_bend     1 - the straighter leg's median hip-ankle span per leg length (> 0.1: crouched)
+    longest_flight  seconds of the longest flight, both feet off (a jump's, not a run's)
+    rise         the hips' highest point above their median, body heights (a jump's flight)
     loop         the last frame repeats the first (events are then found across the seam,
                  and a stride, the cycle and blend times may pass the duration D: t - D)
     """
@@ -54,6 +57,9 @@ class Annotation:
     flight: float = 0.0
     bounce: float = 0.0
     body_height: float = 0.0
+    leg_bend: float = 0.0
+    longest_flight: float = 0.0
+    rise: float = 0.0
     frame_time: float = 1.0 / 30.0
     loop: bool = False
     overridden: tuple = field(default=())
@@ -125,7 +131,9 @@ def analyse(clip, overrides=None):
         locomotion=bool(o.get("locomotion", FT.is_locomotion(len(keys), speed, turn, height))),
         flight=FT.flight_fraction(contacts, dt),
         bounce=FT.stance_bounce(pos[:, body_root(sk), 1], contacts, loop, height),
-        body_height=float(height), frame_time=dt, loop=loop,
+        body_height=float(height), leg_bend=FT.leg_bend(pos, sk, feet),
+        longest_flight=FT.longest_flight(contacts, dt),
+        rise=FT.hip_rise(pos[:, body_root(sk), 1], height), frame_time=dt, loop=loop,
         overridden=tuple(sorted(o)))
     for a in (contacts, keys, traj, yaw):
         a.flags.writeable = False

@@ -158,3 +158,41 @@ def stance_bounce(hip_height, contacts, loop, body_height):
             if s > 0 and e < len(h) and e - s >= 3:
                 vals.append(h[(s + e - 1) // 2] - 0.5 * (h[s] + h[e - 1]))
     return float(np.median(vals) / body_height) if vals and body_height > 0 else 0.0
+
+
+def leg_bend(positions, skeleton, feet):
+    """How bent the legs are: 1 - the median over frames of the straighter leg's hip-ankle
+    span as a share of its thigh + shin (0 straight; a walk's stance leg keeps it near 0.02,
+    a crouch above 0.1)."""
+    spans = []
+    for side in ("left", "right"):
+        ankle = feet[side][0]
+        knee = int(skeleton.parents[ankle])
+        hip = int(skeleton.parents[knee])
+        if knee < 0 or hip < 0:
+            return 0.0
+        length = (np.linalg.norm(positions[0, knee] - positions[0, hip])
+                  + np.linalg.norm(positions[0, ankle] - positions[0, knee]))
+        if length <= 0.0:
+            return 0.0
+        spans.append(np.linalg.norm(positions[:, ankle] - positions[:, hip], axis=-1) / length)
+    return float(1.0 - np.median(np.maximum(*spans)))
+
+
+
+def longest_flight(contacts, frame_time):
+    """Seconds of the longest flight (both feet off) between the first and last contact: a
+    run's last about 0.1 s, a jump's several times that."""
+    any_down = contacts.any(axis=1)
+    idx = np.flatnonzero(any_down)
+    if len(idx) < 2:
+        return 0.0
+    return float(max([e - s for s, e in runs(~any_down[idx[0]:idx[-1] + 1])] + [0]) * frame_time)
+
+
+def hip_rise(hip_height, body_height):
+    """The hips' highest point above their median height, in body heights (a jump's flight
+    lifts them ~0.13, a run's under 0.08)."""
+    if body_height <= 0.0 or not len(hip_height):
+        return 0.0
+    return float((np.max(hip_height) - np.median(hip_height)) / body_height)

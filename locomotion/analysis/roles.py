@@ -2,18 +2,21 @@
 
 Questions, in order:
 1. Too short to say anything (under MIN_ROLE_FRAMES frames): no role.
-2. Does the root stay still (speed under STATIONARY_SPEED body heights a second)? Then it is a
+2. A clip with a long flight (JUMP_FLIGHT seconds, both feet off) that lifts the hips high
+   (JUMP_RISE) is a `jump`, wherever it goes.
+3. Does the root stay still (speed under STATIONARY_SPEED body heights a second)? Then it is a
    turn in place when it turns (|turn rate| > STATIONARY_TURN), else `idle`. A clip that
    moves is never idle, however short or irregular it is.
-3. Which way does it travel relative to facing? `direction_class` (below). Forward clips are
+4. Which way does it travel relative to facing? `direction_class` (below). Forward clips are
    walks, runs or turns; the others take the role of their class (`diagonal_left`,
    `strafe_right`, `walk_back`, ...), so a diagonal never plays a forward state.
-4. Forward and turning (|turn rate| > TURN_RATE): `turn_left` / `turn_right`.
-5. Walk or run: a run has a sustained flight phase (RUN_FLIGHT of the frames), or its hips
+5. Forward and turning (|turn rate| > TURN_RATE): `turn_left` / `turn_right`.
+6. Walk or run: a run has a sustained flight phase (RUN_FLIGHT of the frames), or its hips
    are lowest at mid-stance (a spring, `bounce` < -BOUNCE: a jog that keeps a foot down),
    where a walk vaults over the stance leg (highest at mid-stance, `bounce` > +BOUNCE). With
    neither clear, a cadence well above walking (RUN_CADENCE) or, for a clip too short for a
-   stride, a speed above RUN_SPEED body heights a second.
+   stride, a speed above RUN_SPEED body heights a second. A walk on bent legs (leg bend
+   over CROUCH_BEND) is a `crouch_walk`.
 
 Direction classes by |direction| (travel relative to facing, degrees): forward up to 12.5
 (straight walks measure 1-11), diagonal to 60 (the 15-35 degree "walk left/right" of some
@@ -27,7 +30,8 @@ from .features import STATIONARY_SPEED, STATIONARY_TURN
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
-         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right")
+         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
+         "crouch_walk")
 MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "strafe_left": "strafe_right", "strafe_right": "strafe_left",
                "diagonal_left": "diagonal_right", "diagonal_right": "diagonal_left",
@@ -35,6 +39,7 @@ MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "back_diagonal_right": "back_diagonal_left",
                "turn_in_place_left": "turn_in_place_right",
                "turn_in_place_right": "turn_in_place_left"}
+ONE_SHOT_ROLES = ("jump",)   # played once: they need not loop
 DIRECTION_CLASSES = ("forward", "diagonal_left", "diagonal_right", "strafe_left",
                      "strafe_right", "back_diagonal_left", "back_diagonal_right", "back")
 # upper bounds of |direction| per class, radians
@@ -53,6 +58,9 @@ BOUNCE = 0.01          # body heights: hips this much lower (run) / higher (walk
 RUN_CADENCE = 2.7      # steps per second: clearly quicker than walking (fast walks reach 2.3)
 RUN_SPEED = 1.3        # body heights per second (~2.2 m/s): only for clips without a stride
 MIN_ROLE_FRAMES = 8    # shorter clips take no role
+JUMP_FLIGHT = 0.25     # s: a jump's flight lasts this long (a run's mostly about 0.1 s)
+JUMP_RISE = 0.1        # body heights the hips rise above their median in a jump (runs: < 0.08)
+CROUCH_BEND = 0.08     # leg bend (features.leg_bend) of a crouch walk (a walk's: ~0.02)
 DIRECTION_STEP = math.radians(10.0)  # representatives' fit (see `fit`)
 SEAM_STEP = 0.25
 
@@ -85,6 +93,8 @@ def classify(ann, num_frames=None):
     """The role one annotation fits, or None (too short)."""
     if num_frames is not None and num_frames < MIN_ROLE_FRAMES:
         return None
+    if ann.longest_flight >= JUMP_FLIGHT and ann.rise >= JUMP_RISE:
+        return "jump"
     if ann.speed < STATIONARY_SPEED * ann.body_height:
         if abs(ann.turn_rate) > STATIONARY_TURN:
             return "turn_in_place_left" if ann.turn_rate > 0 else "turn_in_place_right"
@@ -94,11 +104,14 @@ def classify(ann, num_frames=None):
         return CLASS_ROLE.get(cls, cls)
     if abs(ann.turn_rate) > TURN_RATE:
         return "turn_left" if ann.turn_rate > 0 else "turn_right"
-    return "run" if is_run(ann) else "walk"
+    if is_run(ann):
+        return "run"
+    return "crouch_walk" if ann.leg_bend > CROUCH_BEND else "walk"
 
 
 def canonical_direction(role):
-    if role in ("idle", "walk", "run", "turn_left", "turn_right") or role.startswith("turn_in"):
+    if role in ("idle", "walk", "run", "turn_left", "turn_right", "jump", "crouch_walk") or \
+            role.startswith("turn_in"):
         return 0.0
     return CANONICAL["back" if role == "walk_back" else role]
 
@@ -143,7 +156,7 @@ def representatives(items):
             warnings.append((role, _warning(ranked[0]["name"], "tie", f"{role}: "
                             f"{ranked[0]['name']} and {ranked[1]['name']} fit it equally; "
                             "the file name chose")))
-        if not ranked[0]["loopable"]:
+        if not ranked[0]["loopable"] and role not in ONE_SHOT_ROLES:
             warnings.append((role, _warning(ranked[0]["name"], "role_not_loopable",
                             f"{role}: no clip with this role can loop (no full stride); a "
                             "looping state plays it with an inertialized seam")))

@@ -59,7 +59,8 @@ from ..validation import load_json, number, shown
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
-         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right")
+         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
+         "crouch_walk")
 CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
               "move_forward", "move_left", "move_right", "move_back", "clip_done")
 MODES = ("overlap", "endpose", "inertialize")
@@ -208,7 +209,7 @@ class Machine:
         loop = Transition(("*",), "*", (), **loop_settings)
         queue = Transition(("*",), "queue", (), **dict(defaults, sync="window", duration="window"))
         play = Transition(("*",), "queue", (), **dict(defaults, sync="none", duration="play"))
-        cancel = Transition(("*",), "*", (), **dict(defaults, sync="none"))
+        cancel = Transition(("*",), "*", (), **dict(defaults, sync="phase"))
         return cls(initial, states, transitions, loop,
                    _steering(data.get("steering", {}), f"{where}:steering"), queue, params,
                    comparisons, play, cancel)

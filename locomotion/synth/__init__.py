@@ -11,6 +11,7 @@ from dataclasses import replace
 from .body import assemble
 from .gait import GaitProgram, GaitSpec
 from .idle import IDLE, IdleProgram
+from .jump import JUMP, JumpProgram
 from .skeleton import build_skeleton
 
 _TURN = math.radians(45.0)
@@ -39,12 +40,23 @@ CATALOGUE = {
                           arm_swing=12.0),
     "strafe_left": STRAFE,
     "strafe_right": replace(STRAFE, name="strafe_right", direction=-math.pi / 2),
+    # the walk's stride timing (it syncs with the walk), knees bent, hips low, leaning in
+    "crouch_walk": replace(WALK, name="crouch_walk", speed=1.0, plant_shift=-0.04,
+                           stance_knee=((0.0, 58.0), (0.15, 66.0), (0.45, 58.0), (0.8, 60.0),
+                                        (1.0, 78.0)),
+                           lift=0.07, pelvis_tilt=12.0, lean=22.0, arm_swing=12.0,
+                           arm_forward=12.0, elbow=40.0, head_pitch=-5.0),
+    "jump": JUMP,
 }
+ONE_SHOTS = ("jump",)     # played once: no seam frame, not a loop
 NAMES = tuple(sorted(CATALOGUE))
+LOOPS = tuple(n for n in NAMES if n not in ONE_SHOTS)
 
 
 def program(name):
     spec = CATALOGUE[name]
+    if name == "jump":
+        return JumpProgram(spec)
     return IdleProgram(spec) if name == "idle" else GaitProgram(spec)
 
 
@@ -85,10 +97,24 @@ def _key_times(n, swing, dt):
     return [ev["right_lift"], ev["right_down"], ev["left_lift"], ev["left_down"], n * dt]
 
 
+def _jump_spec():
+    from . import jump
+    sp = JUMP
+    n, dt = sp.cycle_frames, sp.frame_time
+    down = [f for f in range(n + 1) if not jump.TAKE_OFF < f * dt < jump.LANDING]
+    return {"frames": n + 1, "frame_time": dt, "cycle_frames": n,
+            "speed": float(jump.distance(jump.END)) / jump.END, "direction": 0.0,
+            "turn_rate": 0.0, "cadence": 0.0, "stride_length": 0.0, "step_length": 0.0,
+            "locomotion": False, "contacts": {"left": _ranges(down, n + 1),
+                                              "right": _ranges(down, n + 1)},
+            "events": {}, "key_times": [], "flight": True,
+            "flight_s": jump.LANDING - jump.TAKE_OFF}
+
+
 def specs():
     """Ground truth per clip: what each was generated with, in the analysis' terms."""
-    out = {}
-    for name in NAMES:
+    out = {"jump": _jump_spec()}
+    for name in LOOPS:
         sp = CATALOGUE[name]
         n, s, dt = sp.cycle_frames, sp.swing_frames, sp.frame_time
         moving = name != "idle"
@@ -146,4 +172,4 @@ def write_all(folder):
     return paths
 
 
-__all__ = ["CATALOGUE", "NAMES", "build_skeleton", "generate", "repeated", "specs", "write_all"]
+__all__ = ["CATALOGUE", "LOOPS", "NAMES", "ONE_SHOTS", "build_skeleton", "generate", "repeated", "specs", "write_all"]

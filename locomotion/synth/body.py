@@ -164,12 +164,15 @@ def _legs(program, t, pos, rot, local, skel):
 
 
 def assemble(program, name):
-    """The program's clip: one cycle of `cycle_frames` frames plus the seam frame."""
+    """The program's clip: one cycle of `cycle_frames` frames plus the seam frame (a program
+    with `loop` False, played once: its frame n is its own pose at the end, and it gives its
+    hips heights itself)."""
     skel = build_skeleton()
     sp = program.spec
     n = sp.cycle_frames
-    times = np.arange(n) * sp.frame_time
-    heights = solve_heights(program, times, skel)
+    once = not getattr(program, "loop", True)
+    times = np.arange(n + once) * sp.frame_time
+    heights = program.heights(times) if once else solve_heights(program, times, skel)
     rots = np.zeros((n + 1, skel.num_joints, 3, 3))
     trans = np.repeat(skel.offsets[None], n + 1, axis=0)
     for f, t in enumerate(times):
@@ -180,6 +183,9 @@ def assemble(program, name):
         _trunk(program, t, rot, local)
         _arms(program, t, local)
         rots[f], trans[f, 0] = local, pos
+    if once:
+        q = quat.normalize(quat.from_matrix(rots))
+        return Clip(skel, q, trans, sp.frame_time, name, "m", "Y"), heights
     # seam: frame n is frame 0 carried along by one cycle of root motion
     c1, yaw1 = program.path(sp.period)
     advance = ry(float(yaw1))
