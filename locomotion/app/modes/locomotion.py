@@ -1,5 +1,6 @@
 """The default mode: the locomotion controller driven by the keyboard (WASD / arrows relative
-to the camera, Shift runs, Ctrl keeps the facing to strafe or walk back), or by a script in
+to the camera, Shift runs, Ctrl keeps the facing to strafe or walk back, Space jumps, C toggles
+crouching: the default machine's `jump` trigger and `crouch` parameter), or by a script in
 headless runs (`source`)."""
 import numpy as np
 import pygame
@@ -13,6 +14,7 @@ class Locomotion(ControllerMode):
     name = "locomotion"
     keys = ("WASD / arrows  move relative to the camera    Shift  run",
             "Ctrl (held)  keep the facing: strafe / walk back",
+            "Space  jump    C  crouch on / off",
             "R  back to the origin")
 
     def __init__(self, app, transition=None):
@@ -25,10 +27,19 @@ class Locomotion(ControllerMode):
         self.publish_step()
 
     def handle_event(self, event):
-        if event.type == pygame.KEYDOWN and event.key == pygame.K_r:
+        if event.type != pygame.KEYDOWN:
+            return False
+        c = self.controller
+        params = c.crowd.machine.parameters
+        if event.key == pygame.K_r:
             self.restart()
-            return True
-        return False
+        elif event.key == pygame.K_SPACE and "jump" in params:
+            c.trigger("jump")
+        elif event.key == pygame.K_c and "crouch" in params:
+            c.set("crouch", not c.parameter("crouch"))
+        else:
+            return False
+        return True
 
     def restart(self):
         """The controller starts over at the origin, standing."""
@@ -56,9 +67,10 @@ class Locomotion(ControllerMode):
         speed = float(np.hypot(self.velocity[0], self.velocity[2]))
         x, _, z = c.root_position
         mx, mz = self.input.move
+        crouch = "crouch" in c.crowd.machine.parameters and c.parameter("crouch")
         return [f"speed {speed:.2f} m/s   heading {_fixed(np.degrees(c.heading), 0)} deg",
                 f"position ({_fixed(x)}, {_fixed(z)}) m   move ({_fixed(mx)}, {_fixed(mz)})"
-                + ("  run" if self.input.run else "")]
+                + ("  run" if self.input.run else "") + ("  crouch" if crouch else "")]
 
 
 def _fixed(x, digits=2):
