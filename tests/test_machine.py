@@ -21,11 +21,12 @@ def test_default_machine_loads_with_every_role_and_mode():
     m = Machine.default()
     assert m.initial == "idle"
     assert set(m.states) == {"idle", "walk", "run", "turn_left", "turn_right", "walk_back",
-                             "strafe_left", "strafe_right"}
-    assert {t.mode for t in m.transitions} == {"overlap"}
+                             "strafe_left", "strafe_right", "crouch_walk", "jump"}
+    # the jump starts inertialized (at once, from any pose); everything else crossfades
+    assert {t.mode for t in m.transitions if t.target != "jump"} == {"overlap"}
     assert m.steering.max_turn_rate == pytest.approx(math.radians(200.0))
     # defaults are inherited, per-transition fields override them
-    stop = m.transitions[0]
+    stop = next(t for t in m.transitions if t.sources == ("*",) and t.target == "idle")
     assert (stop.target, stop.sync, stop.duration, stop.curve) == ("idle", "foot", 0.3, "smooth")
     assert m.queue.sync == "window" and m.queue.duration == "window"
 
