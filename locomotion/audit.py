@@ -223,8 +223,11 @@ def _speed(root):
 
 def machine_pairs(machine, library):
     """(source, target) state pairs of the machine's transitions whose both ends the library
-    can play, in the machine's order."""
-    playable = [n for n, s in machine.states.items() if _clips_of(library, s)]
+    can play and the scripted input can lead to (`state_input`: a state entered through the
+    machine's parameters, such as the crouch walk or the jump, is left out), in the
+    machine's order."""
+    playable = [n for n, s in machine.states.items() if _clips_of(library, s)
+                and state_input(s, 0.0) is not None]
     pairs = []
     for tr in machine.transitions:
         sources = playable if "*" in tr.sources else [s for s in tr.sources if s in playable]
