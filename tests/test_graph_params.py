@@ -74,20 +74,29 @@ def test_crouch_switches_walk_and_crouch_walk_at_the_next_foot_plant(library):
     ctrl = Controller(library, hz=HZ)
     states, p0 = _run(ctrl, 120)
     assert states[-1] == "walk"
-    plants = []
-    ctrl.on("footstep", lambda foot, position, time: plants.append(time))
+    walk = library.clips["walk"]
+    c = walk.ann.contacts
+    plants = [(np.flatnonzero(c[1:, f] & ~c[:-1, f]) + 1) * walk.clip.frame_time
+              for f in (0, 1)]
+    plants = np.concatenate(plants)
+    b, e = walk.ann.cycle[:2]
     ctrl.set("crouch", True)
-    t_set = ctrl.crowd.time
-    states, p1 = _run(ctrl, 90)
+    times, states, p1 = [], [], []
+    for _ in range(90):
+        times.append(float(ctrl.crowd.s.slot_time[0, 0]))     # the walk's clock
+        ctrl.step(WALK)
+        states.append(ctrl.state)
+        p1.append(ctrl.pose.positions.copy())
     k = states.index("crouch_walk")
-    # not at once: at a foot plant of the walk (within a step), and within a step of it
-    switched = t_set + (k + 1) / HZ
-    assert any(abs(switched - t) <= 1.5 / HZ for t in plants) or k > 0
+    # not at once: when the walk's clock passed one of its foot plants in that step
+    t1 = times[k] + 1 / HZ      # the walk's clock at the end of the switching step
+    wrapped = lambda t: b + (t - b) % (e - b)  # noqa: E731
+    assert any(abs(wrapped(t1) - wrapped(p)) <= 1.5 / HZ for p in plants), (t1, plants)
     assert k < 0.6 * HZ
     ctrl.set("crouch", False)
     states, p2 = _run(ctrl, 90)
     assert states[-1] == "walk" and states[0] == "crouch_walk"
-    pos = np.concatenate([p0, p1, p2])
+    pos = np.concatenate([p0, np.array(p1), p2])
     assert _ratio(library, pos, ["walk", "crouch_walk"]) <= 1.5
 
 
@@ -286,3 +295,15 @@ def test_parameters_and_triggers_are_in_the_snapshot(library):
             c.step(go, np.zeros(2, bool))
     assert np.array_equal(crowd.positions, other.positions)
     assert crowd.state_names[other.state[1]] == "jump"
+
+
+def test_a_clip_played_over_a_one_shot_does_not_resume_the_one_shot(library):
+    ctrl = Controller(library, hz=HZ)
+    _run(ctrl, 60)
+    ctrl.trigger("jump")
+    _run(ctrl, 10)
+    assert ctrl.state == "jump"
+    ctrl.play("run", fade=0.2)
+    states, _ = _run(ctrl, 150)
+    assert states[0] == "queue" and states[-1] == "walk"
+    assert "jump" not in states

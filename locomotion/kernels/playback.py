@@ -522,7 +522,7 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
             return
     if cut[n]:
         cut[n] = 0
-        if s_now != queue_state:
+        if s_now != queue_state and state_loop[s_now] != 0:   # a one-shot is not resumed
             resume[n] = s_now
         pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = (
             1, queue_state, _pop(n, queue, queue_head, queue_len), play_set, 0)
@@ -540,7 +540,8 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
                 _request(n, pend, pend_armed, r, state_clip[r], queue_set, state_loop[r])
         return
     if queue_len[n] > 0:
-        resume[n] = s_now
+        if state_loop[s_now] != 0:
+            resume[n] = s_now
         _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
                  queue_set, 0)
         return
