@@ -166,6 +166,26 @@ def test_locomotion_keys_walk_run_and_turn_relative_to_the_camera(library):
     app.release()
 
 
+def test_space_jumps_and_c_toggles_the_crouch_walk(library):
+    app = fresh(library, "locomotion")
+    c = app.mode.controller
+    key(app, pygame.K_w)
+    run(app, 1.5)
+    press(app, pygame.K_c)
+    assert c.parameter("crouch") is True
+    run(app, 1.0)
+    assert c.state == "crouch_walk"
+    press(app, pygame.K_c)
+    run(app, 1.0)
+    assert c.state == "walk"
+    press(app, pygame.K_SPACE)
+    run(app, 0.1)
+    assert c.state == "jump"
+    run(app, 2.0)
+    assert c.state == "walk"
+    app.release()
+
+
 def test_ctrl_keeps_the_facing_to_strafe_and_walk_back(library):
     app = fresh(library, "locomotion")
     c = app.mode.controller
