@@ -307,3 +307,23 @@ def test_a_clip_played_over_a_one_shot_does_not_resume_the_one_shot(library):
     states, _ = _run(ctrl, 150)
     assert states[0] == "queue" and states[-1] == "walk"
     assert "jump" not in states
+
+
+def test_a_state_naming_a_clip_plays_it_once_then_its_next_state(library):
+    m = _machine()
+    m["parameters"]["hop"] = {"type": "trigger"}
+    m["states"]["hop"] = {"clip": "jump", "loop": False, "then": "run"}
+    m["transitions"].insert(0, {"from": "walk", "to": "hop", "when": ["hop"]})
+    ctrl = Controller(library, hz=HZ, machine=Machine.from_dict(m))
+    ends = []
+    ctrl.on("clip_end", lambda clip, time: ends.append((clip, time)))
+    _run(ctrl, 90)
+    ctrl.trigger("hop")
+    states, _ = _run(ctrl, 2)
+    assert states == ["hop", "hop"]
+    states, _ = _run(ctrl, 120, Input(move=(0.0, 1.0)))
+    k = states.index("run")          # "then", though the input asks for a walk
+    jump = library.clips["jump"].ann
+    # at the clip's blend window (the clip ran k + 2 steps from its begin), within a step
+    assert abs((k + 2) / HZ - jump.blend["blend_begin"]) <= 1.5 / HZ
+    assert ends and ends[0][0] == "jump"
