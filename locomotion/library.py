@@ -67,6 +67,7 @@ class LibraryClip:
     synthesized: bool = False  # made by the library (the idle), not read from a file
     pinned: bool = False       # its role was set by a sidecar or the manifest
     notifies: tuple = ()       # ((clip time s, name), ...) from the sidecar, sorted
+    additive_reference: float = 0.0   # s: the frame an additive layer measures from
 
 
 def _bvh_files(folder):
@@ -129,7 +130,8 @@ def make_clip(name, file, clip, overrides=None, mirrored_from=None, prepared=Non
     traj_pos, traj_yaw = (a.traj_pos, a.traj_yaw) if role != "idle" else _still(a)
     return LibraryClip(name, str(file), role, mirrored_from, clip, a.ann, traj_pos, traj_yaw,
                        direction_class(a.ann.direction), loopable(clip, a.ann), in_place,
-                       synthesized, "role" in o and not short, tuple(o.get("notifies", ())))
+                       synthesized, "role" in o and not short, tuple(o.get("notifies", ())),
+                       o.get("additive_reference", 0.0))
 
 
 def _still(a):

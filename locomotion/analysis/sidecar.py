@@ -173,7 +173,7 @@ class _Reader:
             self.fail("(top level)", "expected a JSON object")
         known = set(INFO_KEYS + NUMBER_KEYS) | {"feet", "contacts", "key_times", "cycle",
                                                 "blend", "locomotion", "role", "units",
-                                                "scale_to_m", "notifies"}
+                                                "scale_to_m", "notifies", "additive_reference"}
         for k in obj:
             if k not in known:
                 self.fail(k, f"unknown field (known: {', '.join(sorted(known))})")
@@ -201,6 +201,12 @@ class _Reader:
             o["role"] = self.role(obj["role"])
         if "notifies" in obj:
             o["notifies"] = self.notifies(obj["notifies"])
+        if "additive_reference" in obj:   # seconds: the frame an additive layer is relative to
+            t = self.number(obj["additive_reference"], "additive_reference", 0.0)
+            if t > self.clip.duration + 1e-9:
+                self.fail("additive_reference", f"{t} s is past the clip's end "
+                          f"({self.clip.duration:.3f} s)")
+            o["additive_reference"] = t
         if "units" in obj:
             from ..model.clip import UNIT_SCALE
             if obj["units"] not in UNIT_SCALE:

@@ -114,6 +114,23 @@ class Controller:
         """Play a clip (name or role) next; consumed on the next step."""
         self.crowd.queue(0, clip_or_role)
 
+    def play_layer(self, name, clip, fade=0.2, loop=True):
+        """Play a clip (name or role) on the machine's layer `name` (Crowd.play_layer)."""
+        self.crowd.play_layer(0, name, clip, fade, loop)
+
+    def stop_layer(self, name, fade=0.2):
+        """Fade layer `name` out over `fade` seconds."""
+        self.crowd.stop_layer(0, name, fade)
+
+    def set_layer_weight(self, name, w):
+        """Layer `name`'s weight, 0..1."""
+        self.crowd.set_layer_weight(0, name, w)
+
+    def look_at(self, target, weight=1.0):
+        """Turn the upper spine, neck and head toward a world point (3,), eased in; None
+        releases it (Crowd.look_at: limits, clamping)."""
+        self.crowd.look_at(0, target, weight)
+
     def update(self, dt, inp=None):
         """Advance the wall-clock dt in fixed steps; the render pose between the last two.
         A listener's exception is raised after the frame's steps (and their events)."""

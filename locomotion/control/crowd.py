@@ -15,8 +15,10 @@ blend-space state adds a few batched calls per source):
   3. blend                    the slots' crossfade
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only
-  6. fk                       world joint transforms
-  7. foot lock                planted feet held, legs re-solved (ik/foot_lock.py)
+  7. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
+                              rows with no layer on and no look-at skip it)
+  8. fk                       world joint transforms
+  9. foot lock                planted feet held, legs re-solved (ik/foot_lock.py)
 then the step is published (completed fades, clocks, contacts, footsteps, state events).
 `stage_seconds` holds the time each stage took in the last step (the profiler reads it).
 
@@ -35,7 +37,9 @@ import numba
 import numpy as np
 
 from ..errors import LocomotionError
+from ..analysis.body_parts import BodyParts
 from ..ik.foot_lock import FootLock
+from ..kernels import layers as KL
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import fk as fk_module
@@ -53,7 +57,10 @@ MAX_MOVE = 1e6            # a move component beyond this is an error, not a dire
 MAX_COORD = 1e9            # metres or radians: beyond this a position or yaw is nonsense
 MAX_STEPS_PER_UPDATE = 8   # 60 Hz: frames longer than 133 ms lose the excess time
 PARALLEL_MIN = 256         # characters from which the prange twins beat thread dispatch
-STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
+STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "layers", "fk",
+          "foot_lock")
+LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG = 70.0, 40.0   # the look-at chain's turn in total
+LOOK_HALFLIFE = 0.1        # s: the look-at's easing in, out and after a moving target
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 
@@ -137,7 +144,8 @@ class Crowd:
         self.foot_lock = FootLock.for_controller(library, self.n, self.parallel)   # None: no legs
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
-        self.s = CrowdState(self.n, J, len(self.sources), self._K)
+        self._layer_tables(J)
+        self.s = CrowdState(self.n, J, len(self.sources), self._K, len(self.layer_names))
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
         self.listeners, self.watch = events.Listeners(), events.Watch()
@@ -145,6 +153,7 @@ class Crowd:
         self._listening = False    # someone listens at all
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
+        self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         self._rated = False        # some play rate is not 1
         self._walled = False       # some character was pushed back by a correction
         self._footsteps = []
@@ -178,6 +187,43 @@ class Crowd:
         for a in (self.src_f, self.src_seg, self.src_period):
             a.flags.writeable = False
 
+    def _layer_tables(self, J):
+        """The machine's layers as the layer kernel's tables (masks resolved on this
+        skeleton), and the look-at chain."""
+        layers = self.machine.layers
+        self.layer_names = tuple(l.name for l in layers)
+        L = max(len(layers), 1)
+        self.layer_masks = np.zeros((L, J), np.uint8)
+        self.layer_modes = np.zeros(L, np.int64)
+        self._layer_default = np.ones(L)
+        feet = self.store.feet_of(self.library.by_role("walk") or self.library.by_role("idle")
+                                  or next(iter(self.library.clips.values())))
+        try:
+            self.body = BodyParts(self.skeleton, ((feet[0], -1), (feet[1], -1)))
+        except LocomotionError:
+            self.body = None     # no legs and pelvis: no masks by body part, no look-at
+        for k, layer in enumerate(layers):
+            where = f"machine.layers[{k}].mask"
+            if self.body is None:
+                raise LocomotionError(where, "this library's skeleton has no legs to find "
+                                      "its body parts from")
+            self.layer_masks[k] = self.body.mask(list(layer.mask), where)
+            self.layer_masks[k, 0] = 0      # the root carries the placement
+            self.layer_modes[k] = KL.MODES.index(layer.mode)
+            self._layer_default[k] = layer.weight
+        if self.body is not None:
+            self.look_path = np.ascontiguousarray(self.body.path[:np.flatnonzero(
+                self.body.path == self.body.look_chain[-1])[0] + 1])
+            chain = len(self.body.look_chain)
+            self.look_from = len(self.look_path) - chain
+            shares = np.zeros(len(self.look_path))
+            shares[self.look_from:] = np.arange(1, chain + 1) / (chain * (chain + 1) / 2)
+            self.look_shares = shares       # growing toward the head, summing to 1
+            self.look_forward = np.ascontiguousarray(self.body.forward)
+        self.look_limits = np.radians([LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG])
+        for a in (self.layer_masks, self.layer_modes):
+            a.flags.writeable = False
+
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
         no JIT compile (or cache load) lands mid-frame; `reset` then starts over."""
@@ -186,6 +232,12 @@ class Crowd:
         go[:, 1] = 1.0
         for k in range(3):
             self._step(go, np.full(self.n, k == 2), np.full(self.n, np.nan))
+        if self.layer_names or self.body is not None:    # compile the layer stage's kernels
+            s = self.s
+            s.look_goal[0] = 1.0
+            s.layer_clip[0, 0] = self.tables.state_clip[self.tables.initial] if \
+                self.layer_names and self.tables.state_clip[self.tables.initial] >= 0 else -1
+            self._step(go, np.full(self.n, False), np.full(self.n, np.nan))
         self.render_pose(0.5)
         self.footsteps()
 
@@ -216,11 +268,13 @@ class Crowd:
         pos = rows_of(position, (R, 3), "position", MAX_COORD)
         yaw = rows_of(heading, (R,), "heading", MAX_COORD)
         s, t = self.s, self.tables
-        fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K)
+        fresh = CrowdState(1, self.skeleton.num_joints, len(self.sources), self._K,
+                           len(self.layer_names))
         rate = s.play_rate[rows].copy()        # a setting of the character, not its state
         for name, a in s.arrays():
             a[rows] = getattr(fresh, name)[0]
         s.play_rate[rows] = rate
+        s.layer_weight[rows] = self._layer_default
         s.root_pos[rows, 0], s.root_pos[rows, 2] = pos[:, 0], pos[:, 2]
         s.root_pos[rows, 1] = placement.ground_height(pos[:, 0], pos[:, 2])
         s.root_yaw[rows] = yaw
@@ -269,6 +323,62 @@ class Crowd:
         slot = (s.queue_head[rows] + s.queue_len[rows]) % QUEUE_SIZE
         s.queue[rows, slot] = c
         s.queue_len[rows] += 1
+
+    # ---------------------------------------------------------------- layers and look-at
+    def _layer(self, name):
+        if name not in self.layer_names:
+            raise LocomotionError("layer", f"no layer {name!r} in the machine (layers: "
+                                  f"{', '.join(self.layer_names) or 'none'})")
+        return self.layer_names.index(name)
+
+    def play_layer(self, i, name, clip, fade=0.2, loop=True):
+        """Play a clip (name or role) on the selected characters' layer `name`, fading in
+        over `fade` seconds from its start; it loops unless `loop` is False (a one-shot
+        fades out by its end)."""
+        l, c = self._layer(name), self.store.find(clip, "clip")
+        fade = number(fade, "fade", 0.0, 10.0, what="a fade in seconds")
+        rows = self._rows(i)
+        s = self.s
+        s.layer_clip[rows, l] = c
+        s.layer_time[rows, l] = -self.dt      # the step advances it to 0 first
+        s.layer_fade[rows, l] = 0.0
+        s.layer_fade_rate[rows, l] = 1.0 / fade if fade > 0 else np.inf
+        s.layer_loop[rows, l] = boolean(loop, "loop")
+
+    def stop_layer(self, i, name, fade=0.2):
+        """Fade the selected characters' layer `name` out over `fade` seconds."""
+        l = self._layer(name)
+        fade = number(fade, "fade", 0.0, 10.0, what="a fade in seconds")
+        rows = self._rows(i)
+        on = rows[self.s.layer_clip[rows, l] >= 0]
+        self.s.layer_fade_rate[on, l] = -1.0 / fade if fade > 0 else -np.inf
+
+    def set_layer_weight(self, i, name, w):
+        """The selected characters' weight (scalar or (R,), 0..1) of layer `name`."""
+        l, rows = self._layer(name), self._rows(i)
+        a = rows_of(w, (len(rows),), "weight", 1.0)
+        if (a < 0).any():
+            raise LocomotionError("weight", "must be from 0 to 1")
+        self.s.layer_weight[rows, l] = a
+
+    def look_at(self, i, targets, weight=1.0):
+        """Turn the selected characters' upper spine, neck and head toward world points
+        ((3,) or (R, 3)), eased in; None releases them (eased out). The chain turns at most
+        LOOK_YAW_LIMIT_DEG / LOOK_PITCH_LIMIT_DEG in total: a target beyond is clamped to
+        the limit on the side it went past, never flipped."""
+        rows = self._rows(i)
+        if self.body is None:
+            raise LocomotionError("look_at", "this library's skeleton has no legs to find its "
+                                  "spine and head from")
+        s = self.s
+        if targets is None:
+            s.look_goal[rows] = 0.0
+            return
+        s.look_target[rows] = rows_of(targets, (len(rows), 3), "target", MAX_COORD)
+        w = rows_of(weight, (len(rows),), "weight", 1.0)
+        if (w < 0).any():
+            raise LocomotionError("weight", "must be from 0 to 1")
+        s.look_goal[rows] = w
 
     def step(self, move, run, facing=None):
         """One fixed step for every character: move (N, 2) desired ground velocity direction
@@ -559,6 +669,8 @@ class Crowd:
         k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
         t5 = clock()
         s.swap_world()
+        self._layers()
+        t5b = clock()
         k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
         t6 = clock()
         self._labels()
@@ -570,8 +682,27 @@ class Crowd:
         st = self.stage_seconds
         st["input_machine"] = (t1 - t0) + (t8 - t7)
         st["sample"], st["blend"], st["inertialize"] = t2 - t1, t3 - t2, t4 - t3
-        st["connect"], st["fk"], st["foot_lock"] = t5 - t4, t6 - t5, t7 - t6
+        st["connect"], st["layers"] = t5 - t4, t5b - t5
+        st["fk"], st["foot_lock"] = t6 - t5b, t7 - t6
         st["total"] = t8 - t0
+
+    def _layers(self):
+        """The layer stage: pose layers, then look-at, on the placed local posture (each
+        kernel only while some character has one on)."""
+        s, store, k = self.s, self.store, self.k
+        if self.layer_names and (s.layer_clip >= 0).any():
+            k.layers(s.local_rot, s.layer_clip, s.layer_time, s.layer_fade, s.layer_fade_rate,
+                     s.layer_weight, s.layer_loop, self.layer_masks, self.layer_modes,
+                     store.rel_rot, store.clip_start, store.clip_frames, store.clip_dt,
+                     store.clip_ref, self.dt)
+        if self.body is not None and ((s.look_goal != 0.0) | (s.look_w != 0.0)).any():
+            if self._look_scratch is None:
+                P_ = len(self.look_path)
+                self._look_scratch = identity((self.n, P_)), np.zeros((self.n, P_, 3))
+            k.look(s.local_rot, s.local_pos, self.look_path, self.look_from, self.look_shares,
+                   self.look_forward, s.look_target, s.look_goal, s.look_w, s.look_w_vel,
+                   s.look_ang, s.look_ang_vel, s.look_raw, s.root_yaw, self.look_limits,
+                   LOOK_HALFLIFE, *self._look_scratch, self.dt)
 
     def _labels(self):
         s = self.s
@@ -794,6 +925,7 @@ def _kernels(parallel):
         integrate_root=pick(P, "integrate_root_into"), sample=pick(P, "sample_slots_into"),
         blend=pick(P, "blend_slots_into"), inertialize=pick(P, "inertialize_apply_into"),
         connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
+        layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
         record=pick(P, "inertialize_record_into"))
 
 

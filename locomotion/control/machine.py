@@ -16,6 +16,11 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
                halflife     seconds: how fast speed and turn rate follow the input and
                             the steering (a critically damped spring; default 0.2)
                sync         key events synchronised: auto | all | downs (blend/cycles.py)
+  layers       a list of {"name", "mask", "mode", "weight"}: poses laid over the base blend
+               (kernels/layers.py). mask: body parts (analysis/body_parts.py: upper_body,
+               lower_body, spine, head, left_arm, right_arm, left_leg, right_leg) or joint
+               names (each with its subtree); mode: override | additive; weight 0..1
+               (default 1). Played with `play_layer(name, clip)`.
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
                to        a state
@@ -71,6 +76,8 @@ _STEERING = {"max_turn_rate_deg": 200.0, "turn_halflife": 0.15, "deadzone": 0.1,
              "turn_enter_deg": 35.0, "turn_exit_deg": 12.0}
 _TRANSITION_KEYS = ("from", "to", "when", "min_time") + tuple(_SETTINGS)
 _BLEND_KEYS = ("clips", "params", "halflife", "sync")
+LAYER_KEYS = ("name", "mask", "mode", "weight")
+LAYER_MODES = ("override", "additive")   # the order of kernels/layers.py MODES
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,16 @@ class State:
 
 
 @dataclass(frozen=True)
+class Layer:
+    """A pose layer over the base blend: mask names resolved against a skeleton by
+    `analysis.body_parts.BodyParts.mask`."""
+    name: str
+    mask: tuple
+    mode: str = "override"
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
 class Steering:
     max_turn_rate: float    # rad/s
     turn_halflife: float    # s
@@ -122,6 +139,7 @@ class Machine:
     loop: Transition        # settings for crossfaded loops (sources/target unused)
     steering: Steering
     queue: Transition       # settings for `Controller.queue`: the defaults, course timing
+    layers: tuple = ()      # Layer, in file order
 
     @classmethod
     def load(cls, path=None):
@@ -139,7 +157,8 @@ class Machine:
     @classmethod
     def from_dict(cls, data, where="machine"):
         _expect(isinstance(data, dict), where, "must be a JSON object")
-        _unknown(data, ("initial", "defaults", "loop", "steering", "states", "transitions"), where)
+        _unknown(data, ("initial", "defaults", "loop", "steering", "states", "transitions",
+                        "layers"), where)
         defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
         states = _states(data.get("states"), f"{where}:states")
         initial = _state_name(data.get("initial"), states, f"{where}:initial")
@@ -151,7 +170,8 @@ class Machine:
         loop = Transition(("*",), "*", (), **loop_settings)
         queue = Transition(("*",), "queue", (), **dict(defaults, sync="window", duration="window"))
         return cls(initial, states, transitions, loop,
-                   _steering(data.get("steering", {}), f"{where}:steering"), queue)
+                   _steering(data.get("steering", {}), f"{where}:steering"), queue,
+                   layers(data.get("layers", []), f"{where}:layers"))
 
     def with_mode(self, mode):
         """The same machine with every transition and the loop in one mode (the simulate
@@ -368,3 +388,24 @@ def _steering(obj, where):
     _expect(v["deadzone"] < 1.0, f"{where}.deadzone", "must be below 1")
     return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_halflife"], v["deadzone"],
                     math.radians(v["turn_enter_deg"]), math.radians(v["turn_exit_deg"]))
+
+
+def layers(obj, where):
+    """The machine's "layers" list as Layers (names unique; masks checked to be lists of
+    names here, against the skeleton when a crowd is built)."""
+    _expect(isinstance(obj, list), where, "must be a list of layers")
+    out = []
+    for i, x in enumerate(obj):
+        f = f"{where}[{i}]"
+        _expect(isinstance(x, dict), f, "must be a JSON object")
+        _unknown(x, LAYER_KEYS, f)
+        name = x.get("name")
+        _expect(isinstance(name, str) and name and name.strip() == name, f"{f}.name",
+                f"must be a non-empty name, got {shown(name)}")
+        _expect(name not in [l.name for l in out], f"{f}.name", f"{name!r} is listed twice")
+        _expect("mask" in x, f"{f}.mask", "missing (body parts or joint names)")
+        mask = _names(x["mask"], None, f"{f}.mask", "body parts or joint names", 1)
+        mode = _choice(x.get("mode", "override"), LAYER_MODES, f"{f}.mode")
+        weight = number(x.get("weight", 1.0), f"{f}.weight", 0.0, 1.0, what="a weight")
+        out.append(Layer(name, mask, mode, weight))
+    return tuple(out)

@@ -33,9 +33,10 @@ def identity(shape):
 
 class CrowdState:
     """Every per-character array of the runtime for n characters of J joints; S blend sources
-    of at most K members each (S = 0: one unused column)."""
+    of at most K members each (S = 0: one unused column); L pose layers (L = 0: one unused
+    column)."""
 
-    def __init__(self, n, J, S=0, K=1):
+    def __init__(self, n, J, S=0, K=1, L=0):
         self.n = n
         # slots and root
         self.slot_clip = np.full((n, 2), -1, np.int64)
@@ -94,6 +95,22 @@ class CrowdState:
         # blend sources: weights per character (rows of members), blended contact labels
         self.src_w = np.zeros((n, max(S, 1), K))
         self.src_contacts = np.zeros((n, max(S, 1), 2), np.bool_)
+        # pose layers (kernels/layers.py): clip (-1 off), time, fade, fade rate, weight, loop
+        L = max(L, 1)
+        self.layer_clip = np.full((n, L), -1, np.int64)
+        self.layer_time = np.zeros((n, L))
+        self.layer_fade = np.zeros((n, L))
+        self.layer_fade_rate = np.zeros((n, L))
+        self.layer_weight = np.ones((n, L))
+        self.layer_loop = np.ones((n, L), np.uint8)
+        # look-at (kernels/layers.py): target, wanted and eased weight, eased gaze angles
+        self.look_target = np.zeros((n, 3))
+        self.look_goal = np.zeros(n)
+        self.look_w = np.zeros(n)
+        self.look_w_vel = np.zeros(n)
+        self.look_ang = np.zeros((n, 2))
+        self.look_ang_vel = np.zeros((n, 2))
+        self.look_raw = np.zeros(n)
         # input of the step and contacts
         self.move = np.zeros((n, 2))
         self.run = np.zeros(n, np.bool_)

@@ -129,6 +129,10 @@ class ClipStore:
         self.clip_start = frozen(np.concatenate([[0], np.cumsum(counts)[:-1]]), np.int64)
         self.clip_frames = frozen(counts, np.int64)
         self.clip_dt = frozen([c.frame_time for c in infos])
+        # the frame additive layers measure from (analysis/sidecar.py additive_reference)
+        self.clip_ref = frozen([min(int(round(getattr(library.clips[c.name], "additive_reference",
+                                                          0.0) / c.frame_time)), c.num_frames - 1)
+                                for c in infos], np.int64)
         self.clip_wrap = frozen([c.cycle if c.seamless else (0.0, 0.0) for c in infos])
         self.rel_rot = frozen(np.concatenate(rots).reshape(-1, J, 4))
         self.rel_pos = frozen(np.concatenate(poss).reshape(-1, J, 3))
