@@ -15,7 +15,7 @@ from locomotion.bench.profile import numpy_n, scaling_exponent
 from locomotion.cli import main
 from locomotion.kernels import pipeline as P
 
-STAGE_KEYS = {"input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock",
+STAGE_KEYS = {"input_machine", "sample", "blend", "inertialize", "connect", "layers", "fk", "foot_lock",
               "total"}
 
 

@@ -27,7 +27,9 @@ from .features import STATIONARY_SPEED, STATIONARY_TURN
 
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
-         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right")
+         "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "wave")
+# roles of clips for layers, set by a sidecar (standing still, features would call them idle)
+UPPER_BODY_ROLES = ("wave",)
 MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "strafe_left": "strafe_right", "strafe_right": "strafe_left",
                "diagonal_left": "diagonal_right", "diagonal_right": "diagonal_left",
@@ -98,7 +100,8 @@ def classify(ann, num_frames=None):
 
 
 def canonical_direction(role):
-    if role in ("idle", "walk", "run", "turn_left", "turn_right") or role.startswith("turn_in"):
+    if role in ("idle", "walk", "run", "turn_left", "turn_right") or role.startswith(
+            "turn_in") or role in UPPER_BODY_ROLES:
         return 0.0
     return CANONICAL["back" if role == "walk_back" else role]
 

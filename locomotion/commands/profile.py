@@ -12,7 +12,8 @@ from . import print_json
 MAX_CHARACTERS = 1_000_000
 MAX_FRAMES = 100_000
 STAGE_LABELS = {"input_machine": "input + machine", "sample": "sample", "blend": "blend",
-                "inertialize": "inertialize", "connect": "connect", "fk": "fk",
+                "inertialize": "inertialize", "connect": "connect", "layers": "layers + look-at",
+                "fk": "fk",
                 "foot_lock": "foot lock", "total": "total"}
 
 

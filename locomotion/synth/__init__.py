@@ -12,6 +12,7 @@ from .body import assemble
 from .gait import GaitProgram, GaitSpec
 from .idle import IDLE, IdleProgram
 from .skeleton import build_skeleton
+from . import wave
 
 _TURN = math.radians(45.0)
 
@@ -41,6 +42,7 @@ CATALOGUE = {
     "strafe_right": replace(STRAFE, name="strafe_right", direction=-math.pi / 2),
 }
 NAMES = tuple(sorted(CATALOGUE))
+UPPER_BODY = {"wave": wave}    # clips for layers: legs at rest (no gait spec)
 
 
 def program(name):
@@ -134,8 +136,17 @@ def repeated(clip, repeats):
                 clip.name, clip.units, clip.up_axis, clip.unit_scale)
 
 
+def upper_body(name):
+    """An upper-body clip of UPPER_BODY (built on the idle's skeleton and first posture)."""
+    return UPPER_BODY[name].generate(generate("idle"))
+
+
 def write_all(folder):
-    """Generate every clip into folder/NAME.bvh; returns the paths written."""
+    """Generate every clip into folder/NAME.bvh (an upper-body clip with its sidecar
+    NAME.bvh.clip.json naming its role); returns the paths written."""
+    import json
+
+    from ..analysis.sidecar import sidecar_path
     from ..io import bvh
     os.makedirs(folder, exist_ok=True)
     paths = []
@@ -143,7 +154,14 @@ def write_all(folder):
         path = os.path.join(folder, f"{name}.bvh")
         bvh.save(generate(name), path)
         paths.append(path)
+    for name, module in UPPER_BODY.items():
+        path = os.path.join(folder, f"{name}.bvh")
+        bvh.save(upper_body(name), path)
+        with open(sidecar_path(path), "w") as f:
+            json.dump(module.SIDECAR, f, indent=2)
+            f.write("\n")
+        paths += [path, sidecar_path(path)]
     return paths
 
 
-__all__ = ["CATALOGUE", "NAMES", "build_skeleton", "generate", "repeated", "specs", "write_all"]
+__all__ = ["CATALOGUE", "NAMES", "UPPER_BODY", "upper_body", "build_skeleton", "generate", "repeated", "specs", "write_all"]
