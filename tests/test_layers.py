@@ -174,13 +174,13 @@ def test_look_at_clamps_without_flipping_behind(lib):
 def test_look_at_and_layers_do_not_pop(lib):
     ctrl, ref = Controller(lib), Controller(lib)
     pos, ref_pos = [], []
-    for k in range(4 * HZ):
+    for k in range(5 * HZ):
         if k == 30:
             ctrl.look_at((2.0, 1.2, 3.0))
         if k == 60:
-            ctrl.play_layer("upper", "wave")
+            ctrl.play_layer("upper", "wave", fade=0.5)   # the arm travels ~0.8 m: a slow fade
         if k == 150:
-            ctrl.stop_layer("upper")
+            ctrl.stop_layer("upper", fade=0.5)
         if k == 180:
             ctrl.look_at(None)
         inp = WALK if k < 200 else Input()
