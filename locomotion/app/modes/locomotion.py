@@ -5,7 +5,7 @@ import numpy as np
 import pygame
 
 from ...control.controller import Controller, Input
-from ..input import move_direction
+from ..input import move_direction, screen_ray
 from .base import ControllerMode
 
 
@@ -13,6 +13,7 @@ class Locomotion(ControllerMode):
     name = "locomotion"
     keys = ("WASD / arrows  move relative to the camera    Shift  run",
             "Ctrl (held)  keep the facing: strafe / walk back",
+            "E  wave (the upper-body layer)    L (held)  look at the mouse on the floor",
             "R  back to the origin")
 
     def __init__(self, app, transition=None):
@@ -21,6 +22,7 @@ class Locomotion(ControllerMode):
         # source(controller, t) -> Input replaces the keyboard (headless scripted runs)
         self.source = None
         self._facing = None
+        self._looking = False
         self.input = Input()
         self.publish_step()
 
@@ -28,7 +30,21 @@ class Locomotion(ControllerMode):
         if event.type == pygame.KEYDOWN and event.key == pygame.K_r:
             self.restart()
             return True
+        if event.type == pygame.KEYDOWN and event.key == pygame.K_e:
+            self.controller.play_layer("upper", "wave", loop=False)
+            return True
         return False
+
+    def look_at_mouse(self):
+        """While L is held the head follows the floor point under the mouse."""
+        looking = pygame.K_l in self.app.input.held
+        if looking:
+            origin, d = screen_ray(self.app.view, self.app.size, self.app.input.mouse)
+            if d[1] < -1e-6:
+                self.controller.look_at(origin - origin[1] / d[1] * d)
+        elif self._looking:
+            self.controller.look_at(None)
+        self._looking = looking
 
     def restart(self):
         """The controller starts over at the origin, standing."""
@@ -48,6 +64,8 @@ class Locomotion(ControllerMode):
     def update(self, dt):
         c = self.controller
         self.input = self.source(c, c.time) if self.source is not None else self.keyboard_input()
+        if self.source is None:
+            self.look_at_mouse()
         c.step(self.input)
         self.publish_step(dt)
 
