@@ -40,7 +40,8 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 MOCAP = REPO.parent / "shared" / "mocap" / "bandai-namco-2"   # the one place the path is written
 MOCAP_WALK = MOCAP / "dataset-2_walk_normal_001.bvh"
 # `Crowd.stage_seconds` keys (the profiler's stages_us), total last
-STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "fk", "foot_lock")
+STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "layers", "fk",
+          "foot_lock")
 KEYS = STAGES + ("total",)
 CHANGE_S = (0.3, 2.0)            # a RandomInput character holds its input this long (uniform)
 
