@@ -239,3 +239,22 @@ def test_snapshot_keeps_layer_and_look_state(lib):
         a.step(WALK)
         b.step(WALK)
     assert np.array_equal(a.crowd.positions, b.crowd.positions)
+
+
+def test_parallel_twins_give_the_serial_bits(lib):
+    """A crowd large enough for the prange twins gives the serial crowd's bits."""
+    n = 300
+    rng = np.random.default_rng(5)
+    targets, weights = rng.uniform(-4, 4, (n, 3)), rng.uniform(0, 1, n)
+    move = np.zeros((n, 2))
+    move[:, 1] = rng.uniform(0, 1, n)
+    crowds = [Crowd(lib, n, HZ, threads=t) for t in (1, 2)]
+    assert not crowds[0].parallel and crowds[1].parallel
+    for c in crowds:
+        c.play_layer(slice(0, n, 2), "upper", "wave", fade=0.1)
+        c.set_layer_weight(slice(None), "upper", weights)
+        c.look_at(slice(1, n, 3), targets[1::3])
+        for _ in range(40):
+            c.step(move, np.zeros(n, bool))
+    assert np.array_equal(crowds[0].rotations, crowds[1].rotations)
+    assert np.array_equal(crowds[0].positions, crowds[1].positions)

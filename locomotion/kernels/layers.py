@@ -77,12 +77,18 @@ def _layers_rows(local_rot, layer_clip, layer_time, layer_fade, layer_fade_rate,
             for j in range(1, local_rot.shape[1]):
                 if masks[l, j] == 0:
                     continue
-                tw, tx, ty, tz = q_slerp(
-                    rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3],
-                    rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3], a)
+                if a == 0.0:    # on a frame (a clip at the step rate): no interpolation
+                    tw, tx, ty, tz = rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3]
+                else:
+                    tw, tx, ty, tz = q_slerp(
+                        rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3],
+                        rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3], a)
                 bw, bx, by, bz = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
                 if modes[l] == OVERRIDE:
-                    qw, qx, qy, qz = q_slerp(bw, bx, by, bz, tw, tx, ty, tz, w)
+                    if w >= 1.0:    # slerp at 1 is the layer's rotation: skip the trigonometry
+                        qw, qx, qy, qz = tw, tx, ty, tz
+                    else:
+                        qw, qx, qy, qz = q_slerp(bw, bx, by, bz, tw, tx, ty, tz, w)
                 else:
                     dw, dx, dy, dz = q_mul(rel_rot[rr, j, 0], -rel_rot[rr, j, 1],
                                            -rel_rot[rr, j, 2], -rel_rot[rr, j, 3], tw, tx, ty, tz)
@@ -119,12 +125,6 @@ def layers_into_par(local_rot, layer_clip, layer_time, layer_fade, layer_fade_ra
 def _angles(yaw0, x, y, z):
     """(yaw relative to heading yaw0, pitch) of a world direction."""
     return wrap_angle(math.atan2(x, z) - yaw0), math.atan2(y, math.sqrt(x * x + z * z))
-
-
-@njit(cache=True, inline="always")
-def _q_pow(w, x, y, z, t):
-    vx, vy, vz = q_log(w, x, y, z)
-    return q_exp(t * vx, t * vy, t * vz)
 
 
 @njit(cache=True)
@@ -184,12 +184,13 @@ def _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_tar
         norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         if norm < 1e-9:
             continue
-        qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+        vx, vy, vz = q_log(qw / norm, qx / norm, qy / norm, qz / norm)
         # joint k turns by Q^(w s_k) about its own pivot: local' = Wp^-1 D Wp local (the
         # shares are powers of one rotation, so they commute and the head gets Q^w)
         for k in range(chain_from, P):
             j = path[k]
-            dw, dx, dy, dz = _q_pow(qw, qx, qy, qz, w * shares[k])
+            t = w * shares[k]
+            dw, dx, dy, dz = q_exp(t * vx, t * vy, t * vz)
             pw, px, py, pz = wrot[n, k - 1, 0], wrot[n, k - 1, 1], wrot[n, k - 1, 2], wrot[n, k - 1, 3]
             aw, ax, ay, az = q_mul(pw, -px, -py, -pz, dw, dx, dy, dz)
             aw, ax, ay, az = q_mul(aw, ax, ay, az, pw, px, py, pz)
