@@ -216,9 +216,7 @@ class Crowd:
                 self.body.path == self.body.look_chain[-1])[0] + 1])
             chain = len(self.body.look_chain)
             self.look_from = len(self.look_path) - chain
-            shares = np.zeros(len(self.look_path))
-            shares[self.look_from:] = np.arange(1, chain + 1) / (chain * (chain + 1) / 2)
-            self.look_shares = shares       # growing toward the head, summing to 1
+            self.look_unit = 2.0 / (chain * (chain + 1))   # joint m of the chain turns m units
             self.look_forward = np.ascontiguousarray(self.body.forward)
         self.look_limits = np.radians([LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG])
         for a in (self.layer_masks, self.layer_modes):
@@ -699,7 +697,7 @@ class Crowd:
             if self._look_scratch is None:
                 P_ = len(self.look_path)
                 self._look_scratch = identity((self.n, P_)), np.zeros((self.n, P_, 3))
-            k.look(s.local_rot, s.local_pos, self.look_path, self.look_from, self.look_shares,
+            k.look(s.local_rot, s.local_pos, self.look_path, self.look_from, self.look_unit,
                    self.look_forward, s.look_target, s.look_goal, s.look_w, s.look_w_vel,
                    s.look_ang, s.look_ang_vel, s.look_raw, s.root_yaw, self.look_limits,
                    LOOK_HALFLIFE, *self._look_scratch, self.dt)

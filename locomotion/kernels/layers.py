@@ -128,7 +128,7 @@ def _angles(yaw0, x, y, z):
 
 
 @njit(cache=True)
-def _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_target, look_goal,
+def _look_rows(local_rot, local_pos, path, chain_from, unit, forward, look_target, look_goal,
                look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw, limits, halflife,
                wrot, wpos, dt, start, stop):
     P = path.shape[0]
@@ -185,12 +185,15 @@ def _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_tar
         if norm < 1e-9:
             continue
         vx, vy, vz = q_log(qw / norm, qx / norm, qy / norm, qz / norm)
-        # joint k turns by Q^(w s_k) about its own pivot: local' = Wp^-1 D Wp local (the
-        # shares are powers of one rotation, so they commute and the head gets Q^w)
+        # joint m of the chain (1, 2, ...) turns by D = B^m, B = Q^(w unit), about its own
+        # pivot: local' = Wp^-1 D Wp local (powers of one rotation commute, so the head,
+        # with unit = 1 / (1 + 2 + ... + chain), gets Q^w); B^m by products, no more exps
+        t = w * unit
+        bw, bx, by, bz = q_exp(t * vx, t * vy, t * vz)
+        dw, dx, dy, dz = 1.0, 0.0, 0.0, 0.0
         for k in range(chain_from, P):
             j = path[k]
-            t = w * shares[k]
-            dw, dx, dy, dz = q_exp(t * vx, t * vy, t * vz)
+            dw, dx, dy, dz = q_mul(dw, dx, dy, dz, bw, bx, by, bz)
             pw, px, py, pz = wrot[n, k - 1, 0], wrot[n, k - 1, 1], wrot[n, k - 1, 2], wrot[n, k - 1, 3]
             aw, ax, ay, az = q_mul(pw, -px, -py, -pz, dw, dx, dy, dz)
             aw, ax, ay, az = q_mul(aw, ax, ay, az, pw, px, py, pz)
@@ -199,26 +202,27 @@ def _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_tar
 
 
 @njit(cache=True)
-def look_into(local_rot, local_pos, path, chain_from, shares, forward, look_target, look_goal,
+def look_into(local_rot, local_pos, path, chain_from, unit, forward, look_target, look_goal,
               look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw, limits, halflife,
               wrot, wpos, dt):
     """Turn each looking character's chain toward its target in local_rot (N, J, 4), in
-    place. path (P,) joints root .. head, chain_from the first that turns, shares (P,)
-    (summing to 1 over the chain), forward (3,) the body's at rest, limits (yaw, pitch)
+    place. path (P,) joints root .. head, chain_from the first that turns (each joint up
+    the chain turns one `unit` of the rotation more than the one below), forward (3,) the
+    body's at rest, limits (yaw, pitch)
     radians, wrot / wpos (N, P, 4 / 3) scratch."""
-    _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_target, look_goal,
+    _look_rows(local_rot, local_pos, path, chain_from, unit, forward, look_target, look_goal,
                look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw, limits, halflife,
                wrot, wpos, dt, 0, local_rot.shape[0])
 
 
 @njit(cache=True, parallel=True)
-def look_into_par(local_rot, local_pos, path, chain_from, shares, forward, look_target,
+def look_into_par(local_rot, local_pos, path, chain_from, unit, forward, look_target,
                   look_goal, look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw,
                   limits, halflife, wrot, wpos, dt):
     """`look_into` with the characters spread over threads."""
     n = local_rot.shape[0]
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
-        _look_rows(local_rot, local_pos, path, chain_from, shares, forward, look_target,
+        _look_rows(local_rot, local_pos, path, chain_from, unit, forward, look_target,
                    look_goal, look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw,
                    limits, halflife, wrot, wpos, dt, start, stop)
