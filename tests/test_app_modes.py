@@ -183,6 +183,28 @@ def test_ctrl_keeps_the_facing_to_strafe_and_walk_back(library):
     app.release()
 
 
+def test_e_waves_and_l_looks_at_the_mouse_on_the_floor(library):
+    app = fresh(library, "locomotion")
+    c = app.mode.controller
+    s = c.crowd.s
+    press(app, pygame.K_e)
+    run(app, 0.5)
+    assert s.layer_clip[0, 0] == c.store.find("wave") and s.layer_fade[0, 0] > 0.9
+    hand = c.skeleton.names.index("RightHand")
+    head = c.skeleton.names.index("Head")
+    assert c.pose.positions[hand, 1] > c.pose.positions[head, 1] - 0.1   # the arm is up
+    floor = np.array([2.0, 0.0, 1.0])
+    mouse(app, "motion", tuple(int(v) for v in project(app, floor)[0]))
+    key(app, pygame.K_l)
+    run(app, 0.6)
+    assert s.look_goal[0] == 1.0
+    assert np.abs(s.look_target[0] - floor).max() < 0.1         # the floor under the mouse
+    key(app, pygame.K_l, down=False)
+    run(app, 0.1)
+    assert s.look_goal[0] == 0.0
+    app.release()
+
+
 def test_right_drag_orbits_and_wheel_zooms_the_camera(app):
     app.switch("locomotion")
     yaw, dist = app.camera.yaw, app.camera.distance

@@ -25,6 +25,9 @@ then the step is published (completed fades, clocks, contacts, footsteps, state 
 Selecting characters: methods that act on some characters take `i`, an int, a slice, an index
 array or a bool mask; array arguments are per selected row.
 
+Layers and look-at (kernels/layers.py): `play_layer(i, name, clip, fade)`, `stop_layer`,
+`set_layer_weight(i, name, w)` on the machine's layers; `look_at(i, targets, weight)`.
+
 The game owns its characters: `teleport`, `correct` (control/placement.py), `set_play_rate`,
 the readouts (`root_velocity`, `root_delta`, `render_root`, `local_pose`), `save` / `restore`
 (control/snapshot.py: the per-character arrays live in one buffer) and events (`on`, `off`,
