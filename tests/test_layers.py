@@ -258,3 +258,21 @@ def test_parallel_twins_give_the_serial_bits(lib):
             c.step(move, np.zeros(n, bool))
     assert np.array_equal(crowds[0].rotations, crowds[1].rotations)
     assert np.array_equal(crowds[0].positions, crowds[1].positions)
+
+
+def test_additive_reference_from_the_sidecar(tmp_path):
+    import shutil
+
+    from locomotion.analysis.sidecar import read
+    from locomotion.control.store import ClipStore
+    from locomotion.io import bvh
+    assets = DEFAULT_PATH.parents[2] / "assets"
+    for name in ("idle", "walk", "run"):
+        shutil.copy(assets / f"{name}.bvh", tmp_path)
+    (tmp_path / "run.bvh.clip.json").write_text('{"additive_reference": 0.25}')
+    store = ClipStore.of(ClipLibrary.load(tmp_path, cache=False))
+    assert store.clip_ref[store.index["run"]] == 15 and store.clip_ref[store.index["walk"]] == 0
+    bad = tmp_path / "bad.clip.json"
+    bad.write_text('{"additive_reference": 99}')
+    with pytest.raises(LocomotionError, match="additive_reference"):
+        read(bad, bvh.load(assets / "run.bvh"))
