@@ -236,8 +236,7 @@ class Crowd:
         if self.layer_names or self.body is not None:    # compile the layer stage's kernels
             s = self.s
             s.look_goal[0] = 1.0
-            s.layer_clip[0, 0] = self.tables.state_clip[self.tables.initial] if \
-                self.layer_names and self.tables.state_clip[self.tables.initial] >= 0 else -1
+            s.layer_clip[0, 0] = 0 if self.layer_names else -1
             self._step(go, np.full(self.n, False), np.full(self.n, np.nan))
         self.render_pose(0.5)
         self.footsteps()
