@@ -142,7 +142,8 @@ def check(work):
     no wheel can be built, RuntimeError / AssertionError when the installed package fails."""
     sdist, wheel = build(work)
     names = wheel_files(wheel)
-    builtin = sorted(p.name for p in (ROOT / "assets").glob("*.bvh"))
+    builtin = sorted(p.name for pattern in ("*.bvh", "*.clip.json")
+                     for p in (ROOT / "assets").glob(pattern))
     need = [f"locomotion/assets/{n}" for n in builtin] + [
         "locomotion/control/default_machine.json", "locomotion/control/blend_machine.json"]
     missing = [n for n in need if n not in names]

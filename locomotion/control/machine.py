@@ -21,6 +21,11 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
                halflife     seconds: how fast speed and turn rate follow the input and
                             the steering (a critically damped spring; default 0.2)
                sync         key events synchronised: auto | all | downs (blend/cycles.py)
+  layers       a list of {"name", "mask", "mode", "weight"}: poses laid over the base blend
+               (kernels/layers.py). mask: body parts (analysis/body_parts.py: upper_body,
+               lower_body, spine, head, left_arm, right_arm, left_leg, right_leg) or joint
+               names (each with its subtree); mode: override | additive; weight 0..1
+               (default 1). Played with `play_layer(name, clip)`.
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
                to        a state
@@ -88,6 +93,8 @@ _COMPARISON = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(<=|>=|==|!=|<|>)\s*"
                          r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _BLEND_KEYS = ("clips", "params", "halflife", "sync")
+LAYER_KEYS = ("name", "mask", "mode", "weight")
+LAYER_MODES = ("override", "additive")   # the order of kernels/layers.py MODES
 
 
 @dataclass(frozen=True)
@@ -149,6 +156,16 @@ class Comparison:
 
 
 @dataclass(frozen=True)
+class Layer:
+    """A pose layer over the base blend: mask names resolved against a skeleton by
+    `analysis.body_parts.BodyParts.mask`."""
+    name: str
+    mask: tuple
+    mode: str = "override"
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
 class Steering:
     max_turn_rate: float    # rad/s
     turn_halflife: float    # s
@@ -169,6 +186,7 @@ class Machine:
     comparisons: dict = None    # key -> Comparison used by the transitions
     play: Transition = None     # settings for `Controller.play`: now, the fade per call
     cancel: Transition = None   # settings for `Controller.cancel`: now, the defaults
+    layers: tuple = ()      # Layer, in file order
 
     @classmethod
     def load(cls, path=None):
@@ -187,7 +205,7 @@ class Machine:
     def from_dict(cls, data, where="machine"):
         _expect(isinstance(data, dict), where, "must be a JSON object")
         _unknown(data, ("initial", "defaults", "loop", "steering", "parameters", "states",
-                        "transitions"), where)
+                        "transitions", "layers"), where)
         defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
         params = _parameters(data.get("parameters", {}), f"{where}:parameters")
         states = _states(data.get("states"), f"{where}:states")
@@ -212,7 +230,7 @@ class Machine:
         cancel = Transition(("*",), "*", (), **dict(defaults, sync="phase"))
         return cls(initial, states, transitions, loop,
                    _steering(data.get("steering", {}), f"{where}:steering"), queue, params,
-                   comparisons, play, cancel)
+                   comparisons, play, cancel, layers(data.get("layers", []), f"{where}:layers"))
 
     def with_mode(self, mode):
         """The same machine with every transition and the loop in one mode (the simulate
@@ -526,3 +544,24 @@ def _steering(obj, where):
     _expect(v["deadzone"] < 1.0, f"{where}.deadzone", "must be below 1")
     return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_halflife"], v["deadzone"],
                     math.radians(v["turn_enter_deg"]), math.radians(v["turn_exit_deg"]))
+
+
+def layers(obj, where):
+    """The machine's "layers" list as Layers (names unique; masks checked to be lists of
+    names here, against the skeleton when a crowd is built)."""
+    _expect(isinstance(obj, list), where, "must be a list of layers")
+    out = []
+    for i, x in enumerate(obj):
+        f = f"{where}[{i}]"
+        _expect(isinstance(x, dict), f, "must be a JSON object")
+        _unknown(x, LAYER_KEYS, f)
+        name = x.get("name")
+        _expect(isinstance(name, str) and name and name.strip() == name, f"{f}.name",
+                f"must be a non-empty name, got {shown(name)}")
+        _expect(name not in [l.name for l in out], f"{f}.name", f"{name!r} is listed twice")
+        _expect("mask" in x, f"{f}.mask", "missing (body parts or joint names)")
+        mask = _names(x["mask"], None, f"{f}.mask", "body parts or joint names", 1)
+        mode = _choice(x.get("mode", "override"), LAYER_MODES, f"{f}.mode")
+        weight = number(x.get("weight", 1.0), f"{f}.weight", 0.0, 1.0, what="a weight")
+        out.append(Layer(name, mask, mode, weight))
+    return tuple(out)
