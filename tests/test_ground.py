@@ -151,10 +151,7 @@ def test_walk_on_uneven_ground(library, walk):
     assert -0.25 < rise - want < 0.1 and abs(want) > 0.5
 
 
-@pytest.mark.parametrize("kind", ["slope", pytest.param("stairs", marks=pytest.mark.xfail(
-    reason="known: one of the 16 (walking down) leaves a foot 1.6 cm into a stair's edge for "
-           "a few steps: its leg cannot reach the lower step while the rate-capped pelvis drop "
-           "catches up", strict=False))])
+@pytest.mark.parametrize("kind", ["slope", "stairs"])
 def test_crowd_of_sixteen_with_different_inputs(library, kind):
     fn = G.slope(10.0) if kind == "slope" else G.stairs(0.15, 0.3)
     N = 16

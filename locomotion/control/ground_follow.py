@@ -19,6 +19,12 @@ WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
 MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
 ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
 TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
+HEEL_BACK_M = 0.01     # an ankle's floor: the higher ground, under it or this far back
+
+
+def _unit(v):
+    """Horizontal directions (..., 2) of vectors v (..., 2)."""
+    return v / np.maximum(np.hypot(v[..., 0], v[..., 1]), 1e-9)[..., None]
 
 
 class GroundFollow:
@@ -31,8 +37,9 @@ class GroundFollow:
         self.ankles, self.toes = (np.asarray(f, np.int64) for f in (feet or ((), ())))
         L = len(self.ankles)
         W = self.window = len(WINDOW_M)
-        P = W + 4 * L   # the root's window, then per foot: ankle, toe, ahead, toe front
-        self.columns = np.array([0] + [W + 2 + 4 * leg for leg in range(L)], np.int64)
+        # the root's window, then per foot: ankle, toe, ahead, toe front, heel back
+        P = W + 5 * L
+        self.columns = np.array([0] + [W + 2 + 5 * leg for leg in range(L)], np.int64)
         self.off, self.off_vel = np.zeros((n, 1 + L)), np.zeros((n, 1 + L))
         self.prev_h, self.prev_xz = np.zeros((n, 1 + L)), np.zeros((n, 1 + L, 2))
         self.primed = np.zeros(n, np.uint8)
@@ -50,12 +57,15 @@ class GroundFollow:
         root = s.root_pos[rows][:, ::2]
         way = np.stack([np.sin(s.root_yaw[rows]), np.cos(s.root_yaw[rows])], -1)
         xz = root[:, None] + WINDOW_M[:, None] * way[:, None]
-        if len(self.ankles):
-            xz = np.concatenate([xz, s.world_pos[rows][:, self.ankles][..., ::2]], 1)
+        W, L = self.window, len(self.ankles)
+        if L:
+            a = s.world_pos[rows][:, self.ankles][..., ::2]
+            t = s.world_pos[rows][:, self.toes][..., ::2]
+            xz = np.concatenate([xz, a, a - _unit(t - a) * HEEL_BACK_M], 1)
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
-        W = self.window
         self.primed[rows] = 0
-        return self._root_level(h[:, :W], h[:, W:], normal[:, W:], way)[0]
+        ankles = np.maximum(h[:, W:W + L], h[:, W + L:])    # the ankle's floor, as in step
+        return self._root_level(h[:, :W], ankles, normal[:, W:W + L], way)[0]
 
     def _root_level(self, window, ankles, ankle_normals, way):
         """The root's level (R,) and its normal (R, 3) from the heights of its window
@@ -96,27 +106,32 @@ class GroundFollow:
             t = s.world_pos[:, self.toes][..., ::2] + c
             # the level is the ankle's: the sole turns to the normal about it
             was = s.prev_world_pos[:, self.ankles][..., ::2]
-            xz[:, W::4], xz[:, W + 1::4] = a, t
-            xz[:, W + 2::4] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
+            xz[:, W::5], xz[:, W + 1::5] = a, t
+            xz[:, W + 2::5] = a + (a - was) * ((1.0 - keep)[..., None] * (AHEAD_S / dt))
             # a swinging toe about to pass a riser's edge is on the step already
-            along = t - a
-            along *= ((1.0 - keep) * TOE_FRONT_M
-                      / np.maximum(np.hypot(along[..., 0], along[..., 1]), 1e-9))[..., None]
-            xz[:, W + 3::4] = t + along
+            along = _unit(t - a)
+            xz[:, W + 3::5] = t + along * ((1.0 - keep) * TOE_FRONT_M)[..., None]
+            # a heel just past a stair's edge (walking down) rests on the edge, as a heel is
+            # not a point. Otherwise the ankle aims at the lower step, which the leg may not
+            # reach yet (the root and the rate-capped pelvis drop still lower): falling
+            # short, the ankle ends up back over the upper step, below its surface. Only 1 cm
+            # back, so a foot that is really past the edge still lands on the lower step
+            xz[:, W + 4::5] = a - along * HEEL_BACK_M
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
-        level, n = self._root_level(h[:, :W], h[:, W::4], normal[:, W::4], way)
+        h[:, W::5] = np.maximum(h[:, W::5], h[:, W + 4::5])
+        level, n = self._root_level(h[:, :W], h[:, W::5], normal[:, W::5], way)
         h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
         ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
                            self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
                            self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, dt)
         g = self.feet_ground
-        g[..., 0], g[..., 1] = h[:, W::4], np.maximum(h[:, W + 1::4], h[:, W + 3::4])
+        g[..., 0], g[..., 1] = h[:, W::5], np.maximum(h[:, W + 1::5], h[:, W + 3::5])
         g[..., 2] = self.lift
         if len(self.ankles):
             # a held foot's level is the ground under its ankle (by the hold share): it lands
             # where it stands, not where it was heading
             g[..., 2] += keep * (g[..., 0] - s.root_pos[:, 1:2] - g[..., 2])
-        self.feet_normal[:] = normal[:, W + 2::4]
+        self.feet_normal[:] = normal[:, W + 2::5]
         return g, self.feet_normal
 
     def state_arrays(self):
