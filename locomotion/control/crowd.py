@@ -169,6 +169,9 @@ class Crowd:
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
+        # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
+        # layer stage once it finds none): an idle stage costs one attribute test
+        self._layering = True
         self._rated = False        # some play rate is not 1
         self._walled = False       # some character was pushed back by a correction
         self._footsteps = []
@@ -448,6 +451,7 @@ class Crowd:
         s.layer_fade[rows, l] = 0.0
         s.layer_fade_rate[rows, l] = 1.0 / fade if fade > 0 else np.inf
         s.layer_loop[rows, l] = boolean(loop, "loop")
+        self._layering = True
 
     def stop_layer(self, i, name, fade=0.2):
         """Fade the selected characters' layer `name` out over `fade` seconds."""
@@ -478,6 +482,7 @@ class Crowd:
         if targets is None:
             s.look_goal[rows] = 0.0
             return
+        self._layering = True
         s.look_target[rows] = rows_of(targets, (len(rows), 3), "target", MAX_COORD)
         w = rows_of(weight, (len(rows),), "weight", 1.0)
         if (w < 0).any():
@@ -546,6 +551,10 @@ class Crowd:
         headings wrapped to (-pi, pi]."""
         s, a = self.s, _alpha(alpha)
         pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
+        if self.n == 1:     # the same arithmetic on floats: a tenth of the numpy calls' cost
+            was = float(s.prev_root_yaw[0])
+            turn = placement.wrap_yaw(float(s.root_yaw[0]) - was)
+            return pos, np.array([placement.wrap_yaw(was + a * turn)])
         turn = placement.wrap_heading(s.root_yaw - s.prev_root_yaw)
         return pos, placement.wrap_heading(s.prev_root_yaw + a * turn)
 
@@ -579,6 +588,7 @@ class Crowd:
         rows = None if i is None else self._rows(i)
         flags, clock = snapshot.restore(self, data, rows)
         self.watch.forget(self.s, slice(None) if rows is None else rows)
+        self._layering = True
         if rows is None:
             self.steps, self.time, self.clock.accumulator = clock
             self._footsteps.clear()
@@ -801,13 +811,18 @@ class Crowd:
     def _layers(self):
         """The layer stage: pose layers, then look-at, on the placed local posture (each
         kernel only while some character has one on)."""
+        if not self._layering:
+            return
         s, store, k = self.s, self.store, self.k
-        if self.layer_names and (s.layer_clip >= 0).any():
+        layering = bool(self.layer_names) and bool((s.layer_clip >= 0).any())
+        looking = self.body is not None and bool(((s.look_goal != 0.0) | (s.look_w != 0.0)).any())
+        self._layering = layering or looking
+        if layering:
             k.layers(s.local_rot, s.layer_clip, s.layer_time, s.layer_fade, s.layer_fade_rate,
                      s.layer_weight, s.layer_loop, self.layer_masks, self.layer_modes,
                      store.rel_rot, store.clip_start, store.clip_frames, store.clip_dt,
                      store.clip_ref, self.dt)
-        if self.body is not None and ((s.look_goal != 0.0) | (s.look_w != 0.0)).any():
+        if looking:
             if self._look_scratch is None:
                 P_ = len(self.look_path)
                 self._look_scratch = identity((self.n, P_)), np.zeros((self.n, P_, 3))
