@@ -53,6 +53,7 @@ from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
 from ..library import ClipLibrary
 from . import events, placement, snapshot
+from .analog import Analog
 from .blend_state import SourceRows
 from .ground_follow import GroundFollow
 from .machine import Machine
@@ -173,6 +174,8 @@ class Crowd:
         # layer stage once it finds none): an idle stage costs one attribute test
         self._layering = True
         self._rated = False        # some play rate is not 1
+        self.analog = Analog.of(self)   # None: no walk to scale speeds from
+        self._analog = False       # some character is slowed by its input's magnitude
         self._walled = False       # some character was pushed back by a correction
         self._footsteps = []
         self.steps, self.time = 0, 0.0
@@ -248,6 +251,7 @@ class Crowd:
         go[:, 1] = 1.0
         for k in range(3):
             self._step(go, np.full(self.n, k == 2), np.full(self.n, np.nan))
+        self._step(0.5 * go, np.full(self.n, False), np.full(self.n, np.nan))   # a slow stride
         if self.layer_names or self.body is not None:    # compile the layer stage's kernels
             s = self.s
             s.look_goal[0] = 1.0
@@ -754,17 +758,23 @@ class Crowd:
                        self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
+        if self.analog is not None:
+            self._analog = self.analog.scales(s)
         if s.rec.any():
             self._record(np.flatnonzero(s.rec))
         KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
                              s.slot_time, dt)
-        if self._rated:     # the slots' rates times the play rates, for this stage only
-            s.slot_rate *= s.play_rate[:, None]
+        # the slots' rates times the play rates (and the analog cadences), for this stage only
+        scale = s.cadence if self._analog else s.play_rate[:, None] if self._rated else None
+        if scale is not None:
+            s.slot_rate *= scale
         k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
-        if self._rated:     # (r * x) / r == x exactly for the rates 0 and 1 slots hold
-            s.slot_rate /= s.play_rate[:, None]
+        if scale is not None:     # (r * x) / x == r exactly for the rates 0 and 1 slots hold
+            s.slot_rate /= scale
+        if self._analog:          # a shorter stride: the root travels less per cycle
+            s.delta[:, :2] *= s.stride[:, None]
         if self.sources:
             self._advance_sources()
         if self._watching:
@@ -791,6 +801,8 @@ class Crowd:
         self._layers()
         t5b = clock()
         k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
+        if self._analog and self.foot_lock is not None:
+            self.analog.warp(s, self.foot_lock, self.parallel)
         t6 = clock()
         self._labels()
         if self.footlock and self.foot_lock is not None:
@@ -867,9 +879,12 @@ class Crowd:
                             store.clip_frames, store.clip_dt, clip, times)
         ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
         P.root_motion_into(ahead_delta, ahead_time, times, clip,
+                           rate * s.cadence[rows] if self._analog else
                            rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
                            store.traj, store.clip_start, store.clip_frames, store.clip_dt,
                            store.clip_wrap, dt)
+        if self._analog:
+            ahead_delta[:, :2] *= s.stride[rows, None]
         next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, ahead_time)

@@ -50,6 +50,13 @@ class CrowdState:
         self.prev_root_pos = np.zeros((n, 3))       # where the last step started
         self.prev_root_yaw = np.zeros(n)
         self.play_rate = np.ones(n)                 # scales clip time and root motion
+        # analog speed (kernels/stride.py): the magnitude and run springs (columns A_*; the
+        # magnitude starts at 1), this step's slot rate factors (cadence x play rate) and
+        # stride factor
+        self.analog = np.zeros((n, 5))
+        self.analog[:, 0] = 1.0
+        self.cadence = np.ones((n, 2))
+        self.stride = np.ones(n)
         self.wall = np.zeros((n, 4))                # a correction's normal (x, z; 0: none), point
         self.root_off = np.zeros((n, 2))
         self.root_off_vel = np.zeros((n, 2))

@@ -1,0 +1,57 @@
+"""Analog speed: the input's magnitude sets the speed continuously, from a slow walk up to the
+walk, and with run held up to the run (kernels/stride.py: cadence and stride warping).
+
+    target speed = |move| x walk speed                 without run
+                 = max(|move| x run speed, walk speed)  with run held
+below the machine's deadzone the character stands (the machine's idle). Each looping
+locomotion clip plays at sigma = target / its own speed (at most 1, at least
+stride.SIGMA_MIN): a strafe or a walk back at half magnitude goes at half its speed, a run
+held at half magnitude at half the run's speed but never below the walk's. Between walk and
+run with run held the run clip is warped (the machine plays the run); a blend-space state
+(blend_state.py) blends its members by the same target from the walk's speed up, and below
+it plays as before (its slots are not scaled).
+
+A library without a walk role has no walk speed to scale from: it plays as before.
+"""
+import numpy as np
+
+from ..kernels import foot_lock as KF
+from ..kernels import stride as KS
+
+MIN_GAIT_SPEED = 0.2   # m/s: a looping clip slower than this (a shuffle on the spot) is not slowed
+
+
+class Analog:
+    """A crowd's analog-speed tables: per clip the sigma floor with run held (0: the clip is
+    not scaled), the steering's deadzone; None from `of` when the library has no walk."""
+
+    @classmethod
+    def of(cls, crowd):
+        walk = crowd.store.by_role("walk")
+        if walk is None or crowd.store.infos[walk].speed < MIN_GAIT_SPEED:
+            return None
+        return cls(crowd, crowd.store.infos[walk].speed)
+
+    def __init__(self, crowd, walk_speed):
+        self.walk_speed = walk_speed
+        self.floor = np.array([min(1.0, walk_speed / c.speed)
+                               if c.locomotion and c.speed >= MIN_GAIT_SPEED else 0.0
+                               for c in crowd.store.infos])
+        self.floor.flags.writeable = False
+        self.deadzone = crowd.machine.steering.deadzone
+        self.dt = crowd.dt
+
+    def scales(self, s):
+        """This step's slot cadences (s.cadence) and stride factors (s.stride) from the
+        input; whether any character is slowed."""
+        return KS.analog_into(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
+                              s.slot_loop, s.weight, s.play_rate, self.floor, self.deadzone,
+                              KS.HALFLIFE, self.dt)
+
+    @staticmethod
+    def warp(s, lock, parallel):
+        """Shorten the posed characters' strides (after FK, before the foot lock)."""
+        warp = KS.stride_warp_into_par if parallel else KS.stride_warp_into
+        warp(s.local_rot, s.local_pos, s.world_rot, s.world_pos, s.stride, s.delta, s.root_pos,
+             s.root_yaw, lock.target, lock.pole, lock.foot_goal, lock.foot_weight, lock.reached,
+             lock.parents, lock.leg_joints, lock.knee_axes, lock.soften, KF.MIN_REST)
