@@ -8,8 +8,8 @@ locomotion clip plays at sigma = target / its own speed (at most 1, at least
 stride.SIGMA_MIN): a strafe or a walk back at half magnitude goes at half its speed, a run
 held at half magnitude at half the run's speed but never below the walk's. Between walk and
 run with run held the run clip is warped (the machine plays the run); a blend-space state
-(blend_state.py) blends its members by the same target from the walk's speed up, and below
-it plays as before (its slots are not scaled).
+(blend_state.py) blends its members by the same target from the walk's speed up, and is
+slowed below it as a clip is.
 
 A library without a walk role has no walk speed to scale from: it plays as before.
 """
@@ -37,7 +37,10 @@ class Analog:
         self.floor = np.array([min(1.0, walk_speed / c.speed)
                                if c.locomotion and c.speed >= MIN_GAIT_SPEED else 0.0
                                for c in crowd.store.infos])
-        self.floor.flags.writeable = False
+        self.src_ratio = np.array([walk_speed / src.low if src.low >= MIN_GAIT_SPEED else 0.0
+                                   for src in crowd.sources] or [0.0])
+        for a in (self.floor, self.src_ratio):
+            a.flags.writeable = False
         self.deadzone = crowd.machine.steering.deadzone
         self.dt = crowd.dt
 
@@ -45,7 +48,8 @@ class Analog:
         """This step's slot cadences (s.cadence) and stride factors (s.stride) from the
         input; whether any character is slowed."""
         return KS.analog_into(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
-                              s.slot_loop, s.weight, s.play_rate, self.floor, self.deadzone,
+                              s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
+                              self.deadzone,
                               KS.HALFLIFE, self.dt)
 
     @staticmethod

@@ -19,7 +19,7 @@ Desired speed: the input's magnitude (0..1) scales the top speed of the gait ask
 walk_speed being the speed of the member that is the library's walk (else the slowest
 member), run_speed that of the fastest member; clamped to [slowest straight member, fastest]
 (below the walk only slower turn clips could slow it, and their blend bends the weights
-sharply). The turn rate asked for is the steering's (its heading spring's rate), so a turn
+sharply; the crowd's analog speed, control/analog.py, slows the whole blend below it). The turn rate asked for is the steering's (its heading spring's rate), so a turn
 leans into the turn clips while the steering keeps the heading; it is clamped to the band the
 blend reaches at the current speed (`turn_band`, tabulated once), so a sharp turn never trades
 speed for lean. Both follow critically damped springs (`halflife`): the steering's rate leaps

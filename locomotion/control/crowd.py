@@ -773,10 +773,10 @@ class Crowd:
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if scale is not None:     # (r * x) / x == r exactly for the rates 0 and 1 slots hold
             s.slot_rate /= scale
-        if self._analog:          # a shorter stride: the root travels less per cycle
-            s.delta[:, :2] *= s.stride[:, None]
         if self.sources:
             self._advance_sources()
+        if self._analog:          # a shorter stride: the root travels less per cycle
+            s.delta[:, :2] *= s.stride[:, None]
         if self._watching:
             events.watch(self)
         np.copyto(s.prev_root_pos, s.root_pos)
@@ -883,8 +883,6 @@ class Crowd:
                            rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
                            store.traj, store.clip_start, store.clip_frames, store.clip_dt,
                            store.clip_wrap, dt)
-        if self._analog:
-            ahead_delta[:, :2] *= s.stride[rows, None]
         next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
                             store.clip_frames, store.clip_dt, clip, ahead_time)
@@ -895,7 +893,7 @@ class Crowd:
                 continue
             first = np.argmax(held_slot[sel], 1)
             r = rows[sel]
-            rot, pos, delta = self._peek(k, r, rate[sel, first] == 0.0)
+            rot, pos, delta = self._peek(k, r, rate[sel, first] == 0.0, first)
             ahead_delta[sel] += _share(held_slot[sel], clip[sel, 1] == -1, w[sel])[:, None] * delta
             st = self.rows[k].state
             for slot in (0, 1):
@@ -910,6 +908,8 @@ class Crowd:
         self.k.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
                       s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot,
                       next_dst_pos, rows, dt)
+        if self._analog:
+            ahead_delta[:, :2] *= s.stride[rows, None]
         # shown ground velocity (clips + the offset still decaying) minus the new motion's
         s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
         s.root_off_vel[rows] = 0.0
@@ -969,22 +969,23 @@ class Crowd:
                 slot = (s.slot_clip[rows, 1] == src.code).astype(np.int64)
                 src.enter(self.rows[k], rows, self._weights(k, rows), s.slot_time[rows, slot])
 
-    def _by_rate(self, rows):
-        """(part of rows, play rate) groups of rows playing at one rate (one group at 1.0
-        unless a play rate was set)."""
-        if not self._rated:
+    def _by_rate(self, rows, slot):
+        """(part of rows, rate) groups of rows playing at one rate: their play rates (and
+        analog cadences) in `slot` (R,), the slot each row's source is in (one group at 1.0
+        unless a play rate was set or a character is slowed)."""
+        if not (self._rated or self._analog):
             return ((slice(None), 1.0),)
-        rates = self.s.play_rate[rows]
+        rates = self.s.cadence[rows, slot] if self._analog else self.s.play_rate[rows]
         return [(rates == r, float(r)) for r in np.unique(rates)]
 
-    def _peek(self, k, rows, held):
-        """Source k's `peek` (posture and root step one step on) at the rows' play rates."""
+    def _peek(self, k, rows, held, slot):
+        """Source k's `peek` (posture and root step one step on) at the rows' rates."""
         src, w, dt = self.sources[k], self._weights(k, rows), self.dt
-        if not self._rated:
+        if not (self._rated or self._analog):
             return src.peek(self.rows[k], rows, w, held, dt)
         J = self.skeleton.num_joints
         rot, pos, delta = identity((len(rows), J)), np.zeros((len(rows), J, 3)), np.zeros((len(rows), 3))
-        for part, rate in self._by_rate(rows):
+        for part, rate in self._by_rate(rows, slot):
             rot[part], pos[part], delta[part] = src.peek(self.rows[k], rows[part], w[part],
                                                          held[part], rate * dt)
         return rot, pos, delta
@@ -1011,7 +1012,7 @@ class Crowd:
                 mag = np.hypot(s.move[go, 0], s.move[go, 1])
                 src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt)
                 s.src_w[go, k, :w.shape[1]] = w
-                for part, rate in self._by_rate(go):
+                for part, rate in self._by_rate(go, first[~held]):
                     src.step(self.rows[k], go[part], w[part], rate * dt)
             phase = self.rows[k].state.phase[rows]
             for slot in (0, 1):

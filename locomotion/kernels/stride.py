@@ -13,7 +13,9 @@ no scaled clip plays (standing: the first step starts at the right speed) and ho
 input is in the deadzone (stopping is the machine's: the gait fading out keeps its speed).
 A slot's cadence is sqrt(sigma) (times the character's play rate): its clip time and root
 motion together; its stride is sigma / cadence. Slots that play no looping locomotion clip
-(idle, a one-shot, a blend source) keep sigma = 1. The character's stride factor k is the
+(idle, a one-shot) keep sigma = 1; a blend-space state, which blends its members from the
+walk's speed up, is slowed below the walk as a clip is (its cadence rounded: see
+`analog_into`). The character's stride factor k is the
 slots' strides by weight (1 for the unscaled): the root's ground step is scaled by it, and
 `stride_warp_into` (after FK) scales each ankle's offset from the motion root along the
 travel direction by the same k and re-solves the leg with the two-bone IK (the foot keeps
@@ -38,26 +40,35 @@ from .spring import h_rotate, spring_follow
 
 HALFLIFE = 0.2        # s: the magnitude and the run button's springs
 SIGMA_MIN = 0.1       # the slowest scale (cadence and stride 0.32 each)
+CADENCE_STEPS = 32    # a blend source's cadences: multiples of 1/32
 MIN_STEP_M = 1e-6     # a ground step shorter than this has no travel direction to warp along
 # columns of the per-character analog state (N, A_COLUMNS)
 A_MAG, A_MAG_VEL, A_RUN, A_RUN_VEL, A_SHARE = range(5)
 A_COLUMNS = 5
 
 
+@njit(cache=True, inline="always")
+def _scaled(c, loop, clip_floor, src_ratio):
+    """Whether a slot playing c (a clip, or blend source -2 - c) is slowed by the magnitude."""
+    return src_ratio[-2 - c] > 0.0 if c < -1 else c >= 0 and loop != 0 and clip_floor[c] > 0.0
+
+
 @njit(cache=True)
 def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
-                clip_floor, deadzone, halflife, dt):
+                clip_floor, src_ratio, deadzone, halflife, dt):
     """Per character the slots' rate factors cadence (N, 2) (cadence x play rate) and the
     stride factor (N,), the springs in analog (N, A_COLUMNS) advanced. clip_floor (C,) the
-    sigma floor with run held of each clip, 0 for a clip that is not scaled. weight (N,) slot
-    1's weight. Returns whether any character's sigma differs from 1."""
+    sigma floor with run held of each clip, 0 for a clip that is not scaled; src_ratio (S,)
+    per blend source the walk's speed over its slowest member's (0: not scaled), whose
+    cadence is rounded to 1 / CADENCE_STEPS (a source steps its rows by groups of one
+    rate) and its stride makes up the rest. weight (N,) slot 1's weight. Returns whether
+    any character's sigma differs from 1."""
     scaled = False
     for n in range(cadence.shape[0]):
         single = slot_clip[n, 1] == -1
         share = 0.0
         for s in range(2):
-            c = slot_clip[n, s]
-            if c >= 0 and slot_loop[n, s] != 0 and clip_floor[c] > 0.0:
+            if _scaled(slot_clip[n, s], slot_loop[n, s], clip_floor, src_ratio):
                 share += 1.0 if single else (weight[n] if s == 1 else 1.0 - weight[n])
         mag = min(math.hypot(move[n, 0], move[n, 1]), 1.0)
         want_run = 1.0 if run[n] else 0.0
@@ -77,13 +88,19 @@ def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight
         for s in range(2):
             c = slot_clip[n, s]
             cadence[n, s] = play_rate[n]
-            if c < 0 or slot_loop[n, s] == 0 or clip_floor[c] <= 0.0:
+            if not _scaled(c, slot_loop[n, s], clip_floor, src_ratio):
                 continue
-            sigma = max(m + r * max(clip_floor[c] - m, 0.0), SIGMA_MIN)
+            if c < -1:      # a blend source blends from the walk up: slowed below it
+                walked = min(m * src_ratio[-2 - c], 1.0)
+                sigma = max(walked + r * (1.0 - walked), SIGMA_MIN)
+            else:
+                sigma = max(m + r * max(clip_floor[c] - m, 0.0), SIGMA_MIN)
             if sigma >= 1.0:
                 continue
             scaled = True
             pace = math.sqrt(sigma)
+            if c < -1:
+                pace = max(math.floor(pace * CADENCE_STEPS + 0.5), 1.0) / CADENCE_STEPS
             cadence[n, s] = play_rate[n] * pace
             w = 1.0 if single else (weight[n] if s == 1 else 1.0 - weight[n])
             short += w * (1.0 - sigma / pace)
