@@ -24,10 +24,10 @@ def clip_speed(library, role):
     return path / ((len(lc.traj_pos) - 1) * lc.clip.frame_time)
 
 
-def walked(library, mags, run=False, steps=STEPS, **kw):
-    """A controller walking ahead at magnitude mags[k] on step k: (controller, joints (T, J,
-    3), roots (T, 3), states)."""
-    c = Controller(library, hz=HZ, **kw)
+def walked(library, mags, run=False, steps=STEPS, plain=None, **kw):
+    """A controller (`plain`, else a new one) walking ahead at magnitude mags[k] on step k:
+    (controller, joints (T, J, 3), roots (T, 3), states)."""
+    c = plain or Controller(library, hz=HZ, **kw)
     joints, roots, states = [], [], []
     for k in range(steps):
         c.step(Input((0.0, float(mags[k])), run=run))
@@ -35,6 +35,12 @@ def walked(library, mags, run=False, steps=STEPS, **kw):
         roots.append(c.root_position)
         states.append(c.state)
     return c, np.array(joints), np.array(roots), states
+
+
+def without_analog(ctrl):
+    """The controller as it was before analog speed (the reference for "as before")."""
+    ctrl.crowd.analog, ctrl.crowd._analog = None, False
+    return ctrl
 
 
 def steady_speed(roots, start=SETTLE):
@@ -50,20 +56,26 @@ def skate(ctrl, joints, library, start=SETTLE):
                          frames).mean
 
 
+def gait(machine, name):
+    return name if machine is None else "locomote"     # the blend space plays walk and run
+
+
+@pytest.mark.parametrize("machine", [None, BLEND_PATH])
 @pytest.mark.parametrize("mag", [0.2, 0.4, 0.6, 0.8, 1.0])
-def test_magnitude_sets_the_walk_speed_and_feet_stay_planted(library, mag):
+def test_magnitude_sets_the_walk_speed_and_feet_stay_planted(library, mag, machine):
     walk = clip_speed(library, "walk")
-    c, joints, roots, states = walked(library, np.full(STEPS, mag))
-    assert set(states[SETTLE:]) == {"walk"}
+    c, joints, roots, states = walked(library, np.full(STEPS, mag), machine=machine)
+    assert set(states[SETTLE:]) == {gait(machine, "walk")}
     assert steady_speed(roots) == pytest.approx(mag * walk, rel=0.05)
     assert skate(c, joints, library) <= 0.15
 
 
+@pytest.mark.parametrize("machine", [None, BLEND_PATH])
 @pytest.mark.parametrize("mag", [0.2, 0.5, 1.0])
-def test_with_run_held_the_run_slows_down_to_the_walk_speed(library, mag):
+def test_with_run_held_the_run_slows_down_to_the_walk_speed(library, mag, machine):
     walk, run = clip_speed(library, "walk"), clip_speed(library, "run")
-    c, joints, roots, states = walked(library, np.full(STEPS, mag), run=True)
-    assert set(states[SETTLE:]) == {"run"}
+    c, joints, roots, states = walked(library, np.full(STEPS, mag), run=True, machine=machine)
+    assert set(states[SETTLE:]) == {gait(machine, "run")}
     assert steady_speed(roots) == pytest.approx(max(mag * run, walk), rel=0.05)
 
 
@@ -134,7 +146,7 @@ def test_threads_do_not_change_a_bit_of_a_slow_crowd(library):
 
 def test_a_snapshot_mid_slowdown_continues_bit_for_bit(library):
     c = Controller(library, hz=HZ)
-    for k in range(200):
+    for k in range(160):
         c.step(Input((0.0, 1.0 if k < 150 else 0.4)))
     data = c.save()
     speed = np.linalg.norm(c.root_velocity[[0, 2]])    # on its way from the walk to 0.4 of it
@@ -151,8 +163,7 @@ def test_a_snapshot_mid_slowdown_continues_bit_for_bit(library):
 def test_full_magnitude_is_what_it_was(library):
     """At magnitude 1 (walk, run, turn, stop) the steps are those of a controller without
     analog speed, bit for bit."""
-    plain = Controller(library, hz=HZ)
-    plain.crowd.analog = None
+    plain = without_analog(Controller(library, hz=HZ))
     c = Controller(library, hz=HZ)
     for k in range(420):
         move = (0.0, 1.0) if k < 120 else (1.0, 0.0) if k < 300 else (0.0, 0.0)
@@ -161,3 +172,17 @@ def test_full_magnitude_is_what_it_was(library):
         plain.step(inp)
         assert np.array_equal(c.pose.positions, plain.pose.positions), k
         assert np.array_equal(c.pose.rotations, plain.pose.rotations), k
+
+
+def test_a_mocap_library_scales_its_own_walk(mocap_library):
+    """../shared/mocap (a walk and a run, few other roles): full magnitude plays as it did,
+    half magnitude walks at half that speed with the feet planted."""
+    lib = mocap_library
+    plain = without_analog(Controller(lib, hz=HZ))
+    _, _, full, _ = walked(lib, np.full(STEPS, 1.0))
+    _, _, before, _ = walked(lib, np.full(STEPS, 1.0), plain=plain)
+    assert np.array_equal(full, before)
+    c, joints, half, states = walked(lib, np.full(STEPS, 0.5))
+    assert set(states[SETTLE:]) == {"walk"}
+    assert steady_speed(half) == pytest.approx(0.5 * steady_speed(full), rel=0.05)
+    assert skate(c, joints, lib) <= 0.15
