@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from locomotion import Controller, Crowd, Input
+from locomotion.analysis import motion_quality as mq
 from locomotion.analysis import skate as SK
 from locomotion.control.machine import BLEND_PATH
 
@@ -68,6 +69,9 @@ def test_magnitude_sets_the_walk_speed_and_feet_stay_planted(library, mag, machi
     assert set(states[SETTLE:]) == {gait(machine, "walk")}
     assert steady_speed(roots) == pytest.approx(mag * walk, rel=0.05)
     assert skate(c, joints, library) <= 0.15
+    # the shortened legs still bend forward, never flip (walking ahead: heading 0)
+    legs = mq.leg_chains(library.skeleton, library.by_role("walk").ann.feet)
+    assert mq.knees(joints[SETTLE:], legs, np.zeros(STEPS - SETTLE)).report()["ok"]
 
 
 @pytest.mark.parametrize("machine", [None, BLEND_PATH])
@@ -186,3 +190,22 @@ def test_a_mocap_library_scales_its_own_walk(mocap_library):
     assert set(states[SETTLE:]) == {"walk"}
     assert steady_speed(half) == pytest.approx(0.5 * steady_speed(full), rel=0.05)
     assert skate(c, joints, lib) <= 0.15
+
+
+def test_run_pressed_and_released_and_a_slow_stop_and_start_have_no_pop(library):
+    """At half magnitude: run held (the run slowed, never below the walk) and released; at
+    0.3: a stop and a start. No joint accelerates more than in the clips."""
+    c = Controller(library, hz=HZ)
+    joints, roots = [], []
+    for k in range(720):
+        mag = 0.5 if k < 420 else 0.0 if k < 540 else 0.3
+        c.step(Input((0.0, mag), run=150 <= k < 300))
+        joints.append(c.pose.positions)
+        roots.append(c.root_position)
+    acc = accelerations(np.array(joints), DT)[60:]
+    assert acc.max() <= 1.5 * source_acceleration(library, ["walk", "run", "idle"], HZ)
+    roots = np.array(roots)
+    walk, run = clip_speed(library, "walk"), clip_speed(library, "run")
+    assert steady_speed(roots[:300], 240) == pytest.approx(0.5 * run, rel=0.05)
+    assert steady_speed(roots[:420], 360) == pytest.approx(0.5 * walk, rel=0.05)
+    assert c.state == "walk" and steady_speed(roots, 660) == pytest.approx(0.3 * walk, rel=0.05)

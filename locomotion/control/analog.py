@@ -3,13 +3,13 @@ walk, and with run held up to the run (kernels/stride.py: cadence and stride war
 
     target speed = |move| x walk speed                 without run
                  = max(|move| x run speed, walk speed)  with run held
-below the machine's deadzone the character stands (the machine's idle). Each looping
-locomotion clip plays at sigma = target / its own speed (at most 1, at least
-stride.SIGMA_MIN): a strafe or a walk back at half magnitude goes at half its speed, a run
-held at half magnitude at half the run's speed but never below the walk's. Between walk and
-run with run held the run clip is warped (the machine plays the run); a blend-space state
-(blend_state.py) blends its members by the same target from the walk's speed up, and is
-slowed below it as a clip is.
+below the machine's deadzone the character stands (the machine's idle). A looping locomotion
+clip plays at sigma x its own speed, sigma = |move|, or with run held max(|move|, walk speed /
+its speed) (so 1 for the walk and slower gaits), within [stride.SIGMA_MIN, 1]: a strafe or a
+walk back at half magnitude goes at half its speed, the run held at half magnitude at half
+the run's speed but never below the walk's. Between walk and run with run held the machine
+plays the run, warped; a blend-space state (blend_state.py) blends its members by the same
+target from the walk's speed up, and is slowed below it as a clip is.
 
 A library without a walk role has no walk speed to scale from: it plays as before.
 """
