@@ -10,14 +10,16 @@ blend-space state adds a few batched calls per source):
   1. input and state machine  steering, conditions, the compiled machine, queues, due switches
                               (kernels/playback.py), blend sources prepared and entered,
                               switches inertialized (offsets recorded for the rows that
-                              switch), fades advanced, root motion, the motion root moved
+                              switch), fades advanced, the input magnitude's cadence
+                              and stride (control/analog.py), root motion, the motion
+                              root moved
   2. sample                   both slots' clips (blend sources: their N-way blends)
   3. blend                    the slots' crossfade
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only
   6. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
                               rows with no layer on and no look-at skip it)
-  7. fk                       world joint transforms
+  7. fk                       world joint transforms; slowed strides warped (legs IK)
   8. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
                               uneven ground (`ground=fn`) the ground is sampled once for
                               all characters, the pose raised onto it (control/
