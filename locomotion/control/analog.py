@@ -15,7 +15,6 @@ A library without a walk role has no walk speed to scale from: it plays as befor
 """
 import numpy as np
 
-from ..kernels import foot_lock as KF
 from ..kernels import stride as KS
 
 MIN_GAIT_SPEED = 0.2   # m/s: a looping clip slower than this (a shuffle on the spot) is not slowed
@@ -54,8 +53,10 @@ class Analog:
 
     @staticmethod
     def warp(s, lock, parallel):
-        """Shorten the posed characters' strides (after FK, before the foot lock)."""
+        """Shorten the posed characters' strides (after FK, before the foot lock). The legs
+        are solved exactly (no rest zone: a shortened leg is within its reach, and a soft
+        zone here would lift every near-straight leg a few mm before the foot lock's own)."""
         warp = KS.stride_warp_into_par if parallel else KS.stride_warp_into
         warp(s.local_rot, s.local_pos, s.world_rot, s.world_pos, s.stride, s.delta, s.root_pos,
              s.root_yaw, lock.target, lock.pole, lock.foot_goal, lock.foot_weight, lock.reached,
-             lock.parents, lock.leg_joints, lock.knee_axes, lock.soften, KF.MIN_REST)
+             lock.parents, lock.leg_joints, lock.knee_axes, lock.soften, 0.0)
