@@ -625,3 +625,40 @@ def test_crowd_overview_camera_is_the_modes_own(library):
     app.switch("locomotion")
     assert (cam.distance, cam.pitch, cam.max_distance, tuple(app.renderer.fog)) == before
     app.release()
+
+
+def test_crowd_g_key_cycles_the_floor_and_the_crowd_walks_on_it(library):
+    """G in the crowd mode: flat -> slope -> stairs -> flat. Each character carries on from
+    where it stands, on the new floor; the renderer draws that floor under the field."""
+    from locomotion import ground as G
+    app = fresh(library, "crowd")
+    m = app.mode
+    press(app, pygame.K_MINUS)                        # 10 characters: quick steps
+    run(app, 0.5)
+    flat_img = app.image().astype(int)
+    seen = []
+    for _ in range(3):
+        where = m.crowd.root_position.copy()
+        press(app, pygame.K_g)
+        c = m.crowd
+        assert c.n == m.count == 10
+        assert np.array_equal(c.root_position[:, ::2], where[:, ::2])   # stood where it was
+        seen.append((app.floor_name.split()[0], m.ground, app.renderer.ground))
+        if m.ground is not None:
+            assert c.ground_follow is not None and app.renderer.ground.fn is m.ground
+            run(app, 1.0)
+            # the roots follow the floor under them (smoothed, and on stairs kept low for
+            # the leg on the lower step: within about two stairs), up and down the field
+            under = m.ground(c.root_position[:, 0], c.root_position[:, 2])[0]
+            assert np.abs(c.root_position[:, 1] - under).max() < 0.35
+            assert np.ptp(under) > 0.5 and np.ptp(c.root_position[:, 1]) > 0.5
+            # the raised floor is drawn: away from the characters the pixels differ
+            img = app.image().astype(int)
+            body = character_blobs(img)[0] | character_blobs(flat_img)[0]
+            assert np.abs(img - flat_img).sum(-1)[~body].mean() > 5
+        else:
+            assert c.ground_follow is None and app.renderer.ground is None
+            assert np.all(c.root_position[:, 1] == 0.0)
+    assert [s[0] for s in seen] == ["slope", "stairs", "flat"]
+    assert seen[0][1] is not G.slope and seen[0][1] is not seen[1][1]
+    app.release()

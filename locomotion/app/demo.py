@@ -22,6 +22,7 @@ from ..io.bvh import body_root
 from ..kernels.spring import wrap_angle
 from ..library import ClipLibrary
 from ..render import DebugDraw, Figure, FollowCamera, Renderer, RenderTarget, create_context
+from ..render.gl import use
 from .input import GLOBAL_HELP, InputState
 from .modes import MODES
 
@@ -247,10 +248,13 @@ class App:
 
     def image(self):
         """Renders into the offscreen target: (h, w, 3) uint8 RGB, top row first. The
-        context is made current first: another App's standalone context may be."""
-        with self.ctx:
-            self.draw(self.target.fbo)
-            return self.target.read()
+        context is made current first: another App's standalone context may be (through
+        the renderer's `use`, which tracks the current one: `with ctx:` would hand the
+        previous one back behind its back, and the next GL object made, e.g. G's ground
+        mesh, would land in no context)."""
+        use(self.ctx)
+        self.draw(self.target.fbo)
+        return self.target.read()
 
     def panel_row(self, pixel):
         """Which line of the mode's panel (top-right HUD block) the pixel is on, or None."""

@@ -6,7 +6,8 @@ Each character's input is piecewise constant: every 1-3 s it picks stop, walk or
 direction (a turn of up to ~115 degrees from its heading). A character that strays near the
 edge of the field (a disc whose area grows with the count) while heading out is sent back
 towards the centre at once. `+` / `-` rebuild the crowd with the next or previous count; the
-same seed gives the same wandering. Character 0 is drawn orange (the palette's first colour)
+same seed gives the same wandering. G (the App's key) puts the crowd on the next floor (flat,
+slope, stairs), each character carrying on from where it stands. Character 0 is drawn orange (the palette's first colour)
 and followed by the F1 trail; the others take the palette's cooler colours."""
 import time
 
@@ -119,6 +120,7 @@ class FrameProfile:
 
 class CrowdMode(Mode):
     name = "crowd"
+    ground = None      # the floor (a ground function, None: flat); `set_ground` changes it
     keys = (f"+ / -  more / fewer characters ({', '.join(map(str, COUNTS))})",
             "R  start the field over (same seed)",
             "F1  the field's edge, every planted foot, character 0's trail")
@@ -133,7 +135,7 @@ class CrowdMode(Mode):
     def build(self, n):
         """A new crowd of n characters at their start positions (the same for a given n)."""
         self.count = int(n)
-        self.crowd = Crowd(self.app.library, self.count, hz=self.app.hz)
+        self.crowd = Crowd(self.app.library, self.count, hz=self.app.hz, ground=self.ground)
         self.radius = field_radius(self.count)
         self.wander = Wander(self.count, self.radius)
         position, heading = self.wander.start()
@@ -141,6 +143,17 @@ class CrowdMode(Mode):
         colours = palette(8)[list(COOL)]
         self.colours = colours[np.arange(self.count) % len(colours)]
         self.colours[0] = palette(1)[0]
+        self.profile = FrameProfile()
+        self.reset_motion()
+        self.publish_leader(jump=True)
+
+    def set_ground(self, fn):
+        """Walk on another floor (G): the crowd is made anew on it, every character at its
+        place and heading (standing on the new floor there)."""
+        old = self.crowd
+        self.ground = fn
+        self.crowd = Crowd(self.app.library, self.count, hz=self.app.hz, ground=fn)
+        self.crowd.reset(slice(None), old.root_position, old.heading)
         self.profile = FrameProfile()
         self.reset_motion()
         self.publish_leader(jump=True)
