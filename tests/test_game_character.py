@@ -52,12 +52,13 @@ def walk_input(k):
 
 
 # ---------------------------------------------------------------- teleport
-# A run turned as a whole agrees with the unturned one only to ~1e-5 m (rounding differs, so
-# an offset snaps to 0 a step apart): a turning teleport is held to that, a moving one to 1e-9.
-TURNED_TOL = 1e-4
+# A turning teleport matches the run turned as a whole to 1e-9 as a moving one does: world
+# offsets snap to 0 by their ground length (kernels/spring.py spring_decay_snap_h), the same
+# in any yaw frame.
+TOL = 1e-9
 
 
-@pytest.mark.parametrize("turn", [0.0, 0.7])
+@pytest.mark.parametrize("turn", [0.0, 0.7, -2.9])
 def test_teleport_keeps_state_and_phase_and_matches_a_run_started_there(library, turn):
     a = Controller(library, hz=HZ)
     T0, T1 = 150, 60
@@ -89,8 +90,7 @@ def test_teleport_keeps_state_and_phase_and_matches_a_run_started_there(library,
         b.step(Input(mb, r))
         if k >= T0:
             a.step(Input(mb, r))
-            tol = 1e-9 if turn == 0.0 else TURNED_TOL
-            assert np.abs(a.pose.positions - b.pose.positions).max() < tol, k
+            assert np.abs(a.pose.positions - b.pose.positions).max() < TOL, k
             assert a.state == b.state and a.contacts == b.contacts, k
 
 
@@ -126,7 +126,7 @@ def test_teleport_through_a_crowd_of_16(library):
         if k >= T0:
             step(a, k, True)
             err = np.abs(a.positions - b.positions).max(axis=(1, 2))
-            assert err[keep].max() < 1e-9 and err.max() < TURNED_TOL, k
+            assert err.max() < TOL, k
             assert np.array_equal(a.state, b.state), k
 
 

@@ -45,7 +45,7 @@ from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
-from .spring import h_rotate, smoothstep, spring_decay_snap
+from .spring import h_rotate, smoothstep, spring_decay_snap, spring_decay_snap_h
 from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -122,6 +122,16 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
 
 
 @njit(cache=True, inline="always")
+def _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, comp, j, k, share, x, v, dt):
+    """Component comp of a foot's correction after its decay to (x, v): the share held of
+    the pin point's animated move taken away; the squared part taken."""
+    d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
+    corr[n, leg, comp] = x - d
+    corr_vel[n, leg, comp] = (1.0 - share) * v - d / dt   # the rate: decay and hold
+    return d * d
+
+
+@njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
                first, halflife, dt, land_m):
@@ -141,19 +151,16 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     phase_time[n, leg] += dt
     s = _keep(phase[n, leg], phase_time[n, leg], keep_from[n, leg], keep[n, leg], height, near_m)
     keep[n, leg] = s
-    held = 0.0
-    for comp in (0, 2, 1):
-        # vertically a foot is held only while locked: it lands and lifts as animated
-        share = s if comp != 1 else (1.0 if phase[n, leg] == LOCKED else 0.0)
-        # the released part decays over the share of the step not held
-        x, v = spring_decay_snap(corr[n, leg, comp], corr_vel[n, leg, comp], halflife,
-                                 (1.0 - share) * dt)
-        d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
-        x -= d
-        v = (1.0 - share) * v - d / dt   # the rate of the correction: decay and hold
-        if comp != 1:
-            held += d * d
-        corr[n, leg, comp], corr_vel[n, leg, comp] = x, v
+    # the released part decays over the share of the step not held (horizontally as one
+    # ground vector: the same in any yaw frame); vertically a foot is held only while
+    # locked: it lands and lifts as animated
+    x, z, vx, vz = spring_decay_snap_h(corr[n, leg, 0], corr[n, leg, 2], corr_vel[n, leg, 0],
+                                       corr_vel[n, leg, 2], halflife, (1.0 - s) * dt)
+    up = 1.0 if phase[n, leg] == LOCKED else 0.0
+    y, vy = spring_decay_snap(corr[n, leg, 1], corr_vel[n, leg, 1], halflife, (1.0 - up) * dt)
+    held = (_hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 0, j, k, s, x, vx, dt)
+            + _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 2, j, k, s, z, vz, dt))
+    _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 1, j, k, up, y, vy, dt)
     if phase[n, leg] == LANDING:
         lag[n, leg] += math.sqrt(held)
     for c in range(3):
@@ -516,9 +523,9 @@ def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, hea
             k = share * min(w, 1.0)
             body_off[n, 0] += k * (dx - rx)
             body_off[n, 1] += k * (dz - rz)
-        for i in range(2):
-            body_off[n, i], body_off_vel[n, i] = spring_decay_snap(
-                body_off[n, i], body_off_vel[n, i], halflife, dt)
+        body_off[n, 0], body_off[n, 1], body_off_vel[n, 0], body_off_vel[n, 1] = \
+            spring_decay_snap_h(body_off[n, 0], body_off[n, 1], body_off_vel[n, 0],
+                                body_off_vel[n, 1], halflife, dt)
         ox, oz = body_off[n, 0], body_off[n, 1]
         local_pos[n, 0, 0] += ox
         local_pos[n, 0, 2] += oz

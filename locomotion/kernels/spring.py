@@ -44,6 +44,18 @@ def spring_decay_snap(x, v, halflife, dt):
 
 
 @njit(cache=True, inline="always")
+def spring_decay_snap_h(x, z, vx, vz, halflife, dt):
+    """`spring_decay_snap` of a ground vector (x, z) with its rate (vx, vz): snapped by their
+    lengths, not component by component, so the same in any yaw frame (a world offset snapped
+    per axis ends a step earlier or later in a turned world)."""
+    x, vx = spring_decay(x, vx, halflife, dt)
+    z, vz = spring_decay(z, vz, halflife, dt)
+    if x * x + z * z < SNAP * SNAP and vx * vx + vz * vz < SNAP * SNAP:
+        return 0.0, 0.0, 0.0, 0.0
+    return x, z, vx, vz
+
+
+@njit(cache=True, inline="always")
 def spring_follow(x, v, target, halflife, dt):
     """(x, v) after dt of a critically damped spring pulling x onto a fixed target."""
     d, v = spring_decay(x - target, v, halflife, dt)
