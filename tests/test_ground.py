@@ -198,16 +198,18 @@ def test_crowd_rows_match_controllers_and_threads_agree(library):
     assert np.allclose(ctrl.pose.positions, runs[0][-1], atol=1e-9)
 
 
-def test_flat_default_is_the_flat_floor(library):
-    """ground=None keeps y = 0 (the flat code path); a flat ground at 0.5 m lifts the same
-    walk by 0.5 m."""
-    a, b = Controller(library), Controller(library, ground=G.flat(0.5))
-    for _ in range(90):
-        a.step(Input(move=(0.0, 1.0)))
-        b.step(Input(move=(0.0, 1.0)))
-    assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(0.5)
-    # (within 2 cm: on a ground a foot lands only close to it, so a lock starts a little later)
-    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=0.02)
+@pytest.mark.parametrize("h", [0.5, -1.3])
+def test_flat_default_is_the_flat_floor(library, h):
+    """ground=None keeps y = 0 (the flat code path); a flat ground at h lifts the same walk,
+    turn and run by h, to rounding (feet on a level ground land as on the flat floor)."""
+    a, b = Controller(library), Controller(library, ground=G.flat(h))
+    for k in range(200):
+        m = Input(move=(0.0, 1.0)) if k < 80 else Input(move=(0.9, 0.3), run=k > 140)
+        a.step(m)
+        b.step(m)
+        assert np.abs(b.pose.positions - (0, h, 0) - a.pose.positions).max() < 1e-9, k
+        assert a.contacts == b.contacts, k
+    assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(h)
 
 
 def test_ground_under_root(library):

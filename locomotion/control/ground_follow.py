@@ -4,7 +4,8 @@ foot is heading for), the motion root raised onto its followed ground level and 
 level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
 
     follow = GroundFollow(ground_fn, n, feet=(ankles, toes))
-    feet_ground, feet_normal = follow.step(crowd_state, lock.corr, lock.corr_vel, lock.keep, dt)
+    feet_ground, feet_normal = follow.step(crowd_state, lock.corr, lock.corr_vel, lock.keep,
+                                           lock.locked, dt)
 """
 import numpy as np
 
@@ -19,7 +20,8 @@ WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
 MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
 ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
 TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
-HEEL_BACK_M = 0.01     # an ankle's floor: the higher ground, under it or this far back
+HEEL_BACK_M = 0.01     # a swinging ankle's floor: the higher ground, under it or this far back
+LEVEL_M = 1e-4         # a foot's ground this close to its level is level: as on the flat floor
 
 
 def _unit(v):
@@ -45,7 +47,7 @@ class GroundFollow:
         self.primed = np.zeros(n, np.uint8)
         self.xz = np.zeros((n, P, 2))
         self.lift = np.zeros((n, L))
-        self.feet_ground, self.feet_normal = np.zeros((n, L, 3)), np.zeros((n, L, 3))
+        self.feet_ground, self.feet_normal = np.zeros((n, L, 4)), np.zeros((n, L, 3))
 
     def under(self, xz):
         """Ground heights (R,) at ground points (R, 2)."""
@@ -58,14 +60,11 @@ class GroundFollow:
         way = np.stack([np.sin(s.root_yaw[rows]), np.cos(s.root_yaw[rows])], -1)
         xz = root[:, None] + WINDOW_M[:, None] * way[:, None]
         W, L = self.window, len(self.ankles)
-        if L:
-            a = s.world_pos[rows][:, self.ankles][..., ::2]
-            t = s.world_pos[rows][:, self.toes][..., ::2]
-            xz = np.concatenate([xz, a, a - _unit(t - a) * HEEL_BACK_M], 1)
+        if L:   # the ankles' floor, as in step for standing feet
+            xz = np.concatenate([xz, s.world_pos[rows][:, self.ankles][..., ::2]], 1)
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
         self.primed[rows] = 0
-        ankles = np.maximum(h[:, W:W + L], h[:, W + L:])    # the ankle's floor, as in step
-        return self._root_level(h[:, :W], ankles, normal[:, W:W + L], way)[0]
+        return self._root_level(h[:, :W], h[:, W:], normal[:, W:], way)[0]
 
     def _root_level(self, window, ankles, ankle_normals, way):
         """The root's level (R,) and its normal (R, 3) from the heights of its window
@@ -84,13 +83,14 @@ class GroundFollow:
             n = np.where(under[:, None], ankle_normals[np.arange(len(k)), k], n)
         return level, n
 
-    def step(self, s, corr, corr_vel, keep, dt):
+    def step(self, s, corr, corr_vel, keep, standing, dt):
         """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
-        local_pos joint 0, world_pos); returns the feet's (ground (N, L, 3), normal (N, L, 3))
+        local_pos joint 0, world_pos); returns the feet's (ground (N, L, 4), normal (N, L, 3))
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
         3) moving at corr_vel: the ground under ankle and toe, and the foot's level over the
         root's, the ground's ahead of a swinging foot, under a held one (keep (N, L) the
-        lock's hold shares)."""
+        lock's hold shares; standing (N, L) bool the locked feet), and 1 where the ground
+        under ankle and toe is at that level."""
         xz, W = self.xz, self.window
         root = s.root_pos[:, ::2]
         way = root - self.prev_xz[:, 0]
@@ -111,12 +111,13 @@ class GroundFollow:
             # a swinging toe about to pass a riser's edge is on the step already
             along = _unit(t - a)
             xz[:, W + 3::5] = t + along * ((1.0 - keep) * TOE_FRONT_M)[..., None]
-            # a heel just past a stair's edge (walking down) rests on the edge, as a heel is
-            # not a point. Otherwise the ankle aims at the lower step, which the leg may not
-            # reach yet (the root and the rate-capped pelvis drop still lower): falling
-            # short, the ankle ends up back over the upper step, below its surface. Only 1 cm
-            # back, so a foot that is really past the edge still lands on the lower step
-            xz[:, W + 4::5] = a - along * HEEL_BACK_M
+            # a swinging heel just past a stair's edge (walking down) rests on the edge, as a
+            # heel is not a point. Otherwise the ankle aims at the lower step, which the leg
+            # may not reach yet (the root and the rate-capped pelvis drop still lower):
+            # falling short, the ankle ends up back over the upper step, below its surface.
+            # Only 1 cm back, so a foot that is really past the edge still lands on the lower
+            # step; a standing foot (locked) stands on the ground under it
+            xz[:, W + 4::5] = a - along * np.where(standing, 0.0, HEEL_BACK_M)[..., None]
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
         h[:, W::5] = np.maximum(h[:, W::5], h[:, W + 4::5])
         level, n = self._root_level(h[:, :W], h[:, W::5], normal[:, W::5], way)
@@ -131,6 +132,9 @@ class GroundFollow:
             # a held foot's level is the ground under its ankle (by the hold share): it lands
             # where it stands, not where it was heading
             g[..., 2] += keep * (g[..., 0] - s.root_pos[:, 1:2] - g[..., 2])
+            # a foot whose ground is level at its level stands as on the flat floor
+            level = s.root_pos[:, 1:2] + g[..., 2]
+            g[..., 3] = np.maximum(np.abs(g[..., 0] - level), np.abs(g[..., 1] - level)) <= LEVEL_M
         self.feet_normal[:] = normal[:, W + 2::5]
         return g, self.feet_normal
 

@@ -240,8 +240,10 @@ class FootLock:
             ground=None, normal=None):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
-        for one character. Uneven ground: ground (N, 2, 3) per foot the ground heights under
-        its ankle and toe and the foot's ground level over the root's, normal (N, 2, 3) unit
+        for one character. Uneven ground: ground (N, 2, 4) per foot the ground heights under
+        its ankle and toe, the foot's ground level over the root's and 1 where the ground
+        under ankle and toe is at the foot's level (it lands as on the flat floor), else 0;
+        normal (N, 2, 3) unit
         normals under the feet (None: the flat floor y = 0). Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
@@ -273,10 +275,10 @@ class FootLock:
             return self.locked
         N = self.num_characters
         if check:
-            for name, a in (("ground", ground), ("normal", normal)):
+            for name, a, w in (("ground", ground, 4), ("normal", normal, 3)):
                 if not (isinstance(a, np.ndarray) and a.dtype == np.float64
-                        and a.flags.c_contiguous and a.shape == (N, 2, 3)):
-                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, 3) array")
+                        and a.flags.c_contiguous and a.shape == (N, 2, w)):
+                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, {w}) array")
         if self.floor.shape[0] != N:
             self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
         on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into

@@ -369,9 +369,11 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
     grounded = ground.shape[0] > 0
     fl = rest
     # a foot placed on uneven ground can be far from it where the animation has it down
-    # (straddling a stair's edge): it lands only close to the ground
-    land_m = min(near_m, GROUND_NEAR_M) if grounded else near_m
+    # (straddling a stair's edge): it lands only close to the ground; one whose ground is
+    # level at its placed level (ground[..., 3]) stands as on the flat floor and lands so
+    near_ground = min(near_m, GROUND_NEAR_M)
     for n in range(start, stop):
+        first = not primed[n]
         if grounded:
             _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
             fl = floor[n]
@@ -384,6 +386,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             if contact[n, leg] and not was_contact[n, leg]:
                 fresh[n, leg] = True
             was_contact[n, leg] = contact[n, leg]
+            land_m = near_ground if grounded and ground[n, leg, 3] == 0.0 else near_m
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
                        radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
@@ -394,11 +397,16 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         if grounded:
             cap += _ground_targets(foot_goal, tilt, ground, n, legs)
         goal = min(goal, cap)
-        x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
-        # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
-        step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
-        drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
-        drop[n] = max(0.0, drop[n] + step)
+        if first:
+            # nothing moved before: the pelvis starts as low as its legs need (on uneven
+            # ground a standing character's root may lie above the ground under its feet)
+            drop[n], drop_vel[n] = max(0.0, goal), 0.0
+        else:
+            x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
+            # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
+            step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
+            drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
+            drop[n] = max(0.0, drop[n] + step)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
         _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
@@ -470,8 +478,9 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                           contact, parents, legs, toes, knee_axis, rest, body, body_stop,
                           radius, max_lag, near_m, step_max, max_drop, soften, halflife,
                           drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
-    """`foot_lock_into` on uneven ground: ground (N, L, 3) per foot the ground heights under
-    its ankle and toe and its followed ground level over the root's (kernels/ground.py),
+    """`foot_lock_into` on uneven ground: ground (N, L, 4) per foot the ground heights under
+    its ankle and toe, its followed ground level over the root's (kernels/ground.py) and 1
+    where the ground under ankle and toe is at that level (else 0),
     normal (N, L, 3) the ground's normal under it; floor (N, L, 2) and tilt (N, L, 4)
     scratch; max_tilt (rad) how far a sole turns to the normal."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
