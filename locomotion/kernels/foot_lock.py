@@ -20,9 +20,10 @@ the point taken over is held where it is. Phases and their `keep`:
   the floor, within LIFT_S at the latest, so it leaves from rest and catches up in the air;
   then SWING. A foot with far to catch up is lifted on the way (`_step_rise`): it steps.
 A lock breaks when its contact ends, when the animated foot is off the floor (its lower
-point more than `near_m` over its rest: the label lags a lift-off), when the correction
-passes `radius`, when a landing held back more than `max_lag`, or when the leg cannot reach
-the pinned foot within the IK's exact zone with the pelvis dropped as far as it may. After
+point more than `near_m` over its rest: the label lags a lift-off), when the held pin
+point is more than that above its floor (nor does a landing lock then), when the correction passes `radius`, when a
+landing held back more than `max_lag`, or when the leg cannot reach the pinned foot within
+the IK's exact zone with the pelvis dropped as far as it may. After
 a break a lock restarts only at a new contact, or once the released correction has decayed.
 The pelvis (the body root) moves down, on a rate-capped spring, as far as the holding legs
 need to stay within their exact zone; feet never go below their resting heights and settle
@@ -142,6 +143,10 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     pin_point[n, leg] = k
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
     near = height <= land_m
+    if phase[n, leg] == LOCKED or phase[n, leg] == LANDING:
+        # a pin point held high above its floor does not lock (or lets go): on uneven
+        # ground the ground under it can drop away (a foot rolling off a stair's edge)
+        near = near and pos_ws[n, j, 1] + corr[n, leg, 1] - rest[leg, k] <= land_m
     _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
              near, radius, max_lag)
     if first and contact and near:
