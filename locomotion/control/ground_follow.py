@@ -14,6 +14,7 @@ from ..kernels.ground import ground_follow_into
 
 ROOT_HALFLIFE = 0.18  # s: the root eases onto a new ground height (a stair) this fast
 FOOT_HALFLIFE = 0.025  # s: a foot's ground level eases onto a new height this fast
+ROOT_SPEED = 0.8       # m/s: the root's level moves at most this fast (or as the slope does)
 AHEAD_S = 0.1          # s: a swinging foot follows the ground where it will be this much later
 # the root's level is the ground's mean over this window along its way (m): on stairs a ramp
 WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
@@ -124,7 +125,7 @@ class GroundFollow:
         h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
         ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
                            self.off_vel, self.prev_h, self.prev_xz, self.primed, h, normal, xz,
-                           self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, dt)
+                           self.columns, ROOT_HALFLIFE, FOOT_HALFLIFE, ROOT_SPEED, dt)
         g = self.feet_ground
         g[..., 0], g[..., 1] = h[:, W::5], np.maximum(h[:, W + 1::5], h[:, W + 3::5])
         g[..., 2] = self.lift
