@@ -121,10 +121,14 @@ def _check_walk(joints, contacts, yaw, lock, fn):
     report = MQ.knees(joints, [(g.hip, g.knee, g.ankle) for g in lock.legs], yaw).report()
     assert report["ok"] and report["backward_frames"] == 0, report
     # no step-rise jump: no step's change of the pelvis height departs more than 2 cm from
-    # the steady climb (or descent) around it, the mean change over 0.5 s
+    # the steady climb (or descent) around it, the mean change over 0.5 s; raw, no step
+    # changes it by more than 2.5 cm (the clip's own bob, up to 0.94 cm a step, rides on a
+    # climb of up to 0.83 cm a step at 1 m/s up these stairs: 2 cm raw leaves no room to
+    # ease a stair in)
     rate = np.diff(joints[:, lock.body, 1])
     steady = np.convolve(rate, np.ones(31) / 31, mode="same")
     assert np.abs(rate - steady)[15:-15].max() <= 0.02
+    assert np.abs(rate).max() <= 0.025
 
 
 WALKS = {   # ground, start, heading, move: up walks toward the rise, down away from it
@@ -153,17 +157,21 @@ def test_walk_on_uneven_ground(library, walk):
 
 @pytest.mark.parametrize("kind", ["slope", "stairs"])
 def test_crowd_of_sixteen_with_different_inputs(library, kind):
+    """Five crowds of 16 (random starts and speeds from five seeds) as one crowd of 80."""
     fn = G.slope(10.0) if kind == "slope" else G.stairs(0.15, 0.3)
-    N = 16
+    seeds = (3, 0, 1, 5, 6)   # 5, 6: standing starts by a stair's edge
+    N = 16 * len(seeds)
     crowd = Crowd(library, N, ground=fn)
-    rng = np.random.default_rng(3)
-    start = np.zeros((N, 3))
-    start[:, 0] = np.arange(N) * 1.5 - 12.0
-    start[:, 2] = rng.uniform(-1.0, 4.0, N)
+    start, speed = np.zeros((N, 3)), np.zeros(N)
+    for k, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        rows = slice(16 * k, 16 * (k + 1))
+        start[rows, 0] = np.arange(16) * 1.5 - 12.0 + 30.0 * k
+        start[rows, 2] = rng.uniform(-1.0, 4.0, 16)
+        speed[rows] = rng.uniform(0.5, 1.0, 16)
     up = np.arange(N) % 2 == 0
     heading = np.where(up, 0.0, np.pi)
     crowd.reset(slice(None), start, heading)
-    speed = rng.uniform(0.5, 1.0, N)
     move = np.stack([np.zeros(N), np.where(up, 1.0, -1.0) * speed], -1)
     run = (np.arange(N) % 5 == 4) & (kind == "slope")   # stairs are walked (a run strides over 3)
     T = 240
