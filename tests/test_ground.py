@@ -220,6 +220,24 @@ def test_flat_default_is_the_flat_floor(library, h):
     assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(h)
 
 
+def test_foot_locking_switched_off_on_stairs_still_follows_them(library):
+    """The ground follow without the foot lock (switched off mid-walk): the root keeps
+    climbing the stairs, and switched back on the lock plants the feet again."""
+    fn = G.stairs(0.15, 0.3)
+    crowd = Crowd(library, 1, ground=fn)
+    move = np.array([[0.0, 1.0]])
+    for k in range(60):
+        if k == 20:
+            crowd.footlock = False
+        crowd.step(move, np.zeros(1, bool))
+    crowd.footlock = True
+    for _ in range(60):
+        crowd.step(move, np.zeros(1, bool))
+    x, y, z = crowd.root_position[0]
+    # (kept low enough for the leg on the lower step: within two stairs under the ground)
+    assert y > 0.5 and -0.3 < y - fn(x, z)[0] < 0.1 and crowd.foot_lock.locked.any()
+
+
 def test_ground_under_root(library):
     crowd = Crowd(library, 2, ground=G.slope(10.0))
     crowd.reset(slice(None), [(0.0, 0.0, 2.0), (1.0, 0.0, -1.0)], 0.0)

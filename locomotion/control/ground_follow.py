@@ -100,6 +100,11 @@ class GroundFollow:
         way = np.where(moving[:, None], way / np.maximum(length, 1e-12)[:, None],
                        np.stack([np.sin(s.root_yaw), np.cos(s.root_yaw)], -1))
         xz[:, :W] = root[:, None] + WINDOW_M[:, None] * way[:, None]
+        if len(self.ankles) and corr is None:
+            # foot locking switched off: the feet are where they are posed, none held
+            L = len(self.ankles)
+            corr = corr_vel = np.zeros((len(root), L, 3))
+            keep, standing = np.zeros((len(root), L)), np.zeros((len(root), L), np.bool_)
         if len(self.ankles):
             # where the lock will put them: the correction a step on at its rate
             c = corr[..., ::2] + corr_vel[..., ::2] * dt
