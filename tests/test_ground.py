@@ -121,10 +121,14 @@ def _check_walk(joints, contacts, yaw, lock, fn):
     report = MQ.knees(joints, [(g.hip, g.knee, g.ankle) for g in lock.legs], yaw).report()
     assert report["ok"] and report["backward_frames"] == 0, report
     # no step-rise jump: no step's change of the pelvis height departs more than 2 cm from
-    # the steady climb (or descent) around it, the mean change over 0.5 s
+    # the steady climb (or descent) around it, the mean change over 0.5 s; raw, no step
+    # changes it by more than 2.5 cm (the clip's own bob, up to 0.94 cm a step, rides on a
+    # climb of up to 0.83 cm a step at 1 m/s up these stairs: 2 cm raw leaves no room to
+    # ease a stair in)
     rate = np.diff(joints[:, lock.body, 1])
     steady = np.convolve(rate, np.ones(31) / 31, mode="same")
     assert np.abs(rate - steady)[15:-15].max() <= 0.02
+    assert np.abs(rate).max() <= 0.025
 
 
 WALKS = {   # ground, start, heading, move: up walks toward the rise, down away from it
@@ -153,20 +157,23 @@ def test_walk_on_uneven_ground(library, walk):
 
 @pytest.mark.parametrize("kind", ["slope", "stairs"])
 def test_crowd_of_sixteen_with_different_inputs(library, kind):
+    """Five crowds of 16 (random starts from five seeds) as one crowd of 80."""
     fn = G.slope(10.0) if kind == "slope" else G.stairs(0.15, 0.3)
-    N = 16
+    seeds = (3, 0, 1, 5, 6)   # 5, 6: standing starts by a stair's edge
+    N = 16 * len(seeds)
     crowd = Crowd(library, N, ground=fn)
-    rng = np.random.default_rng(3)
     start = np.zeros((N, 3))
-    start[:, 0] = np.arange(N) * 1.5 - 12.0
-    start[:, 2] = rng.uniform(-1.0, 4.0, N)
+    for k, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        rows = slice(16 * k, 16 * (k + 1))
+        start[rows, 0] = np.arange(16) * 1.5 - 12.0 + 30.0 * k
+        start[rows, 2] = rng.uniform(-1.0, 4.0, 16)
     up = np.arange(N) % 2 == 0
     heading = np.where(up, 0.0, np.pi)
     crowd.reset(slice(None), start, heading)
     # full magnitude, as these walks always went (the magnitude set no speed before analog
     # speed): a slower cadence (analog speed, or a play rate < 1) lands feet up to ~1.5 cm
     # off a stair's or a downhill slope's surface, which the 1 cm bound below does not allow
-    rng.uniform(0.5, 1.0, N)
     move = np.stack([np.zeros(N), np.where(up, 1.0, -1.0)], -1)
     run = (np.arange(N) % 5 == 4) & (kind == "slope")   # stairs are walked (a run strides over 3)
     T = 240
@@ -201,16 +208,36 @@ def test_crowd_rows_match_controllers_and_threads_agree(library):
     assert np.allclose(ctrl.pose.positions, runs[0][-1], atol=1e-9)
 
 
-def test_flat_default_is_the_flat_floor(library):
-    """ground=None keeps y = 0 (the flat code path); a flat ground at 0.5 m lifts the same
-    walk by 0.5 m."""
-    a, b = Controller(library), Controller(library, ground=G.flat(0.5))
-    for _ in range(90):
-        a.step(Input(move=(0.0, 1.0)))
-        b.step(Input(move=(0.0, 1.0)))
-    assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(0.5)
-    # (within 2 cm: on a ground a foot lands only close to it, so a lock starts a little later)
-    assert np.allclose(b.pose.positions - (0, 0.5, 0), a.pose.positions, atol=0.02)
+@pytest.mark.parametrize("h", [0.5, -1.3])
+def test_flat_default_is_the_flat_floor(library, h):
+    """ground=None keeps y = 0 (the flat code path); a flat ground at h lifts the same walk,
+    turn and run by h, to rounding (feet on a level ground land as on the flat floor)."""
+    a, b = Controller(library), Controller(library, ground=G.flat(h))
+    for k in range(200):
+        m = Input(move=(0.0, 1.0)) if k < 80 else Input(move=(0.9, 0.3), run=k > 140)
+        a.step(m)
+        b.step(m)
+        assert np.abs(b.pose.positions - (0, h, 0) - a.pose.positions).max() < 1e-9, k
+        assert a.contacts == b.contacts, k
+    assert a.root_position[1] == 0.0 and b.root_position[1] == pytest.approx(h)
+
+
+def test_foot_locking_switched_off_on_stairs_still_follows_them(library):
+    """The ground follow without the foot lock (switched off mid-walk): the root keeps
+    climbing the stairs, and switched back on the lock plants the feet again."""
+    fn = G.stairs(0.15, 0.3)
+    crowd = Crowd(library, 1, ground=fn)
+    move = np.array([[0.0, 1.0]])
+    for k in range(60):
+        if k == 20:
+            crowd.footlock = False
+        crowd.step(move, np.zeros(1, bool))
+    crowd.footlock = True
+    for _ in range(60):
+        crowd.step(move, np.zeros(1, bool))
+    x, y, z = crowd.root_position[0]
+    # (kept low enough for the leg on the lower step: within two stairs under the ground)
+    assert y > 0.5 and -0.3 < y - fn(x, z)[0] < 0.1 and crowd.foot_lock.locked.any()
 
 
 def test_ground_under_root(library):

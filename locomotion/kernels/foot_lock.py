@@ -20,9 +20,10 @@ the point taken over is held where it is. Phases and their `keep`:
   the floor, within LIFT_S at the latest, so it leaves from rest and catches up in the air;
   then SWING. A foot with far to catch up is lifted on the way (`_step_rise`): it steps.
 A lock breaks when its contact ends, when the animated foot is off the floor (its lower
-point more than `near_m` over its rest: the label lags a lift-off), when the correction
-passes `radius`, when a landing held back more than `max_lag`, or when the leg cannot reach
-the pinned foot within the IK's exact zone with the pelvis dropped as far as it may. After
+point more than `near_m` over its rest: the label lags a lift-off), when the held pin
+point is more than that above its floor (nor does a landing lock then), when the correction passes `radius`, when a
+landing held back more than `max_lag`, or when the leg cannot reach the pinned foot within
+the IK's exact zone with the pelvis dropped as far as it may. After
 a break a lock restarts only at a new contact, or once the released correction has decayed.
 The pelvis (the body root) moves down, on a rate-capped spring, as far as the holding legs
 need to stay within their exact zone; feet never go below their resting heights and settle
@@ -45,7 +46,7 @@ from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
-from .spring import h_rotate, smoothstep, spring_decay_snap
+from .spring import h_rotate, smoothstep, spring_decay_snap, spring_decay_snap_h
 from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -122,6 +123,16 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
 
 
 @njit(cache=True, inline="always")
+def _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, comp, j, k, share, x, v, dt):
+    """Component comp of a foot's correction after its decay to (x, v): the share held of
+    the pin point's animated move taken away; the squared part taken."""
+    d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
+    corr[n, leg, comp] = x - d
+    corr_vel[n, leg, comp] = (1.0 - share) * v - d / dt   # the rate: decay and hold
+    return d * d
+
+
+@njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
                first, halflife, dt, land_m):
@@ -132,6 +143,10 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     pin_point[n, leg] = k
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
     near = height <= land_m
+    if phase[n, leg] == LOCKED or phase[n, leg] == LANDING:
+        # a pin point held high above its floor does not lock (or lets go): on uneven
+        # ground the ground under it can drop away (a foot rolling off a stair's edge)
+        near = near and pos_ws[n, j, 1] + corr[n, leg, 1] - rest[leg, k] <= land_m
     _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fresh[n, leg],
              near, radius, max_lag)
     if first and contact and near:
@@ -141,19 +156,16 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     phase_time[n, leg] += dt
     s = _keep(phase[n, leg], phase_time[n, leg], keep_from[n, leg], keep[n, leg], height, near_m)
     keep[n, leg] = s
-    held = 0.0
-    for comp in (0, 2, 1):
-        # vertically a foot is held only while locked: it lands and lifts as animated
-        share = s if comp != 1 else (1.0 if phase[n, leg] == LOCKED else 0.0)
-        # the released part decays over the share of the step not held
-        x, v = spring_decay_snap(corr[n, leg, comp], corr_vel[n, leg, comp], halflife,
-                                 (1.0 - share) * dt)
-        d = share * (pos_ws[n, j, comp] - prev_anim[n, leg, k, comp])
-        x -= d
-        v = (1.0 - share) * v - d / dt   # the rate of the correction: decay and hold
-        if comp != 1:
-            held += d * d
-        corr[n, leg, comp], corr_vel[n, leg, comp] = x, v
+    # the released part decays over the share of the step not held (horizontally as one
+    # ground vector: the same in any yaw frame); vertically a foot is held only while
+    # locked: it lands and lifts as animated
+    x, z, vx, vz = spring_decay_snap_h(corr[n, leg, 0], corr[n, leg, 2], corr_vel[n, leg, 0],
+                                       corr_vel[n, leg, 2], halflife, (1.0 - s) * dt)
+    up = 1.0 if phase[n, leg] == LOCKED else 0.0
+    y, vy = spring_decay_snap(corr[n, leg, 1], corr_vel[n, leg, 1], halflife, (1.0 - up) * dt)
+    held = (_hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 0, j, k, s, x, vx, dt)
+            + _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 2, j, k, s, z, vz, dt))
+    _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 1, j, k, up, y, vy, dt)
     if phase[n, leg] == LANDING:
         lag[n, leg] += math.sqrt(held)
     for c in range(3):
@@ -362,9 +374,11 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
     grounded = ground.shape[0] > 0
     fl = rest
     # a foot placed on uneven ground can be far from it where the animation has it down
-    # (straddling a stair's edge): it lands only close to the ground
-    land_m = min(near_m, GROUND_NEAR_M) if grounded else near_m
+    # (straddling a stair's edge): it lands only close to the ground; one whose ground is
+    # level at its placed level (ground[..., 3]) stands as on the flat floor and lands so
+    near_ground = min(near_m, GROUND_NEAR_M)
     for n in range(start, stop):
+        first = not primed[n]
         if grounded:
             _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
             fl = floor[n]
@@ -377,6 +391,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             if contact[n, leg] and not was_contact[n, leg]:
                 fresh[n, leg] = True
             was_contact[n, leg] = contact[n, leg]
+            land_m = near_ground if grounded and ground[n, leg, 3] == 0.0 else near_m
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
                        radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
@@ -387,11 +402,16 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         if grounded:
             cap += _ground_targets(foot_goal, tilt, ground, n, legs)
         goal = min(goal, cap)
-        x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
-        # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
-        step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
-        drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
-        drop[n] = max(0.0, drop[n] + step)
+        if first:
+            # nothing moved before: the pelvis starts as low as its legs need (on uneven
+            # ground a standing character's root may lie above the ground under its feet)
+            drop[n], drop_vel[n] = max(0.0, goal), 0.0
+        else:
+            x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
+            # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
+            step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
+            drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
+            drop[n] = max(0.0, drop[n] + step)
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
         _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
@@ -463,8 +483,9 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                           contact, parents, legs, toes, knee_axis, rest, body, body_stop,
                           radius, max_lag, near_m, step_max, max_drop, soften, halflife,
                           drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
-    """`foot_lock_into` on uneven ground: ground (N, L, 3) per foot the ground heights under
-    its ankle and toe and its followed ground level over the root's (kernels/ground.py),
+    """`foot_lock_into` on uneven ground: ground (N, L, 4) per foot the ground heights under
+    its ankle and toe, its followed ground level over the root's (kernels/ground.py) and 1
+    where the ground under ankle and toe is at that level (else 0),
     normal (N, L, 3) the ground's normal under it; floor (N, L, 2) and tilt (N, L, 4)
     scratch; max_tilt (rad) how far a sole turns to the normal."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
@@ -516,9 +537,9 @@ def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, hea
             k = share * min(w, 1.0)
             body_off[n, 0] += k * (dx - rx)
             body_off[n, 1] += k * (dz - rz)
-        for i in range(2):
-            body_off[n, i], body_off_vel[n, i] = spring_decay_snap(
-                body_off[n, i], body_off_vel[n, i], halflife, dt)
+        body_off[n, 0], body_off[n, 1], body_off_vel[n, 0], body_off_vel[n, 1] = \
+            spring_decay_snap_h(body_off[n, 0], body_off[n, 1], body_off_vel[n, 0],
+                                body_off_vel[n, 1], halflife, dt)
         ox, oz = body_off[n, 0], body_off[n, 1]
         local_pos[n, 0, 0] += ox
         local_pos[n, 0, 2] += oz
