@@ -45,6 +45,7 @@ from ..errors import LocomotionError
 from ..kernels import playback as KP
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
+MAX_DIRECTION_GAP = np.radians(100.0)   # a direction blend needs a member at least this often
 BAND_SPEEDS = 33        # speeds at which the reachable turn band is tabulated
 MARKS = KP.MARKS   # a clip's blend windows (annotation)
 
@@ -55,13 +56,17 @@ def code_of(k):
 
 
 def build_sources(machine, bank, library):
-    """{state name: BlendSource} for the machine's blend-space states the library can play."""
-    out = {}
+    """{state name: BlendSource} for the machine's blend-space states the library can play;
+    states with the same blend space share one source (e.g. the direction blend every
+    facing-locked state plays: switching among them keeps it playing)."""
+    out, built = {}, {}
     for name, state in machine.states.items():
         if state.blend is not None:
-            src = BlendSource.build(len(out), name, state.blend, bank, library)
-            if src is not None:
-                out[name] = src
+            if state.blend not in built:
+                built[state.blend] = BlendSource.build(len(set(built.values()) - {None}), name,
+                                                       state.blend, bank, library)
+            if built[state.blend] is not None:
+                out[name] = built[state.blend]
     return out
 
 
@@ -90,6 +95,7 @@ class SourceRows:
         self.state = source.set.new_state(n)
         self.speed, self.speed_rate = np.zeros(n), np.zeros(n)
         self.turn, self.turn_rate = np.zeros(n), np.zeros(n)
+        self.direction, self.direction_rate = np.zeros(n), np.zeros(n)
         self.delta = np.zeros((n, 3))
 
     def take(self, rows):
@@ -106,7 +112,7 @@ class SourceRows:
     def own_arrays(self):
         """(name, array) of the springs and last root step (a snapshot's part)."""
         return [(n, getattr(self, n)) for n in ("speed", "speed_rate", "turn", "turn_rate",
-                                                 "delta")]
+                                                 "direction", "direction_rate", "delta")]
 
     def state_arrays(self):
         """(name, array) of the BlendState a snapshot keeps: not the members' sampled
@@ -117,6 +123,17 @@ class SourceRows:
 
 _STATE_FIELDS = ("phase", "times", "prev_times", "wrap", "root_pos", "root_yaw", "rot", "pos",
                  "contacts", "clip_rot", "clip_pos")
+
+
+def _wrap(a):
+    """Angles wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def _widest_gap(directions):
+    """The widest angle (rad) between circularly adjacent directions."""
+    d = np.sort(np.mod(directions, 2.0 * np.pi))
+    return float(np.max(np.diff(np.append(d, d[0] + 2.0 * np.pi))))
 
 
 class _Rows:
@@ -137,6 +154,10 @@ class BlendSource:
         try:
             bset = BlendSet.from_library(members, sync=spec.sync)
             feats = blend_features(np.eye(len(members)), *bset.cycle_summary())
+            if spec.params == ("direction",):
+                if _widest_gap(feats[:, AXES.index("direction")]) > MAX_DIRECTION_GAP:
+                    return None     # e.g. walk and walk_back without strafes: no blend between
+                return cls(k, name, spec, bset, None, feats, bank, library)
             axes = tuple(p for p in spec.params
                          if np.ptp(feats[:, AXES.index(p)]) >= MIN_SPAN[p])
             if not axes:
@@ -148,7 +169,8 @@ class BlendSource:
 
     def __init__(self, k, name, spec, bset, space, feats, bank, library):
         self.code, self.name, self.spec = code_of(k), name, spec
-        self.set, self.space, self.axes = bset, space, space.axes
+        self.set, self.space = bset, space
+        self.axes = space.axes if space is not None else ("direction",)
         K = len(bset.names)
         self.members = tuple(bank.index[m] for m in bset.names)   # bank clips, for windows
         speed = feats[:, 0]
@@ -161,6 +183,13 @@ class BlendSource:
         # travel direction per step (not a turning cycle's chord, which points half its turn
         # aside): what steering subtracts so the character travels where the stick points
         self.directions = np.array([bank.infos[c].direction for c in self.members])
+        # a direction blend: its members' cycle displacements (left, forward), whose weighted
+        # sum points where the blend travels (each member's stride stretched to the blended
+        # cycle: blend_features), and the members around the circle
+        self.displacement = np.ascontiguousarray(bset.cycle_summary()[1])
+        heading = feats[:, AXES.index("direction")]
+        self.around = np.argsort(heading)
+        self.around_dir = heading[self.around]
         self._phase_tables(bank)
         self._turn_band()
         self.member_table = self._member_table()
@@ -227,7 +256,10 @@ class BlendSource:
     def _member_table(self):
         """Per member, what the playback kernels read (kernels.playback F_* columns)."""
         t = np.zeros((len(self.set.names), KP.F_COLUMNS))
-        t[:, KP.F_DIRECTION] = self.directions
+        # a direction blend travels where the input points relative to the facing its
+        # states keep: no member direction for the steering to subtract (their weighted
+        # mean, across +-pi, would be meaningless)
+        t[:, KP.F_DIRECTION] = self.directions if self.space is not None else 0.0
         t[:, KP.F_LIFT_R], t[:, KP.F_LIFT_L] = self.lifts[:, 0], self.lifts[:, 1]
         t[:, KP.F_HAS_LIFTS] = self.has_lifts
         t[:, KP.F_BEGIN:KP.F_END + 1] = self.marks
@@ -243,15 +275,21 @@ class BlendSource:
         writable and read-only arrays separately), so none compiles mid-frame."""
         rows = SourceRows(self, 1)
         w = np.zeros((1, len(self.set.names)))
-        self.prepare(rows, np.zeros(1, np.int64), w, np.array([self.low]), np.zeros(1))
+        self.prepare(rows, np.zeros(1, np.int64), w, np.array([self.low]), np.zeros(1),
+                     np.zeros(1))
         self.drive(rows, np.zeros(1, np.int64), w, np.ones(1), np.zeros(1, bool), np.zeros(1),
-                   1.0 / 60.0)
+                   1.0 / 60.0, np.zeros(1))
         self.peek(rows, np.zeros(1, np.int64), w, np.zeros(1, bool), 1.0 / 60.0)
 
     # ---------------------------------------------------------------- per step, over rows
-    def prepare(self, sr, rows, w, speed, turn_rate):
+    def prepare(self, sr, rows, w, speed, turn_rate, direction):
         """About to enter: start the springs at the characters' speeds (clamped to the
-        members' range) and turn rates (to the band there), and solve the weights w (R, K)."""
+        members' range) and turn rates (to the band there), or a direction blend's at the
+        move directions (R,) relative to the facing, and solve the weights w (R, K)."""
+        if self.space is None:
+            sr.direction[rows], sr.direction_rate[rows] = direction, 0.0
+            self._direction_weights(w, direction)
+            return
         v = np.clip(speed, self.low, self.high)
         lo, hi = self.turn_band(v)
         u = np.clip(turn_rate, lo, hi)
@@ -268,9 +306,21 @@ class BlendSource:
         self._pose(sub, w)
         sr.put(rows, sub)
 
-    def drive(self, sr, rows, w, magnitude, run, turn_rate, dt):
-        """Follow the desired speeds and turn rates over the step and solve this step's
+    def drive(self, sr, rows, w, magnitude, run, turn_rate, dt, direction):
+        """Follow the desired speeds and turn rates (a direction blend: the move directions
+        relative to the facing, NaN for none: hold) over the step and solve this step's
         weights w (R, K) at the springs' mid-step values."""
+        if self.space is None:
+            d, dd = sr.direction[rows], sr.direction_rate[rows]
+            # the short way round; the spring's angle is kept in (-pi, pi]
+            target = d + np.where(np.isnan(direction), 0.0,
+                                  _wrap(np.nan_to_num(direction) - d))
+            mid = d.copy()
+            KP.follow_into(mid, dd.copy(), target, self.spec.halflife, 0.5 * dt)
+            KP.follow_into(d, dd, target, self.spec.halflife, dt)
+            sr.direction[rows], sr.direction_rate[rows] = _wrap(d), dd
+            self._direction_weights(w, _wrap(mid))
+            return
         target = np.clip(magnitude * np.where(run, self.run_speed, self.walk_speed), self.low,
                          self.high)
         h = self.spec.halflife
@@ -286,6 +336,25 @@ class BlendSource:
         KP.follow_into(u, du, turn_rate, h, dt)
         sr.speed[rows], sr.speed_rate[rows], sr.turn[rows], sr.turn_rate[rows] = v, dv, u, du
         self._solve(w, mid_v, mid_u)
+
+    def _direction_weights(self, w, direction):
+        """Weights (R, K) for directions (R,): the two members either side of each direction
+        around the circle, linearly by angle."""
+        d, K = self.around_dir, len(self.around)
+        x = np.asarray(direction, np.float64)
+        hi = np.searchsorted(d, x, side="right") % K      # the member at or after x
+        lo = (hi - 1) % K
+        gap = np.mod(d[hi] - d[lo], 2.0 * np.pi)
+        f = np.clip(np.mod(x - d[lo], 2.0 * np.pi) / np.where(gap > 0.0, gap, 1.0), 0.0, 1.0)
+        w[:] = 0.0
+        r = np.arange(len(x))
+        w[r, self.around[lo]] = 1.0 - f
+        w[r, self.around[hi]] += f
+
+    def travel(self, w):
+        """(R,) directions relative to the facing the blends at weights w (R, K) travel."""
+        v = w @ self.displacement
+        return np.arctan2(v[:, 0], v[:, 1])
 
     def _solve(self, w, speed, turn_rate):
         """Weights for (speed, turn rate) rows inside the band (the caller clamps)."""

@@ -48,6 +48,7 @@ from ..ik.foot_lock import FootLock
 from ..kernels import layers as KL
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
+from ..kernels import warp as KW
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
@@ -70,6 +71,8 @@ LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG = 70.0, 40.0   # the look-at chain's tu
 LOOK_HALFLIFE = 0.1        # s: the look-at's easing in, out and after a moving target
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
+WARP_HALFLIFE = 0.1        # s: the orientation warp's easing
+MAX_WARP_DEG = 45.0        # the most the lower body turns away from the chest
 
 
 class WorldPose:
@@ -136,7 +139,8 @@ class Crowd:
         self.machine = machine.with_mode(transition) if transition else machine
         named = store.sources(self.machine) if any(
             s.blend is not None for s in self.machine.states.values()) else {}
-        self.sources = tuple(named.values())            # blend source k has code -2 - k
+        self._named = named
+        self.sources = tuple(dict.fromkeys(named.values()))   # blend source k has code -2 - k
         self.tables = self.machine.compile(self._clip_of)
         self.state_names = self.tables.state_names
         init = self.tables.state_clip[self.tables.initial]
@@ -160,6 +164,7 @@ class Crowd:
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
         self._layer_tables(J)
+        self._warp_tables()
         self.s = CrowdState(self.n, J, len(self.sources), self._K, self._P, len(self.layer_names))
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
@@ -185,8 +190,10 @@ class Crowd:
         """What plays a state: a store clip, a blend source's code, or None (unavailable)."""
         s = self.machine.states[name]
         if s.blend is not None:
-            src = next((x for x in self.sources if x.name == name), None)
-            return None if src is None else src.code
+            src = self._named.get(name)
+            if src is not None:
+                return src.code
+            return self.store.by_role(s.role) if s.role else None
         return self.store.by_role(s.role) if s.role else self.store.index.get(s.clip)
 
     def _source_tables(self):
@@ -239,6 +246,18 @@ class Crowd:
         self.look_limits = np.radians([LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG])
         for a in (self.layer_masks, self.layer_modes):
             a.flags.writeable = False
+
+    def _warp_tables(self):
+        """Orientation warping (kernels/warp.py) for the direction blends: the pelvis (joint
+        0) and the spine up to the chest; None when nothing here is warped."""
+        self._direction_sources = [k for k, src in enumerate(self.sources) if src.space is None]
+        self._warp_chain = None
+        if self._direction_sources and self.body is not None and self.body.pelvis == 0:
+            path = self.body.path
+            self._warp_chain = np.ascontiguousarray(path[:np.flatnonzero(
+                path == self.body.chest)[0] + 1])
+            self._warp_target = np.zeros(self.n)
+            self._warp_delta = np.zeros((self.n, 3))
 
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
@@ -300,7 +319,8 @@ class Crowd:
         if clip <= -2:        # a blend space: prepared at rest, entered at its begin
             k = -2 - clip
             w = self._weights(k, rows)
-            self.sources[k].prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R))
+            self.sources[k].prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R),
+                                    np.zeros(R))
             s.src_w[rows, k, :w.shape[1]] = w
             begin = self._source_begin(k, rows)
             self.sources[k].enter(self.rows[k], rows, w, begin)
@@ -771,7 +791,10 @@ class Crowd:
             events.watch(self)
         np.copyto(s.prev_root_pos, s.root_pos)
         np.copyto(s.prev_root_yaw, s.root_yaw)
-        k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, s.delta,
+        delta = s.delta
+        if self._warp_chain is not None:
+            delta = self._warp_root()
+        k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, delta,
                          s.heading_step, s.halflife, dt)
         t1 = clock()
         k.sample(s.slot_rot, s.slot_pos, store.rel_rot, store.rel_pos, store.clip_start,
@@ -786,6 +809,8 @@ class Crowd:
                       s.blend_rot, s.blend_pos, s.halflife, dt)
         t4 = clock()
         k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
+        if self._warp_chain is not None:
+            k.warp_pose(s.local_rot, s.local_pos, s.root_pos, s.warp, self._warp_chain)
         t5 = clock()
         s.swap_world()
         self._layers()
@@ -943,7 +968,8 @@ class Crowd:
             if rows.size:
                 w = self._weights(k, rows)
                 speed = np.hypot(s.last_delta[rows, 0], s.last_delta[rows, 1]) / self.dt
-                src.prepare(self.rows[k], rows, w, speed, s.heading_rate[rows])
+                src.prepare(self.rows[k], rows, w, speed, s.heading_rate[rows],
+                            np.nan_to_num(self._move_direction(rows)))
                 s.src_w[rows, k, :w.shape[1]] = w
 
     def _enter_sources(self):
@@ -994,7 +1020,8 @@ class Crowd:
             if go.size:
                 w = self._weights(k, go)
                 mag = np.hypot(s.move[go, 0], s.move[go, 1])
-                src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt)
+                src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt,
+                          self._move_direction(go))
                 s.src_w[go, k, :w.shape[1]] = w
                 for part, rate in self._by_rate(go):
                     src.step(self.rows[k], go[part], w[part], rate * dt)
@@ -1004,6 +1031,35 @@ class Crowd:
                 s.slot_time[rows[m], slot] = phase[m]
             share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
             s.delta[rows] += share[:, None] * self.rows[k].delta[rows]
+
+    def _move_direction(self, rows):
+        """(R,) the rows' move directions relative to their held facing (else heading), NaN
+        without input: what a direction blend follows."""
+        s = self.s
+        mx, mz = s.move[rows, 0], s.move[rows, 1]
+        f = s.facing[rows]
+        d = placement.wrap_heading(np.arctan2(mx, mz) - np.where(np.isnan(f), s.root_yaw[rows], f))
+        return np.where(np.hypot(mx, mz) > self.tables.steering[KP.ST_DEADZONE], d, np.nan)
+
+    def _warp_root(self):
+        """The warp's target per character: what the direction blends playing (their share
+        of the crossfade) still miss of their direction; the warp eased toward it; the root
+        steps turned by it (a scratch array: last_delta keeps the clips' own)."""
+        s, target = self.s, self._warp_target
+        target[:] = 0.0
+        limit = np.radians(MAX_WARP_DEG)
+        for k in self._direction_sources:
+            rows, held_slot = self._playing(k)
+            if not rows.size:
+                continue
+            locked = ~np.isnan(s.facing[rows])
+            miss = placement.wrap_heading(self.rows[k].direction[rows]
+                                          - self.sources[k].travel(self._weights(k, rows)))
+            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
+            target[rows] += np.where(locked, share * np.clip(miss, -limit, limit), 0.0)
+        self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
+                         self.dt)
+        return self._warp_delta
 
     def _pose_sources(self):
         """The blend sources' postures (this step's weights) into their slots."""
@@ -1054,7 +1110,8 @@ def _kernels(parallel):
         blend=pick(P, "blend_slots_into"), inertialize=pick(P, "inertialize_apply_into"),
         connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
         layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
-        record=pick(P, "inertialize_record_into"))
+        record=pick(P, "inertialize_record_into"), warp_root=pick(KW, "warp_root_into"),
+        warp_pose=pick(KW, "warp_pose_into"))
 
 
 def _share(held_slot, single, weight):
@@ -1078,4 +1135,4 @@ def _readonly(a):
 def _row_arrays(rows):
     st = rows.state
     return [getattr(st, n) for n in vars(st) if isinstance(getattr(st, n), np.ndarray)] + [
-        rows.speed, rows.speed_rate, rows.turn, rows.turn_rate, rows.delta]
+        a for _, a in rows.own_arrays()]

@@ -11,13 +11,17 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   parameters   name -> {"type": "bool" | "float" | "trigger", "default": value}: the game's
                own inputs (Controller.set / trigger), usable in conditions. A trigger is
                true for one step: consumed by the transition it fires, else dropped
-  states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND}, and
+  states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND} (with a
+               "role" too: it plays when the library cannot play the blend), and
                "steer": "move" (face the move direction) or "facing" (keep Input.facing,
                e.g. strafing); "loop": false plays the clip once (a one-shot), then
                "then": STATE follows at its blend window (absent: the machine's rules,
                whose "*" transitions wait for a one-shot to reach its blend window). BLEND plays a blend space (control/blend_state.py):
                clips        roles or clip names blended (at least two), e.g. walk, run
-               params       what drives the weights: ["speed"] or ["speed", "turn_rate"]
+               params       what drives the weights: ["speed"] or ["speed", "turn_rate"],
+                            or ["direction"]: the move direction relative to the held
+                            facing picks the two members either side of it (strafing in
+                            any direction; what their blend misses is warped, kernels/warp.py)
                halflife     seconds: how fast speed and turn rate follow the input and
                             the steering (a critically damped spring; default 0.2)
                sync         key events synchronised: auto | all | downs (blend/cycles.py)
@@ -72,7 +76,7 @@ MODES = ("overlap", "endpose", "inertialize")
 CURVES = ("linear", "smooth")
 SYNCS = ("none", "phase", "foot", "window")
 STEERS = ("move", "facing")
-BLEND_PARAMS = ("speed", "turn_rate")
+BLEND_PARAMS = ("speed", "turn_rate", "direction")
 BLEND_SYNCS = ("auto", "all", "downs")
 QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
 RESERVED_NAMES = (QUEUE_STATE, "*")   # no state may take these names
@@ -415,8 +419,11 @@ def _states(obj, where):
                 "be a non-empty string without leading or trailing spaces")
         _expect(isinstance(s, dict), f, "must be a JSON object")
         _unknown(s, _STATE_KEYS, f)
-        _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1, f,
-                "needs exactly one of 'role', 'clip' or 'blend_space'")
+        # a blend space may name a role too: what plays when the library lacks the blend
+        _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1
+                or ("clip" not in s and "role" in s and "blend_space" in s), f,
+                "needs exactly one of 'role', 'clip' or 'blend_space' (or a 'blend_space' "
+                "with a 'role' to play without it)")
         role = _choice(s["role"], ROLES, f"{f}.role") if "role" in s else None
         clip = s.get("clip")
         _expect(clip is None or (isinstance(clip, str) and clip), f"{f}.clip", "must be a clip name")
@@ -509,6 +516,8 @@ def _blend_space(obj, where):
     clips = _names(obj["clips"], None, f"{where}.clips", "roles or clip names", 2)
     params = _names(obj.get("params", ["speed"]), BLEND_PARAMS, f"{where}.params",
                     "blend-space params", 1)
+    _expect("direction" not in params or len(params) == 1, f"{where}.params",
+            "\"direction\" is a blend space of its own: no other param with it")
     halflife = _number(obj.get("halflife", 0.2), f"{where}.halflife", strict=True)
     sync = _choice(obj.get("sync", "auto"), BLEND_SYNCS, f"{where}.sync")
     return BlendSpec(clips, params, halflife, sync)

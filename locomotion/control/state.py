@@ -56,6 +56,7 @@ class CrowdState:
         self.halflife = np.full(n, 0.08)
         self.heading_step = np.full(n, np.nan)
         self.heading_rate = np.zeros(n)
+        self.warp, self.warp_vel = np.zeros(n), np.zeros(n)   # orientation warp (rad), rate
         self.delta = np.zeros((n, 3))
         self.last_delta = np.zeros((n, 3))
         # postures
