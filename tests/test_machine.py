@@ -21,7 +21,8 @@ def test_default_machine_loads_with_every_role_and_mode():
     m = Machine.default()
     assert m.initial == "idle"
     assert set(m.states) == {"idle", "walk", "run", "turn_left", "turn_right", "walk_back",
-                             "strafe_left", "strafe_right", "crouch_walk", "jump"}
+                             "strafe_left", "strafe_right", "strafe_forward", "crouch_walk",
+                             "jump"}
     # the jump starts inertialized (at once, from any pose); everything else crossfades
     assert {t.mode for t in m.transitions if t.target != "jump"} == {"overlap"}
     assert m.steering.max_turn_rate == pytest.approx(math.radians(200.0))

@@ -353,7 +353,7 @@ class BlendSource:
 
     def travel(self, w):
         """(R,) directions relative to the facing the blends at weights w (R, K) travel."""
-        v = w @ self.displacement
+        v = (w[:, :, None] * self.displacement).sum(1)   # per row: no BLAS blocking by R
         return np.arctan2(v[:, 0], v[:, 1])
 
     def _solve(self, w, speed, turn_rate):
