@@ -341,4 +341,4 @@ class Controller:
     @property
     def sources(self):
         """{state name: BlendSource} of the machine's blend-space states the library plays."""
-        return {src.name: src for src in self.crowd.sources}
+        return dict(self.crowd._named)

@@ -14,7 +14,9 @@ blend-space state adds a few batched calls per source):
   2. sample                   both slots' clips (blend sources: their N-way blends)
   3. blend                    the slots' crossfade
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
-  5. connect                  placed in the world: yaw and ground translation only
+  5. connect                  placed in the world: yaw and ground translation only (and
+                              the facing-locked direction blends' orientation warp:
+                              kernels/warp.py; its root turn is applied in stage 1)
   6. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
                               rows with no layer on and no look-at skip it)
   7. fk                       world joint transforms
