@@ -25,7 +25,9 @@ import math
 import numpy as np
 
 from .analysis.skate import contact_speed
+from .control.blend_state import MAX_DIRECTION_GAP, widest_gap
 from .control.controller import Controller, Input
+from .control.store import ClipStore
 from .errors import LocomotionError
 from .kernels.fk import fk_into
 from .kernels.sample import sample_into
@@ -60,7 +62,8 @@ def state_input(state, heading):
     table = {"idle": ((0.0, 0.0), False, None), "walk": (f, False, None),
              "run": (f, True, None), "turn_left": (left, False, None),
              "turn_right": (-left, False, None), "walk_back": (-f, False, heading),
-             "strafe_left": (left, False, heading), "strafe_right": (-left, False, heading)}
+             "strafe_left": (left, False, heading), "strafe_right": (-left, False, heading),
+             "strafe_forward": (f, False, heading)}
     if role not in table:
         return None
     move, run, facing = table[role]
@@ -74,19 +77,38 @@ def state_input(state, heading):
 
 def _role(state):
     """The role a state stands for: its own, "walk" for a blend space (forward input plays
-    it), else its name."""
-    return state.role or ("walk" if state.blend is not None else state.name)
+    it; "strafe_forward" for a direction blend: with the facing held), else its name."""
+    if state.role:
+        return state.role
+    if state.blend is not None:
+        return "strafe_forward" if _direction_blend(state) else "walk"
+    return state.name
+
+
+def _direction_blend(state):
+    return state.blend is not None and state.blend.params == ("direction",)
 
 
 def _clips_of(library, state):
-    """Names of the library clips a state plays (a blend space: its members)."""
+    """Names of the library clips a state plays (a blend space: its members; a direction
+    blend only with a member every MAX_DIRECTION_GAP around the circle, else its role)."""
     names = state.blend.clips if state.blend is not None else (state.role or state.clip,)
+    if _direction_blend(state) and not _covers_the_circle(library, names):
+        names = (state.role,) if state.role else ()
     out = []
     for n in names:
         name = library.roles.get(n, n)
         if name in library.clips:
             out.append(name)
     return out
+
+
+def _covers_the_circle(library, names):
+    store = ClipStore.of(library)
+    ks = [store.index[library.roles.get(n, n)] for n in names
+          if library.roles.get(n, n) in store.index]
+    return len(ks) >= 2 and widest_gap(
+        np.array([store.infos[k].direction for k in ks])) <= MAX_DIRECTION_GAP
 
 
 def _clip_peak(lc, hz):
@@ -201,7 +223,7 @@ def measure_pair(library, machine, source, target, phase, ctx):
     err = np.abs(np.remainder(yaw[after] - want_yaw + np.pi, 2 * np.pi) - np.pi)
     k_head = _first(err <= HEADING_TOL)
     speed = _speed(root)[after]
-    lc_b = library.by_role(_role(st_b))
+    lc_b = library.by_role("walk" if _role(st_b) == "strafe_forward" else _role(st_b))
     target_speed = 0.0 if (_role(st_b) == "idle" or lc_b is None) else lc_b.ann.speed
     tol = max(SPEED_TOL * target_speed, SPEED_FLOOR)
     k_speed = _first(np.abs(speed - target_speed) <= tol)

@@ -130,7 +130,7 @@ def _wrap(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-def _widest_gap(directions):
+def widest_gap(directions):
     """The widest angle (rad) between circularly adjacent directions."""
     d = np.sort(np.mod(directions, 2.0 * np.pi))
     return float(np.max(np.diff(np.append(d, d[0] + 2.0 * np.pi))))
@@ -155,7 +155,7 @@ class BlendSource:
             bset = BlendSet.from_library(members, sync=spec.sync)
             feats = blend_features(np.eye(len(members)), *bset.cycle_summary())
             if spec.params == ("direction",):
-                if _widest_gap(feats[:, AXES.index("direction")]) > MAX_DIRECTION_GAP:
+                if widest_gap(feats[:, AXES.index("direction")]) > MAX_DIRECTION_GAP:
                     return None     # e.g. walk and walk_back without strafes: no blend between
                 return cls(k, name, spec, bset, None, feats, bank, library)
             axes = tuple(p for p in spec.params

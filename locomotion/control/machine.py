@@ -11,8 +11,9 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   parameters   name -> {"type": "bool" | "float" | "trigger", "default": value}: the game's
                own inputs (Controller.set / trigger), usable in conditions. A trigger is
                true for one step: consumed by the transition it fires, else dropped
-  states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND} (with a
-               "role" too: it plays when the library cannot play the blend), and
+  states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND} (a
+               direction blend with a "role" too: it plays when the library cannot play
+               the blend), and
                "steer": "move" (face the move direction) or "facing" (keep Input.facing,
                e.g. strafing); "loop": false plays the clip once (a one-shot), then
                "then": STATE follows at its blend window (absent: the machine's rules,
@@ -419,11 +420,12 @@ def _states(obj, where):
                 "be a non-empty string without leading or trailing spaces")
         _expect(isinstance(s, dict), f, "must be a JSON object")
         _unknown(s, _STATE_KEYS, f)
-        # a blend space may name a role too: what plays when the library lacks the blend
-        _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1
-                or ("clip" not in s and "role" in s and "blend_space" in s), f,
-                "needs exactly one of 'role', 'clip' or 'blend_space' (or a 'blend_space' "
-                "with a 'role' to play without it)")
+        # a direction blend may name a role too: what plays when the library lacks the blend
+        fallback = ("clip" not in s and "role" in s and isinstance(s.get("blend_space"), dict)
+                    and s["blend_space"].get("params") == ["direction"])
+        _expect(sum(k in s for k in ("role", "clip", "blend_space")) == 1 or fallback, f,
+                "needs exactly one of 'role', 'clip' or 'blend_space' (or a direction "
+                "'blend_space' with the 'role' to play without it)")
         role = _choice(s["role"], ROLES, f"{f}.role") if "role" in s else None
         clip = s.get("clip")
         _expect(clip is None or (isinstance(clip, str) and clip), f"{f}.clip", "must be a clip name")
