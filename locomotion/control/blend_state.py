@@ -43,6 +43,7 @@ from ..blend.cycles import phase_of
 from ..blend.interp import BlendSet
 from ..errors import LocomotionError
 from ..kernels import playback as KP
+from .placement import wrap_heading
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
 MAX_DIRECTION_GAP = np.radians(100.0)   # a direction blend needs a member at least this often
@@ -123,11 +124,6 @@ class SourceRows:
 
 _STATE_FIELDS = ("phase", "times", "prev_times", "wrap", "root_pos", "root_yaw", "rot", "pos",
                  "contacts", "clip_rot", "clip_pos")
-
-
-def _wrap(a):
-    """Angles wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
 def widest_gap(directions):
@@ -314,12 +310,12 @@ class BlendSource:
             d, dd = sr.direction[rows], sr.direction_rate[rows]
             # the short way round; the spring's angle is kept in (-pi, pi]
             target = d + np.where(np.isnan(direction), 0.0,
-                                  _wrap(np.nan_to_num(direction) - d))
+                                  wrap_heading(np.nan_to_num(direction) - d))
             mid = d.copy()
             KP.follow_into(mid, dd.copy(), target, self.spec.halflife, 0.5 * dt)
             KP.follow_into(d, dd, target, self.spec.halflife, dt)
-            sr.direction[rows], sr.direction_rate[rows] = _wrap(d), dd
-            self._direction_weights(w, _wrap(mid))
+            sr.direction[rows], sr.direction_rate[rows] = wrap_heading(d), dd
+            self._direction_weights(w, wrap_heading(mid))
             return
         target = np.clip(magnitude * np.where(run, self.run_speed, self.walk_speed), self.low,
                          self.high)

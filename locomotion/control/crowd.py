@@ -1055,8 +1055,10 @@ class Crowd:
             if not rows.size:
                 continue
             locked = ~np.isnan(s.facing[rows])
-            miss = placement.wrap_heading(self.rows[k].direction[rows]
-                                          - self.sources[k].travel(self._weights(k, rows)))
+            # the input's direction (the blend follows it more slowly), else the blend's
+            want = self._move_direction(rows)
+            want = np.where(np.isnan(want), self.rows[k].direction[rows], want)
+            miss = placement.wrap_heading(want - self.sources[k].travel(self._weights(k, rows)))
             share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
             target[rows] += np.where(locked, share * np.clip(miss, -limit, limit), 0.0)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
