@@ -287,6 +287,11 @@ class Controller:
         return placement.wrap_yaw(float(self.crowd.s.root_yaw[0]))
 
     @property
+    def lean(self):
+        """Radians the character leans into its turn (positive to its left), see Crowd.lean."""
+        return float(self.crowd.s.lean[0])
+
+    @property
     def state(self):
         return self.crowd.state_names[int(self.crowd.s.state[0])]
 

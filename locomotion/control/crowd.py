@@ -16,7 +16,8 @@ blend-space state adds a few batched calls per source):
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only
   6. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
-                              rows with no layer on and no look-at skip it)
+                              rows with no layer on and no look-at skip it), then the lean
+                              into turns (kernels/lean.py; the machine's "lean")
   7. fk                       world joint transforms
   8. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
                               uneven ground (`ground=fn`) the ground is sampled once for
@@ -46,6 +47,7 @@ from ..errors import LocomotionError
 from ..analysis.body_parts import BodyParts
 from ..ik.foot_lock import FootLock
 from ..kernels import layers as KL
+from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import fk as fk_module
@@ -68,6 +70,7 @@ STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "layers"
           "foot_lock")
 LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG = 70.0, 40.0   # the look-at chain's turn in total
 LOOK_HALFLIFE = 0.1        # s: the look-at's easing in, out and after a moving target
+LEAN_PELVIS_SHARE = 0.6    # of the lean, tilting the legs with it; the spine bends the rest
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 
@@ -160,6 +163,7 @@ class Crowd:
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
         self._layer_tables(J)
+        self._lean_tables()
         self.s = CrowdState(self.n, J, len(self.sources), self._K, self._P, len(self.layer_names))
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
@@ -238,6 +242,25 @@ class Crowd:
             self.look_forward = np.ascontiguousarray(self.body.forward)
         self.look_limits = np.radians([LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG])
         for a in (self.layer_masks, self.layer_modes):
+            a.flags.writeable = False
+
+    def _lean_tables(self):
+        """The lean's chain (the root .. the pelvis .. the chest) and each joint's share of
+        the roll; no lean without the machine's "lean" or a body to find the spine of."""
+        self._lean = None if self.body is None else self.machine.lean
+        if self._lean is None:
+            return
+        P, pelvis = self.skeleton.parents, self.body.pelvis
+        below = [pelvis]
+        while P[below[-1]] >= 0:
+            below.append(int(P[below[-1]]))
+        spine = [int(j) for j in self.body.path[1:] if self.body.parts["spine"][j]]
+        self.lean_chain = np.array(below[::-1] + spine, np.int64)
+        self.lean_pelvis_at = len(below) - 1
+        self.lean_shares = np.zeros(len(self.lean_chain))
+        self.lean_shares[self.lean_pelvis_at] = LEAN_PELVIS_SHARE if spine else 1.0
+        self.lean_shares[len(below):] = (1.0 - LEAN_PELVIS_SHARE) / max(len(spine), 1)
+        for a in (self.lean_chain, self.lean_shares):
             a.flags.writeable = False
 
     def _warm_up(self):
@@ -682,6 +705,13 @@ class Crowd:
         return self.s.local_rot.copy(), self.s.local_pos.copy()
 
     @property
+    def lean(self):
+        """(N,) radians each character leans into its turn (a roll about its forward,
+        positive to its left: a left turn); 0 on a straight line or without the machine's
+        "lean"."""
+        return _readonly(self.s.lean)
+
+    @property
     def state(self):
         """(N,) state ids; `state_names` decodes them (the last is the queue pseudo-state)."""
         return _readonly(self.s.state)
@@ -789,6 +819,11 @@ class Crowd:
         t5 = clock()
         s.swap_world()
         self._layers()
+        if self._lean is not None:
+            ln = self._lean
+            k.lean(s.local_rot, s.local_pos, s.lean, s.lean_vel, s.root_pos, s.prev_root_pos,
+                   s.root_yaw, s.prev_root_yaw, self.lean_chain, self.lean_pelvis_at,
+                   self.lean_shares, ln.gain, ln.max_roll, ln.halflife, dt)
         t5b = clock()
         k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
         t6 = clock()
@@ -1054,6 +1089,7 @@ def _kernels(parallel):
         blend=pick(P, "blend_slots_into"), inertialize=pick(P, "inertialize_apply_into"),
         connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
         layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
+        lean=pick(KLean, "lean_into"),
         record=pick(P, "inertialize_record_into"))
 
 

@@ -26,6 +26,10 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
                lower_body, spine, head, left_arm, right_arm, left_leg, right_leg) or joint
                names (each with its subtree); mode: override | additive; weight 0..1
                (default 1). Played with `play_layer(name, clip)`.
+  lean         {"gain", "max_deg", "halflife"}: the body leans into turns (kernels/lean.py),
+               rolling gain * atan(v * omega / 9.81) (the root's ground speed and yaw rate)
+               clamped to max_deg, followed on a spring of that halflife (s). Defaults 1.0,
+               15, 0.15; absent: no lean (the default machine has it)
   transitions  a list, in priority order, of
                from      a state, a list of states, or "*"
                to        a state
@@ -95,6 +99,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _BLEND_KEYS = ("clips", "params", "halflife", "sync")
 LAYER_KEYS = ("name", "mask", "mode", "weight")
 LAYER_MODES = ("override", "additive")   # the order of kernels/layers.py MODES
+_LEAN = {"gain": 1.0, "max_deg": 15.0, "halflife": 0.15}
 
 
 @dataclass(frozen=True)
@@ -166,6 +171,14 @@ class Layer:
 
 
 @dataclass(frozen=True)
+class Lean:
+    """Leaning into turns (kernels/lean.py)."""
+    gain: float
+    max_roll: float         # rad
+    halflife: float         # s
+
+
+@dataclass(frozen=True)
 class Steering:
     max_turn_rate: float    # rad/s
     turn_halflife: float    # s
@@ -187,6 +200,7 @@ class Machine:
     play: Transition = None     # settings for `Controller.play`: now, the fade per call
     cancel: Transition = None   # settings for `Controller.cancel`: now, the defaults
     layers: tuple = ()      # Layer, in file order
+    lean: Lean = None       # None: upright in turns
 
     @classmethod
     def load(cls, path=None):
@@ -205,7 +219,7 @@ class Machine:
     def from_dict(cls, data, where="machine"):
         _expect(isinstance(data, dict), where, "must be a JSON object")
         _unknown(data, ("initial", "defaults", "loop", "steering", "parameters", "states",
-                        "transitions", "layers"), where)
+                        "transitions", "layers", "lean"), where)
         defaults = _settings(data.get("defaults", {}), dict(_SETTINGS), f"{where}:defaults")
         params = _parameters(data.get("parameters", {}), f"{where}:parameters")
         states = _states(data.get("states"), f"{where}:states")
@@ -230,7 +244,8 @@ class Machine:
         cancel = Transition(("*",), "*", (), **dict(defaults, sync="phase"))
         return cls(initial, states, transitions, loop,
                    _steering(data.get("steering", {}), f"{where}:steering"), queue, params,
-                   comparisons, play, cancel, layers(data.get("layers", []), f"{where}:layers"))
+                   comparisons, play, cancel, layers(data.get("layers", []), f"{where}:layers"),
+                   _lean(data["lean"], f"{where}:lean") if "lean" in data else None)
 
     def with_mode(self, mode):
         """The same machine with every transition and the loop in one mode (the simulate
@@ -544,6 +559,16 @@ def _steering(obj, where):
     _expect(v["deadzone"] < 1.0, f"{where}.deadzone", "must be below 1")
     return Steering(math.radians(v["max_turn_rate_deg"]), v["turn_halflife"], v["deadzone"],
                     math.radians(v["turn_enter_deg"]), math.radians(v["turn_exit_deg"]))
+
+
+def _lean(obj, where):
+    _expect(isinstance(obj, dict), where, "must be a JSON object")
+    _unknown(obj, tuple(_LEAN), where)
+    v = dict(_LEAN, **obj)
+    gain = _number(v["gain"], f"{where}.gain")
+    max_deg = number(v["max_deg"], f"{where}.max_deg", 0.0, 60.0, what="an angle in degrees")
+    halflife = _number(v["halflife"], f"{where}.halflife", strict=True)
+    return Lean(gain, math.radians(max_deg), halflife)
 
 
 def layers(obj, where):

@@ -117,6 +117,9 @@ class CrowdState:
         self.look_ang = np.zeros((n, 2))
         self.look_ang_vel = np.zeros((n, 2))
         self.look_raw = np.zeros(n)
+        # lean into turns (kernels/lean.py): roll (rad, + to the left) and its rate
+        self.lean = np.zeros(n)
+        self.lean_vel = np.zeros(n)
         # input of the step and contacts
         self.move = np.zeros((n, 2))
         self.run = np.zeros(n, np.bool_)

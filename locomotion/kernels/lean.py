@@ -1,0 +1,103 @@
+"""Lean into turns: a batch kernel over characters, run on the world-placed local posture
+after the layers and before FK and foot locking (control/crowd.py), so the foot lock
+re-plants the feet under the leaning body.
+
+Per character n: the motion root's ground speed v and yaw rate omega over the step (from
+root_pos / prev_root_pos, root_yaw / prev_root_yaw) give the target roll
+    gain * atan(v * omega / G), clamped to +-max_roll,
+which lean (N,) follows on a critically damped spring (lean_vel (N,) its rate; `halflife`
+as kernels/spring.py). Positive is a roll to the character's left: into a left turn
+(omega > 0, counter-clockwise seen from above).
+
+The roll is about the heading's forward axis (sin yaw, 0, cos yaw), on `chain` (P,): the
+joints from the root up to the chest, each the parent of the next. `shares` (P,) splits
+the roll between them (0 for the pelvis's ancestors): the pelvis (chain[pelvis_at]) turns
+its share about the ground point under it, so the legs tilt with the body instead of
+swinging out, and each spine joint turns its share about itself; the chest and everything
+above lean by the whole roll. A row whose lean is 0 (never turned, or settled back below
+SNAP) is not touched: a straight line keeps the pose bit for bit.
+"""
+import math
+
+from numba import njit, prange
+
+from .chunks import chunk_rows, num_chunks
+from .quat import q_mul, q_rotate
+from .spring import SNAP, spring_follow
+
+G = 9.81     # m/s^2
+
+
+@njit(cache=True)
+def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
+               prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt, start,
+               stop):
+    for n in range(start, stop):
+        dx = root_pos[n, 0] - prev_root_pos[n, 0]
+        dz = root_pos[n, 2] - prev_root_pos[n, 2]
+        omega = (root_yaw[n] - prev_root_yaw[n]) / dt
+        target = 0.0
+        if omega != 0.0:
+            v = math.sqrt(dx * dx + dz * dz) / dt
+            target = min(max(gain * math.atan(v * omega / G), -max_roll), max_roll)
+        x, xv = lean[n], lean_vel[n]
+        if target == 0.0 and x == 0.0 and xv == 0.0:
+            continue
+        x, xv = spring_follow(x, xv, target, halflife, dt)
+        if target == 0.0 and abs(x) < SNAP and abs(xv) < SNAP:
+            x, xv = 0.0, 0.0
+        x = min(max(x, -max_roll), max_roll)
+        lean[n], lean_vel[n] = x, xv
+        if x == 0.0:
+            continue
+        fx, fz = math.sin(root_yaw[n]), math.cos(root_yaw[n])
+        # the parent's world transform, as animated (the roll of joint k about the world
+        # axis is p^-1 D p in its parent's frame: the rolls below commute with it)
+        pw, px, py, pz = 1.0, 0.0, 0.0, 0.0
+        ox, oy, oz = 0.0, 0.0, 0.0
+        for k in range(chain.shape[0]):
+            j = chain[k]
+            lw, lx, ly, lz = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
+            tx, ty, tz = q_rotate(pw, px, py, pz, local_pos[n, j, 0], local_pos[n, j, 1], local_pos[n, j, 2])
+            wx, wy, wz = ox + tx, oy + ty, oz + tz
+            share = shares[k]
+            if share != 0.0:
+                h = 0.5 * share * x
+                s = math.sin(h)
+                # about -forward: the body's up turns toward its left
+                dw, ddx, ddz = math.cos(h), -s * fx, -s * fz
+                aw, ax, ay, az = q_mul(pw, -px, -py, -pz, dw, ddx, 0.0, ddz)
+                aw, ax, ay, az = q_mul(aw, ax, ay, az, pw, px, py, pz)
+                if k == pelvis_at:
+                    # about the ground under the pelvis: the pelvis moves, not just turns
+                    rx, ry, rz = q_rotate(dw, ddx, 0.0, ddz, 0.0, wy - root_pos[n, 1], 0.0)
+                    ex, ey, ez = q_rotate(pw, -px, -py, -pz, rx, ry - (wy - root_pos[n, 1]), rz)
+                    local_pos[n, j, 0] += ex
+                    local_pos[n, j, 1] += ey
+                    local_pos[n, j, 2] += ez
+                local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = q_mul(
+                    aw, ax, ay, az, lw, lx, ly, lz)
+            pw, px, py, pz = q_mul(pw, px, py, pz, lw, lx, ly, lz)
+            ox, oy, oz = wx, wy, wz
+
+
+@njit(cache=True)
+def lean_into(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
+              prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt):
+    """Step every character's lean by dt and roll its chain in local_rot / local_pos
+    (N, J, 4 / 3) in place."""
+    _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
+               prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt, 0,
+               local_rot.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def lean_into_par(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
+                  prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt):
+    """`lean_into` with the characters spread over threads."""
+    n = local_rot.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
+                   prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt,
+                   start, stop)
