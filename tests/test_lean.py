@@ -127,31 +127,25 @@ def test_running_circle_leans_by_the_formula(lib, off, rate):
     assert (np.sign(rate) * shift).min() > 0.1
 
 
-def test_a_straight_line_does_not_lean(lib):
-    """Once the root runs straight (its yaw no longer changes) the lean is exactly 0, and
-    so is its effect on the upper body; standing still never leans."""
-    crowd = Crowd(lib, 8, HZ)
-    heading = np.linspace(-3.0, 3.0, 8)
-    crowd.reset(slice(None), heading=heading)
+def test_a_straight_line_does_not_lean(lib, off):
+    """Starting and running or walking straight (the root's yaw settling after the start
+    leans under the 0.5 deg that counts), and standing, the lean is exactly 0 and the pose
+    is the upright one bit for bit."""
+    n = 8
+    heading = np.linspace(-3.0, 3.0, n)
     move = np.stack([np.sin(heading), np.cos(heading)], -1)
-    run = np.arange(8) % 2 == 0
-    ref = Crowd(lib, 8, HZ, machine=replace(Machine.default(), lean=None))
-    ref.reset(slice(None), heading=heading)
-    for k in range(6 * HZ):
-        yaw = crowd.s.root_yaw.copy()
-        crowd.step(move, run)
-        ref.step(move, run)
-        if k >= 5 * HZ:
-            assert np.array_equal(crowd.s.root_yaw, yaw)
-            assert np.array_equal(crowd.lean, np.zeros(8))
-            chest = crowd.body.chest
-            assert np.array_equal(crowd.rotations[:, chest], ref.rotations[:, chest])
-    idle, ref = Controller(lib), Controller(lib, machine=replace(Machine.default(), lean=None))
-    for _ in range(HZ):
-        idle.step(Input())
-        ref.step(Input())
-        assert idle.lean == 0.0
-        assert np.array_equal(idle.crowd.positions, ref.crowd.positions)
+    run = np.arange(n) % 2 == 0
+    crowd, ref = Crowd(lib, n, HZ), Crowd(lib, n, HZ, machine=off)
+    for c in (crowd, ref):
+        c.reset(slice(None), heading=heading)
+    for k in range(4 * HZ):
+        m = move * (k >= 10)
+        crowd.step(m, run)
+        ref.step(m, run)
+        assert np.array_equal(crowd.lean, np.zeros(n))
+        assert np.array_equal(crowd.positions, ref.positions), k
+        assert np.array_equal(crowd.rotations, ref.rotations), k
+    assert (crowd.s.root_yaw != heading).any()      # the root did turn a little
 
 
 def _feet(ctrl):

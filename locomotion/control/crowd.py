@@ -15,9 +15,9 @@ blend-space state adds a few batched calls per source):
   3. blend                    the slots' crossfade
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only
-  6. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
-                              rows with no layer on and no look-at skip it), then the lean
-                              into turns (kernels/lean.py; the machine's "lean")
+  6. layers                   pose layers, the lean into turns (kernels/lean.py; the
+                              machine's "lean") and look-at on the placed posture
+                              (kernels/layers.py; rows with no layer on and no look-at skip it)
   7. fk                       world joint transforms
   8. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
                               uneven ground (`ground=fn`) the ground is sampled once for
@@ -819,11 +819,6 @@ class Crowd:
         t5 = clock()
         s.swap_world()
         self._layers()
-        if self._lean is not None:
-            ln = self._lean
-            k.lean(s.local_rot, s.local_pos, s.lean, s.lean_vel, s.root_pos, s.prev_root_pos,
-                   s.root_yaw, s.prev_root_yaw, self.lean_chain, self.lean_pelvis_at,
-                   self.lean_shares, ln.gain, ln.max_roll, ln.halflife, dt)
         t5b = clock()
         k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
         t6 = clock()
@@ -844,19 +839,25 @@ class Crowd:
         st["total"] = t8 - t0
 
     def _layers(self):
-        """The layer stage: pose layers, then look-at, on the placed local posture (each
-        kernel only while some character has one on)."""
-        if not self._layering:
-            return
+        """The layer stage: pose layers, the lean into turns, then look-at (so the gaze
+        allows for the lean), on the placed local posture (each kernel only while some
+        character has one on; the lean's whenever the machine has it)."""
         s, store, k = self.s, self.store, self.k
-        layering = bool(self.layer_names) and bool((s.layer_clip >= 0).any())
-        looking = self.body is not None and bool(((s.look_goal != 0.0) | (s.look_w != 0.0)).any())
-        self._layering = layering or looking
+        layering = looking = False
+        if self._layering:
+            layering = bool(self.layer_names) and bool((s.layer_clip >= 0).any())
+            looking = self.body is not None and bool(((s.look_goal != 0.0) | (s.look_w != 0.0)).any())
+            self._layering = layering or looking
         if layering:
             k.layers(s.local_rot, s.layer_clip, s.layer_time, s.layer_fade, s.layer_fade_rate,
                      s.layer_weight, s.layer_loop, self.layer_masks, self.layer_modes,
                      store.rel_rot, store.clip_start, store.clip_frames, store.clip_dt,
                      store.clip_ref, self.dt)
+        if self._lean is not None:
+            ln = self._lean
+            k.lean(s.local_rot, s.local_pos, s.lean, s.lean_vel, s.root_pos, s.prev_root_pos,
+                   s.root_yaw, s.prev_root_yaw, self.lean_chain, self.lean_pelvis_at,
+                   self.lean_shares, ln.gain, ln.max_roll, ln.halflife, self.dt)
         if looking:
             if self._look_scratch is None:
                 P_ = len(self.look_path)

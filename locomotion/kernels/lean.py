@@ -6,7 +6,8 @@ Per character n: the motion root's ground speed v and yaw rate omega over the st
 root_pos / prev_root_pos, root_yaw / prev_root_yaw) give the target roll
     gain * atan(v * omega / G), clamped to +-max_roll,
 which lean (N,) follows on a critically damped spring (lean_vel (N,) its rate; `halflife`
-as kernels/spring.py). Positive is a roll to the character's left: into a left turn
+as kernels/spring.py). A target under MIN_ROLL is 0: the root's yaw settling after a start,
+or a clip's root wobbling, leans nobody. Positive is a roll to the character's left: into a left turn
 (omega > 0, counter-clockwise seen from above).
 
 The roll is about the heading's forward axis (sin yaw, 0, cos yaw), on `chain` (P,): the
@@ -26,6 +27,7 @@ from .quat import q_mul, q_rotate
 from .spring import SNAP, spring_follow
 
 G = 9.81     # m/s^2
+MIN_ROLL = math.radians(0.5)
 
 
 @njit(cache=True)
@@ -40,6 +42,8 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
         if omega != 0.0:
             v = math.sqrt(dx * dx + dz * dz) / dt
             target = min(max(gain * math.atan(v * omega / G), -max_roll), max_roll)
+            if abs(target) < MIN_ROLL:
+                target = 0.0
         x, xv = lean[n], lean_vel[n]
         if target == 0.0 and x == 0.0 and xv == 0.0:
             continue
