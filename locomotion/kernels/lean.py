@@ -1,5 +1,5 @@
 """Lean into turns: a batch kernel over characters, run on the world-placed local posture
-after the layers and before FK and foot locking (control/crowd.py), so the foot lock
+after the layers, before look-at, FK and foot locking (control/crowd.py), so the foot lock
 re-plants the feet under the leaning body.
 
 Per character n: the motion root's ground speed v and yaw rate omega over the step (from
