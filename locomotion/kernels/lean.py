@@ -59,6 +59,7 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
         # axis is p^-1 D p in its parent's frame: the rolls below commute with it)
         pw, px, py, pz = 1.0, 0.0, 0.0, 0.0
         ox, oy, oz = 0.0, 0.0, 0.0
+        last, c, s = 0.0, 1.0, 0.0
         for k in range(chain.shape[0]):
             j = chain[k]
             lw, lx, ly, lz = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
@@ -66,16 +67,22 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
             wx, wy, wz = ox + tx, oy + ty, oz + tz
             share = shares[k]
             if share != 0.0:
-                h = 0.5 * share * x
-                s = math.sin(h)
+                if share != last:     # the spine's joints share alike: one sin and cos
+                    h = 0.5 * share * x
+                    c, s, last = math.cos(h), math.sin(h), share
                 # about -forward: the body's up turns toward its left
-                dw, ddx, ddz = math.cos(h), -s * fx, -s * fz
-                aw, ax, ay, az = q_mul(pw, -px, -py, -pz, dw, ddx, 0.0, ddz)
-                aw, ax, ay, az = q_mul(aw, ax, ay, az, pw, px, py, pz)
+                dx_, dz_ = -s * fx, -s * fz
+                if k == 0:          # the root: its parent is the world
+                    aw, ax, ay, az = c, dx_, 0.0, dz_
+                else:
+                    aw, ax, ay, az = q_mul(pw, -px, -py, -pz, c, dx_, 0.0, dz_)
+                    aw, ax, ay, az = q_mul(aw, ax, ay, az, pw, px, py, pz)
                 if k == pelvis_at:
-                    # about the ground under the pelvis: the pelvis moves, not just turns
-                    rx, ry, rz = q_rotate(dw, ddx, 0.0, ddz, 0.0, wy - root_pos[n, 1], 0.0)
-                    ex, ey, ez = q_rotate(pw, -px, -py, -pz, rx, ry - (wy - root_pos[n, 1]), rz)
+                    # about the ground under the pelvis: its height H turns toward the left
+                    # (cos yaw, 0, -sin yaw) by the angle 2h
+                    H = wy - root_pos[n, 1]
+                    sa, ca1 = 2.0 * s * c, -2.0 * s * s
+                    ex, ey, ez = q_rotate(pw, -px, -py, -pz, H * sa * fz, H * ca1, -H * sa * fx)
                     local_pos[n, j, 0] += ex
                     local_pos[n, j, 1] += ey
                     local_pos[n, j, 2] += ez
