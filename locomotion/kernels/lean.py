@@ -55,16 +55,17 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
         if x == 0.0:
             continue
         fx, fz = math.sin(root_yaw[n]), math.cos(root_yaw[n])
-        # the parent's world transform, as animated (the roll of joint k about the world
-        # axis is p^-1 D p in its parent's frame: the rolls below commute with it)
+        # the parent's world rotation, as animated (the roll of joint k about the world
+        # axis is p^-1 D p in its parent's frame: the rolls below commute with it), and
+        # the world height up to the pelvis
         pw, px, py, pz = 1.0, 0.0, 0.0, 0.0
-        ox, oy, oz = 0.0, 0.0, 0.0
+        oy = 0.0
         last, c, s = 0.0, 1.0, 0.0
         for k in range(chain.shape[0]):
             j = chain[k]
             lw, lx, ly, lz = local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3]
-            tx, ty, tz = q_rotate(pw, px, py, pz, local_pos[n, j, 0], local_pos[n, j, 1], local_pos[n, j, 2])
-            wx, wy, wz = ox + tx, oy + ty, oz + tz
+            if k <= pelvis_at:      # only the pelvis's height is needed
+                oy += q_rotate(pw, px, py, pz, local_pos[n, j, 0], local_pos[n, j, 1], local_pos[n, j, 2])[1]
             share = shares[k]
             if share != 0.0:
                 if share != last:     # the spine's joints share alike: one sin and cos
@@ -80,7 +81,7 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
                 if k == pelvis_at:
                     # about the ground under the pelvis: its height H turns toward the left
                     # (cos yaw, 0, -sin yaw) by the angle 2h
-                    H = wy - root_pos[n, 1]
+                    H = oy - root_pos[n, 1]
                     sa, ca1 = 2.0 * s * c, -2.0 * s * s
                     ex, ey, ez = q_rotate(pw, -px, -py, -pz, H * sa * fz, H * ca1, -H * sa * fx)
                     local_pos[n, j, 0] += ex
@@ -89,7 +90,6 @@ def _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, ro
                 local_rot[n, j, 0], local_rot[n, j, 1], local_rot[n, j, 2], local_rot[n, j, 3] = q_mul(
                     aw, ax, ay, az, lw, lx, ly, lz)
             pw, px, py, pz = q_mul(pw, px, py, pz, lw, lx, ly, lz)
-            ox, oy, oz = wx, wy, wz
 
 
 @njit(cache=True)
