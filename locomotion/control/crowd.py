@@ -19,8 +19,9 @@ blend-space state adds a few batched calls per source):
   5. connect                  placed in the world: yaw and ground translation only (and
                               the facing-locked direction blends' orientation warp:
                               kernels/warp.py; its root turn is applied in stage 1)
-  6. layers                   pose layers and look-at on the placed posture (kernels/layers.py;
-                              rows with no layer on and no look-at skip it)
+  6. layers                   pose layers, the lean into turns (kernels/lean.py; the
+                              machine's "lean") and look-at on the placed posture
+                              (kernels/layers.py; rows with no layer on and no look-at skip it)
   7. fk                       world joint transforms; slowed strides warped (legs IK)
   8. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
                               uneven ground (`ground=fn`) the ground is sampled once for
@@ -50,6 +51,7 @@ from ..errors import LocomotionError
 from ..analysis.body_parts import BodyParts
 from ..ik.foot_lock import FootLock
 from ..kernels import layers as KL
+from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
@@ -74,6 +76,7 @@ STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "layers"
           "foot_lock")
 LOOK_YAW_LIMIT_DEG, LOOK_PITCH_LIMIT_DEG = 70.0, 40.0   # the look-at chain's turn in total
 LOOK_HALFLIFE = 0.1        # s: the look-at's easing in, out and after a moving target
+LEAN_PELVIS_SHARE = 0.6    # of the lean, tilting the legs with it; the spine bends the rest
 FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footsteps
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 WARP_HALFLIFE = 0.1        # s: the orientation warp's easing
@@ -170,6 +173,7 @@ class Crowd:
         J = self.skeleton.num_joints
         self._layer_tables(J)
         self._warp_tables()
+        self._lean_tables()
         self.s = CrowdState(self.n, J, len(self.sources), self._K, self._P, len(self.layer_names))
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
@@ -265,6 +269,25 @@ class Crowd:
                 path == self.body.chest)[0] + 1])
             self._warp_target = np.zeros(self.n)
             self._warp_delta = np.zeros((self.n, 3))
+
+    def _lean_tables(self):
+        """The lean's chain (the root .. the pelvis .. the chest) and each joint's share of
+        the roll; no lean without the machine's "lean" or a body to find the spine of."""
+        self._lean = None if self.body is None else self.machine.lean
+        if self._lean is None:
+            return
+        P, pelvis = self.skeleton.parents, self.body.pelvis
+        below = [pelvis]
+        while P[below[-1]] >= 0:
+            below.append(int(P[below[-1]]))
+        spine = [int(j) for j in self.body.path[1:] if self.body.parts["spine"][j]]
+        self.lean_chain = np.array(below[::-1] + spine, np.int64)
+        self.lean_pelvis_at = len(below) - 1
+        self.lean_shares = np.zeros(len(self.lean_chain))
+        self.lean_shares[self.lean_pelvis_at] = LEAN_PELVIS_SHARE if spine else 1.0
+        self.lean_shares[len(below):] = (1.0 - LEAN_PELVIS_SHARE) / max(len(spine), 1)
+        for a in (self.lean_chain, self.lean_shares):
+            a.flags.writeable = False
 
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
@@ -716,6 +739,13 @@ class Crowd:
         return self.s.local_rot.copy(), self.s.local_pos.copy()
 
     @property
+    def lean(self):
+        """(N,) radians each character leans into its turn (a roll about its forward,
+        positive to its left: a left turn); 0 on a straight line or without the machine's
+        "lean"."""
+        return _readonly(self.s.lean)
+
+    @property
     def state(self):
         """(N,) state ids; `state_names` decodes them (the last is the queue pseudo-state)."""
         return _readonly(self.s.state)
@@ -856,19 +886,25 @@ class Crowd:
         st["total"] = t8 - t0
 
     def _layers(self):
-        """The layer stage: pose layers, then look-at, on the placed local posture (each
-        kernel only while some character has one on)."""
-        if not self._layering:
-            return
+        """The layer stage: pose layers, the lean into turns, then look-at (so the gaze
+        allows for the lean), on the placed local posture (each kernel only while some
+        character has one on; the lean's whenever the machine has it)."""
         s, store, k = self.s, self.store, self.k
-        layering = bool(self.layer_names) and bool((s.layer_clip >= 0).any())
-        looking = self.body is not None and bool(((s.look_goal != 0.0) | (s.look_w != 0.0)).any())
-        self._layering = layering or looking
+        layering = looking = False
+        if self._layering:
+            layering = bool(self.layer_names) and bool((s.layer_clip >= 0).any())
+            looking = self.body is not None and bool(((s.look_goal != 0.0) | (s.look_w != 0.0)).any())
+            self._layering = layering or looking
         if layering:
             k.layers(s.local_rot, s.layer_clip, s.layer_time, s.layer_fade, s.layer_fade_rate,
                      s.layer_weight, s.layer_loop, self.layer_masks, self.layer_modes,
                      store.rel_rot, store.clip_start, store.clip_frames, store.clip_dt,
                      store.clip_ref, self.dt)
+        if self._lean is not None:
+            ln = self._lean
+            k.lean(s.local_rot, s.local_pos, s.lean, s.lean_vel, s.root_pos, s.prev_root_pos,
+                   s.root_yaw, s.prev_root_yaw, self.lean_chain, self.lean_pelvis_at,
+                   self.lean_shares, ln.gain, ln.max_roll, ln.halflife, self.dt)
         if looking:
             if self._look_scratch is None:
                 P_ = len(self.look_path)
@@ -1138,6 +1174,7 @@ def _kernels(parallel):
         blend=pick(P, "blend_slots_into"), inertialize=pick(P, "inertialize_apply_into"),
         connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
         layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
+        lean=pick(KLean, "lean_into"),
         record=pick(P, "inertialize_record_into"), warp_root=pick(KW, "warp_root_into"),
         warp_pose=pick(KW, "warp_pose_into"))
 
