@@ -10,6 +10,8 @@ from conftest import ASSETS
 from locomotion import synth
 from locomotion.analysis import annotate, sidecar
 from locomotion.analysis.contacts import from_ranges
+from locomotion.analysis.features import STATIONARY_SPEED
+from locomotion.analysis.roles import classify
 from locomotion.io import bvh
 from locomotion.library import ClipLibrary
 
@@ -39,10 +41,14 @@ def _cyclic_distance(frames, marks, period):
 
 def test_speed_direction_turn(clip):
     name, c, ann, spec = clip
-    if spec["locomotion"] or name in synth.ONE_SHOTS:   # a jump travels, once
+    if spec["locomotion"] or name == "jump":   # a jump travels, once
         assert ann.speed == pytest.approx(spec["speed"], rel=0.05), name
         d = np.angle(np.exp(1j * (ann.direction - spec["direction"])))
         assert abs(d) < 0.1, (name, ann.direction)
+    elif name in synth.TURNS:   # the hips sway over the feet, the body stays on the spot
+        assert ann.speed < STATIONARY_SPEED * ann.body_height
+        assert classify(ann, c.num_frames) == ("turn_in_place_left" if spec["turn_rate"] > 0
+                                               else "turn_in_place_right")
     else:
         assert ann.speed < 0.05 and not ann.locomotion
     assert ann.turn_rate == pytest.approx(spec["turn_rate"], abs=0.05 * max(abs(spec["turn_rate"]), 0.2))
@@ -50,6 +56,8 @@ def test_speed_direction_turn(clip):
 
 def test_cadence_and_stride(clip):
     name, c, ann, spec = clip
+    if name in synth.TURNS:     # it steps, but takes no stride anywhere: its sidecar says so
+        return
     if not spec["locomotion"]:
         assert ann.cadence == 0.0 and len(ann.key_times) == 0
         return

@@ -28,10 +28,13 @@ import numpy as np
 
 from .features import STATIONARY_SPEED, STATIONARY_TURN
 
+# one-shot turns on the spot by angle, set by a sidecar (features say only left or right)
+TURN_IN_PLACE_ROLES = ("turn_in_place_left_90", "turn_in_place_right_90",
+                       "turn_in_place_left_180", "turn_in_place_right_180")
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
          "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
-         "crouch_walk", "wave")
+         "crouch_walk", "wave") + TURN_IN_PLACE_ROLES
 # roles of clips for layers, set by a sidecar (standing still, features would call them idle)
 UPPER_BODY_ROLES = ("wave",)
 MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
@@ -41,7 +44,7 @@ MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "back_diagonal_right": "back_diagonal_left",
                "turn_in_place_left": "turn_in_place_right",
                "turn_in_place_right": "turn_in_place_left"}
-ONE_SHOT_ROLES = ("jump",)   # played once: they need not loop
+ONE_SHOT_ROLES = ("jump",) + TURN_IN_PLACE_ROLES   # played once: they need not loop
 DIRECTION_CLASSES = ("forward", "diagonal_left", "diagonal_right", "strafe_left",
                      "strafe_right", "back_diagonal_left", "back_diagonal_right", "back")
 # upper bounds of |direction| per class, radians

@@ -13,7 +13,7 @@ from .gait import GaitProgram, GaitSpec
 from .idle import IDLE, IdleProgram
 from .jump import JUMP, JumpProgram
 from .skeleton import build_skeleton
-from . import wave
+from . import turn, wave
 
 _TURN = math.radians(45.0)
 
@@ -49,7 +49,11 @@ CATALOGUE = {
                            arm_forward=12.0, elbow=40.0, head_pitch=-5.0),
     "jump": JUMP,
 }
-ONE_SHOTS = ("jump",)     # played once: no seam frame, not a loop
+# turns on the spot, by role: their angle (+ = left, counter-clockwise from above)
+TURNS = {f"turn_in_place_{side}_{deg}": math.radians(deg) * sign
+         for side, sign in (("left", 1), ("right", -1)) for deg in (90, 180)}
+CATALOGUE.update({name: turn.spec(name, angle) for name, angle in TURNS.items()})
+ONE_SHOTS = ("jump",) + tuple(TURNS)     # played once: no seam frame, not a loop
 NAMES = tuple(sorted(CATALOGUE))
 LOOPS = tuple(n for n in NAMES if n not in ONE_SHOTS)
 UPPER_BODY = {"wave": wave}    # clips for layers: legs at rest (no gait spec)
@@ -59,6 +63,8 @@ def program(name):
     spec = CATALOGUE[name]
     if name == "jump":
         return JumpProgram(spec)
+    if name in TURNS:
+        return turn.TurnProgram(spec, TURNS[name])
     return IdleProgram(spec) if name == "idle" else GaitProgram(spec)
 
 
@@ -113,9 +119,23 @@ def _jump_spec():
             "flight_s": jump.LANDING - jump.TAKE_OFF}
 
 
+def _turn_spec(name):
+    """A turn on the spot: contacts where the program plants each foot; no travel."""
+    sp, angle = CATALOGUE[name], TURNS[name]
+    n, dt = sp.cycle_frames, sp.frame_time
+    feet = program(name).feet
+    down = {side: [f for f in range(n + 1) if feet[s].pose(f * dt)[3]]
+            for side, s in (("left", 1), ("right", -1))}
+    return {"frames": n + 1, "frame_time": dt, "cycle_frames": n, "speed": 0.0,
+            "direction": 0.0, "turn_rate": angle / (n * dt), "cadence": 0.0,
+            "stride_length": 0.0, "step_length": 0.0, "locomotion": False,
+            "contacts": {side: _ranges(f, n + 1) for side, f in down.items()},
+            "events": {}, "key_times": [], "flight": False}
+
+
 def specs():
     """Ground truth per clip: what each was generated with, in the analysis' terms."""
-    out = {"jump": _jump_spec()}
+    out = {"jump": _jump_spec(), **{name: _turn_spec(name) for name in TURNS}}
     for name in LOOPS:
         sp = CATALOGUE[name]
         n, s, dt = sp.cycle_frames, sp.swing_frames, sp.frame_time
@@ -168,8 +188,8 @@ def upper_body(name):
 
 
 def write_all(folder):
-    """Generate every clip into folder/NAME.bvh (an upper-body clip with its sidecar
-    NAME.bvh.clip.json naming its role); returns the paths written."""
+    """Generate every clip into folder/NAME.bvh (an upper-body clip and a turn on the spot
+    with its sidecar NAME.bvh.clip.json naming its role); returns the paths written."""
     import json
 
     from ..analysis.sidecar import sidecar_path
@@ -180,6 +200,11 @@ def write_all(folder):
         path = os.path.join(folder, f"{name}.bvh")
         bvh.save(generate(name), path)
         paths.append(path)
+        if name in TURNS:
+            with open(sidecar_path(path), "w") as f:
+                json.dump(turn.sidecar(name, TURNS[name]), f, indent=2)
+                f.write("\n")
+            paths.append(sidecar_path(path))
     for name, module in UPPER_BODY.items():
         path = os.path.join(folder, f"{name}.bvh")
         bvh.save(upper_body(name), path)
@@ -190,4 +215,4 @@ def write_all(folder):
     return paths
 
 
-__all__ = ["CATALOGUE", "LOOPS", "NAMES", "ONE_SHOTS", "UPPER_BODY", "upper_body", "build_skeleton", "generate", "repeated", "specs", "write_all"]
+__all__ = ["CATALOGUE", "LOOPS", "NAMES", "ONE_SHOTS", "TURNS", "UPPER_BODY", "upper_body", "build_skeleton", "generate", "repeated", "specs", "write_all"]
