@@ -20,10 +20,12 @@ def conds(**on):
 def test_default_machine_loads_with_every_role_and_mode():
     m = Machine.default()
     assert m.initial == "idle"
+    turns = {f"turn_in_place_{s}_{a}" for s in ("left", "right") for a in (90, 180)}
     assert set(m.states) == {"idle", "walk", "run", "turn_left", "turn_right", "walk_back",
-                             "strafe_left", "strafe_right", "crouch_walk", "jump"}
-    # the jump starts inertialized (at once, from any pose); everything else crossfades
-    assert {t.mode for t in m.transitions if t.target != "jump"} == {"overlap"}
+                             "strafe_left", "strafe_right", "crouch_walk", "jump"} | turns
+    # the jump and the turns on the spot start inertialized (at once, from any pose: a turn's
+    # heading follows its clip from the first step); everything else crossfades
+    assert {t.mode for t in m.transitions if t.target not in turns | {"jump"}} == {"overlap"}
     assert m.steering.max_turn_rate == pytest.approx(math.radians(200.0))
     # defaults are inherited, per-transition fields override them
     stop = next(t for t in m.transitions if t.sources == ("*",) and t.target == "idle")

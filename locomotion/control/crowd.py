@@ -138,6 +138,9 @@ class Crowd:
             s.blend is not None for s in self.machine.states.values()) else {}
         self.sources = tuple(named.values())            # blend source k has code -2 - k
         self.tables = self.machine.compile(self._clip_of)
+        # some state the library plays is steered by its clip (its turn scaled: scale_turn_into)
+        self._clip_steered = bool(((self.tables.state_steer == KP.STEER_CLIP)
+                                   & (self.tables.state_clip != KP.EMPTY)).any())
         self.state_names = self.tables.state_names
         init = self.tables.state_clip[self.tables.initial]
         if init == KP.EMPTY:
@@ -742,7 +745,8 @@ class Crowd:
                        store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
                        t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
                        self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
-                       s.latch, s.cut, s.cancel, dt)
+                       s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
+                       s.turn_scale, dt)
         if self._triggers.size:     # a trigger no transition took this step is dropped
             s.params[:, self._triggers] = 0.0
         if self.sources:
@@ -765,6 +769,8 @@ class Crowd:
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if self._rated:     # (r * x) / r == x exactly for the rates 0 and 1 slots hold
             s.slot_rate /= s.play_rate[:, None]
+        if self._clip_steered:
+            KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self.sources:
             self._advance_sources()
         if self._watching:

@@ -68,11 +68,12 @@ ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_
          "crouch_walk", "turn_in_place_left_90", "turn_in_place_right_90",
          "turn_in_place_left_180", "turn_in_place_right_180")
 CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
-              "move_forward", "move_left", "move_right", "move_back", "clip_done")
+              "move_forward", "move_left", "move_right", "move_back", "clip_done",
+              "turn_left_90", "turn_right_90", "turn_left_180", "turn_right_180")
 MODES = ("overlap", "endpose", "inertialize")
 CURVES = ("linear", "smooth")
 SYNCS = ("none", "phase", "foot", "window")
-STEERS = ("move", "facing")
+STEERS = ("move", "facing", "clip")     # kernels/playback.py STEER_* order
 BLEND_PARAMS = ("speed", "turn_rate")
 BLEND_SYNCS = ("auto", "all", "downs")
 QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
@@ -306,8 +307,7 @@ class Machine:
             self.state_names, ids[self.initial], frozen(settings), frozen(tr, np.int64),
             frozen(tr_from, np.uint8), frozen(tr_min),
             frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
-            frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
-                     for n in names], np.int64), frozen(steering), frozen(param),
+            frozen([STEERS.index(self.states[n].steer) for n in names], np.int64), frozen(steering), frozen(param),
             frozen(cmp.reshape(-1, KP.CMP_COLUMNS)),
             frozen([self.states[n].loop for n in names], np.int64))
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LocomotionError
+from ..analysis.roles import TURN_IN_PLACE_ROLES
 from ..io.bvh import body_root
 from ..model import frozen
 from ..validation import text
@@ -137,6 +138,9 @@ class ClipStore:
         self.rel_rot = frozen(np.concatenate(rots).reshape(-1, J, 4))
         self.rel_pos = frozen(np.concatenate(poss).reshape(-1, J, 3))
         self.traj = frozen(np.concatenate(trajs).reshape(-1, 3))
+        # each clip's whole turn (root yaw, last frame less first): a state steered by its
+        # clip scales it to the turn asked for
+        self.clip_turn = frozen([r[-1, 2] - r[0, 2] for r in trajs])
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
         self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())
@@ -194,7 +198,9 @@ class ClipStore:
             b, e = (min(max(float(t), 0.0), duration) for t in ann.cycle[:2])
             seamless, whole = bool(ann.cycle[2] < SEAMLESS_M and e > b), False
         fb, fe = int(round(b / dt)), int(round(e / dt))
-        period = (e - b) if (ann.locomotion and e > b) else 1.0
+        # a turn on the spot keeps its own (smooth) facing: the heading turns with the body
+        period = (e - b) if (ann.locomotion and e > b) else dt if \
+            lc.role in TURN_IN_PLACE_ROLES else 1.0
         root = connection.motion_root(lc.traj_pos, lc.traj_yaw, dt, period, whole)
         rot, pos = connection.relative_postures(clip, root, body_root(clip.skeleton))
         speed, turn, direction = _travel(root, fb, fe, dt)

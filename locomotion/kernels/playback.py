@@ -43,7 +43,7 @@ LINEAR, SMOOTH = 0, 1
 SYNC_NONE, SYNC_PHASE, SYNC_FOOT, SYNC_WINDOW = 0, 1, 2, 3
 WINDOW = -1.0                       # duration "window"
 PLAY_FADE = -2.0                    # duration of `play`: the character's play_fade
-STEER_MOVE, STEER_FACING = 0, 1
+STEER_MOVE, STEER_FACING, STEER_CLIP = 0, 1, 2
 MARKS = ("begin", "blend_end", "blend_begin", "end")
 
 # clip table columns
@@ -75,7 +75,14 @@ GO_NONE, GO_PENDING, GO_LOOP = 0, 1, 2
 
 # condition bits, in machine.CONDITIONS order
 (B_MOVING, B_RUN, B_FACING_LOCKED, B_TURN_LEFT, B_TURN_RIGHT, B_ALIGNED, B_MOVE_FORWARD,
- B_MOVE_LEFT, B_MOVE_RIGHT, B_MOVE_BACK, B_CLIP_DONE) = range(11)
+ B_MOVE_LEFT, B_MOVE_RIGHT, B_MOVE_BACK, B_CLIP_DONE, B_TURN_LEFT_90, B_TURN_RIGHT_90,
+ B_TURN_LEFT_180, B_TURN_RIGHT_180) = range(15)
+TURN_90 = math.radians(60.0)      # heading errors beyond this turn on the spot from standing
+TURN_180 = math.radians(135.0)    # beyond this a 180 turn (standing or a pivot moving)
+REVERSE_TIE = math.radians(10.0)  # this close to straight back, the side is not the error's
+TURNING_RATE = 0.2                # rad/s: a heading turning faster keeps its side
+TURN_SCALE = (0.5, 1.4)           # a clip-steered turn is scaled to the input within these
+MIN_CLIP_TURN = 0.5               # rad: a clip turning less is not scaled
 
 
 # ---------------------------------------------------------------- what a slot plays
@@ -261,19 +268,62 @@ def _sector(mx, mz, reference):
 
 
 @njit(cache=True, inline="always")
-def conditions(mx, mz, run, facing, heading, steering, clip_done):
-    """The machine's condition bits from the input and heading (facing NaN: not locked)."""
+def turn_side(rate, left_down, right_down):
+    """+1 (left) or -1: the way to turn for an input straight back. A heading already turning
+    keeps turning its way; else the foot in contact decides (the free foot opens the turn:
+    the right foot alone down turns left, the left alone right); both or neither: left."""
+    if abs(rate) > TURNING_RATE:
+        return 1.0 if rate > 0.0 else -1.0
+    if left_down and not right_down:
+        return -1.0
+    return 1.0
+
+
+@njit(cache=True, inline="always")
+def sided(err, side):
+    """A heading error, its sign `side`'s within REVERSE_TIE of straight back."""
+    if abs(err) > math.pi - REVERSE_TIE:
+        return side * abs(err)
+    return err
+
+
+@njit(cache=True, inline="always")
+def turn_error(mx, mz, heading, travel, side):
+    """How far the input turns from the travel direction (the heading plus the clip's
+    `travel`), as the steering turns, `side`'s way for an input straight back."""
+    return sided(wrap_angle(math.atan2(mx, mz) - heading - travel), side)
+
+
+@njit(cache=True, inline="always")
+def turn_share(err, clip_turn):
+    """The share of its clip's turn a clip-steered state turns the heading by: the turn asked
+    for over the clip's, within TURN_SCALE (1: a clip that barely turns, or the other way)."""
+    if abs(clip_turn) < MIN_CLIP_TURN or err * clip_turn <= 0.0:
+        return 1.0
+    return min(max(err / clip_turn, TURN_SCALE[0]), TURN_SCALE[1])
+
+
+@njit(cache=True, inline="always")
+def conditions(mx, mz, run, facing, heading, steering, clip_done, travel=0.0, side=1.0,
+               rate=0.0):
+    """The machine's condition bits from the input and heading (facing NaN: not locked).
+    The turns compare the input with the travel direction (`turn_error`); a turn is never the
+    side opposite to the heading's `rate` of turn."""
     moving = math.hypot(mx, mz) > steering[ST_DEADZONE]
     locked = not math.isnan(facing)
-    err = wrap_angle(math.atan2(mx, mz) - heading) if moving else 0.0
+    err = turn_error(mx, mz, heading, travel, side) if moving else 0.0
     sector = _sector(mx, mz, facing if locked else heading) if moving else 0
     bits = 0
     if moving:
         bits |= 1 << B_MOVING
-        if err > steering[ST_TURN_ENTER]:
+        if err > steering[ST_TURN_ENTER] and rate > -TURNING_RATE:
             bits |= 1 << B_TURN_LEFT
-        if err < -steering[ST_TURN_ENTER]:
+        if err < -steering[ST_TURN_ENTER] and rate < TURNING_RATE:
             bits |= 1 << B_TURN_RIGHT
+        if abs(err) > TURN_180:
+            bits |= 1 << (B_TURN_LEFT_180 if err > 0.0 else B_TURN_RIGHT_180)
+        elif abs(err) > TURN_90:
+            bits |= 1 << (B_TURN_LEFT_90 if err > 0.0 else B_TURN_RIGHT_90)
         bits |= 1 << (B_MOVE_FORWARD + sector)
     if run:
         bits |= 1 << B_RUN
@@ -380,7 +430,7 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                cancel, dt, start, stop):
+                cancel, contacts, last_delta, clip_turn, turn_scale, dt, start, stop):
     """Characters [start, stop) of `decide_into`."""
     queue_state = state_clip.shape[0]
     for n in range(start, stop):
@@ -391,24 +441,33 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 and slot_time[n, 0] >= _mark(c0, 2, n, ct, src_f, src_w))   # blend_begin
         if cancel[n] and s_now < queue_state and state_loop[s_now] == 0:
             done = True     # a cancelled one-shot state ends now
-        bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done)
+        travel = _direction(c0, n, ct, src_f, src_w)
+        if slot_clip[n, 1] != EMPTY:
+            d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
+            travel += weight[n] * wrap_angle(d1 - travel)
+        side = turn_side(heading_rate[n], contacts[n, 0], contacts[n, 1])
+        bits = conditions(move[n, 0], move[n, 1], run[n], facing[n], root_yaw[n], steering, done,
+                          travel, side, heading_rate[n])
         bits |= parameter_bits(n, params, param, cmp)
         conds_out[n] = bits
         if s_now == queue_state:
             heading_step_out[n], heading_rate[n] = math.nan, 0.0  # a queued clip turns as recorded
+        elif state_steer[s_now] == STEER_CLIP:
+            # the clip turns the heading; the steering takes over at the clip's rate of turn
+            heading_step_out[n], heading_rate[n] = math.nan, last_delta[n, 2] / dt
         else:
-            travel = _direction(c0, n, ct, src_f, src_w)
-            if slot_clip[n, 1] != EMPTY:
-                d1 = _direction(slot_clip[n, 1], n, ct, src_f, src_w)
-                travel += weight[n] * wrap_angle(d1 - travel)
             target = desired_heading(move[n, 0], move[n, 1], facing[n], state_steer[s_now],
                                      root_yaw[n], travel, steering)
             heading_step_out[n], heading_rate[n] = heading_step(
-                wrap_angle(target - root_yaw[n]), heading_rate[n], steering[ST_HALFLIFE],
-                steering[ST_MAX_RATE], dt)
+                sided(wrap_angle(target - root_yaw[n]), side), heading_rate[n],
+                steering[ST_HALFLIFE], steering[ST_MAX_RATE], dt)
         _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
                  queue_len, st, tr, tr_from, tr_min, state_clip, state_loop, params, param,
                  latch, cut, cancel)
+        if (pend[n, 0] and pend[n, 1] != s_now and pend[n, 1] < queue_state
+                and state_steer[pend[n, 1]] == STEER_CLIP and pend[n, 2] >= 0):
+            turn_scale[n] = turn_share(turn_error(move[n, 0], move[n, 1], root_yaw[n], travel,
+                                                  side), clip_turn[pend[n, 2]])
         if pend[n, 0]:
             ok, excess = _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop,
                                       weight, last_times, ct, downs, st, src_f, src_w, src_seg,
@@ -430,7 +489,7 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                cancel, dt):
+                cancel, contacts, last_delta, clip_turn, turn_scale, dt):
     """Per character: steer (heading step and rate), the condition bits, the state machine's
     request (or the queue's), and whether a switch starts this step: go (GO_PENDING: the
     pending request's sync point passed go_late s ago; GO_LOOP: the clip is connected to
@@ -439,13 +498,17 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
     passed since the request. params (N, P) the user parameters (triggers consumed here by
     the transition they fire); latch (N,) a trigger's request stays pending until it
     starts; cut (N,) `play`: the queued clip starts now; cancel (N,) `cancel`: the queue
-    and one-shots end, the machine's state returns."""
+    and one-shots end, the machine's state returns; contacts (N, 2) the feet down (left,
+    right) last step, which pick the side of a turn for an input straight back; last_delta
+    (N, 3) the last root step, whose turn a state steered by its clip hands to the steering;
+    clip_turn (C,) each clip's whole turn; turn_scale (N,) set when a state steered by its
+    clip is asked for: the share of its clip's turn that makes the turn the input's."""
     _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                  queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                  slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
                  facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                  src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                 cancel, dt, 0, go.shape[0])
+                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, 0, go.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -454,7 +517,7 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                cancel, dt):
+                cancel, contacts, last_delta, clip_turn, turn_scale, dt):
     """`decide_into` over characters in parallel (rows are independent)."""
     n = go.shape[0]
     for c in prange(num_chunks(n)):
@@ -465,7 +528,8 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                      slot_loop, weight, last_times, root_yaw, move, run, facing, ct,
                      downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                      src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch,
-                     cut, cancel, dt, start, stop)
+                     cut, cancel, contacts, last_delta, clip_turn, turn_scale, dt, start,
+                     stop)
 
 
 @njit(cache=True, inline="always")
@@ -762,6 +826,15 @@ def advance_fade_into(weight_mid, weight, fade, fade_curve, last_times, slot_tim
         weight_mid[n] = fade_weight(fade[n, 1], fade_curve[n], fade[n, 3], fade[n, 2] + 0.5 * dt)
         fade[n, 2] += dt
         weight[n] = fade_weight(fade[n, 1], fade_curve[n], fade[n, 3], fade[n, 2])
+
+
+@njit(cache=True)
+def scale_turn_into(delta, turn_scale, state, state_steer):
+    """A state steered by its clip turns by its share of the clip's turn (the root step's
+    yaw scaled, so the heading ends where the input points)."""
+    for n in range(delta.shape[0]):
+        if state[n] < state_steer.shape[0] and state_steer[state[n]] == STEER_CLIP:
+            delta[n, 2] *= turn_scale[n]
 
 
 @njit(cache=True)

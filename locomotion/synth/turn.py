@@ -18,8 +18,8 @@ from .skeleton import ANKLE_HEIGHT, HIP_DROP, SHIN, THIGH
 
 FPS = 60
 FIRST_LIFT = 1 / FPS   # s: the first foot leaves this soon after the clip starts
-SWING = 12 / FPS       # s: each step's swing (on whole frames: crisp contact labels)
-DOUBLE = 4 / FPS       # s: both feet down between steps
+SWING = 11 / FPS       # s: each step's swing (on whole frames: crisp contact labels)
+DOUBLE = 3 / FPS       # s: both feet down between steps
 HOLD = 12 / FPS        # s: standing still after the last step
 LIFT = 0.12            # m: swing clearance (stepping on the spot lifts the feet clearly)
 RAMP = 0.25            # share of the turn's time its rate takes to build up (and to settle)
