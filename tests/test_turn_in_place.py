@@ -94,7 +94,7 @@ def test_reversal_while_walking_pivots_the_way_the_body_turns(builtin_library):
         left, right = tr["contacts"][k0 - 1]
         side = "right" if left and not right else "left"
         seen.add(side)
-        assert played(tr, at)[:2] == [f"turn_in_place_{side}_180", "walk"]
+        assert played(tr, at)[:3] == ["walk", f"turn_in_place_{side}_180", "walk"]
         assert (sides(tr, k0) == (1 if side == "left" else -1)).all()
         line = tr["root_pos"][k0:, 0] - tr["root_pos"][k0, 0]     # walked along +Z
         assert np.abs(line).max() < 0.3

@@ -12,8 +12,10 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
                own inputs (Controller.set / trigger), usable in conditions. A trigger is
                true for one step: consumed by the transition it fires, else dropped
   states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND}, and
-               "steer": "move" (face the move direction) or "facing" (keep Input.facing,
-               e.g. strafing); "loop": false plays the clip once (a one-shot), then
+               "steer": "move" (face the move direction), "facing" (keep Input.facing,
+               e.g. strafing) or "clip" (the clip's root turns the heading, its turn scaled
+               to the input's angle: a turn on the spot); "loop": false plays the clip once
+               (a one-shot), then
                "then": STATE follows at its blend window (absent: the machine's rules,
                whose "*" transitions wait for a one-shot to reach its blend window). BLEND plays a blend space (control/blend_state.py):
                clips        roles or clip names blended (at least two), e.g. walk, run
@@ -307,7 +309,8 @@ class Machine:
             self.state_names, ids[self.initial], frozen(settings), frozen(tr, np.int64),
             frozen(tr_from, np.uint8), frozen(tr_min),
             frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
-            frozen([STEERS.index(self.states[n].steer) for n in names], np.int64), frozen(steering), frozen(param),
+            frozen([STEERS.index(self.states[n].steer) for n in names], np.int64),
+            frozen(steering), frozen(param),
             frozen(cmp.reshape(-1, KP.CMP_COLUMNS)),
             frozen([self.states[n].loop for n in names], np.int64))
 

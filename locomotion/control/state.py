@@ -56,7 +56,7 @@ class CrowdState:
         self.halflife = np.full(n, 0.08)
         self.heading_step = np.full(n, np.nan)
         self.heading_rate = np.zeros(n)
-        self.turn_scale = np.ones(n)                # a clip-steered state's share of its clip's turn
+        self.turn_scale = np.ones(n)        # a clip-steered state's share of its clip's turn
         self.delta = np.zeros((n, 3))
         self.last_delta = np.zeros((n, 3))
         # postures

@@ -78,7 +78,9 @@ GO_NONE, GO_PENDING, GO_LOOP = 0, 1, 2
  B_MOVE_LEFT, B_MOVE_RIGHT, B_MOVE_BACK, B_CLIP_DONE, B_TURN_LEFT_90, B_TURN_RIGHT_90,
  B_TURN_LEFT_180, B_TURN_RIGHT_180) = range(15)
 TURN_90 = math.radians(60.0)      # heading errors beyond this turn on the spot from standing
-TURN_180 = math.radians(135.0)    # beyond this a 180 turn (standing or a pivot moving)
+# beyond this a 180 turn (standing, or a pivot moving): a degree past 135, so a diagonal
+# input (keys or a pad's, exactly 135 off) steers, the same at every step rate
+TURN_180 = math.radians(136.0)
 REVERSE_TIE = math.radians(10.0)  # this close to straight back, the side is not the error's
 TURNING_RATE = 0.2                # rad/s: a heading turning faster keeps its side
 TURN_SCALE = (0.5, 1.4)           # a clip-steered turn is scaled to the input within these
