@@ -9,6 +9,7 @@ closing), a 180 degree turn five (a quarter of the angle each, the lead foot clo
 foot turns more than 90 degrees in one step. Right turns are the same programme with the
 sides swapped, so they mirror the left ones exactly."""
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -50,8 +51,7 @@ def duration(angle):
 
 
 def spec(name, angle):
-    return GaitSpec(**{**TURN.__dict__, "name": name,
-                       "cycle_frames": int(round(duration(angle) * FPS))})
+    return replace(TURN, name=name, cycle_frames=int(round(duration(angle) * FPS)))
 
 
 def sidecar(name, angle):
@@ -73,7 +73,6 @@ class TurnFoot:
         self.side = side
         self.home = np.array([side * spec.step_width, ANKLE_HEIGHT, 0.0])
         self.toe_out = side * np.radians(spec.toe_out)
-        self.angle = angle
         # (lift, down, body yaw before, body yaw after) of this foot's steps
         self.moves, before = [], 0.0
         for k, (s, share) in enumerate(steps_for(angle)):
@@ -99,9 +98,6 @@ class TurnFoot:
             yaw = y1
         ankle, f = self.plant(yaw)
         return ankle, ry(f), 0.0, True
-
-    def stance_phase(self, t):
-        return 0.5 if self.pose(t)[3] else None
 
 
 def turned(u):
