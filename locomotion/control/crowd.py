@@ -150,6 +150,9 @@ class Crowd:
         self._named = named
         self.sources = tuple(dict.fromkeys(named.values()))   # blend source k has code -2 - k
         self.tables = self.machine.compile(self._clip_of)
+        # some state the library plays is steered by its clip (its turn scaled: scale_turn_into)
+        self._clip_steered = bool(((self.tables.state_steer == KP.STEER_CLIP)
+                                   & (self.tables.state_clip != KP.EMPTY)).any())
         self.state_names = self.tables.state_names
         init = self.tables.state_clip[self.tables.initial]
         if init == KP.EMPTY:
@@ -806,7 +809,8 @@ class Crowd:
                        store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
                        t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
                        self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
-                       s.latch, s.cut, s.cancel, dt)
+                       s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
+                       s.turn_scale, dt)
         if self._triggers.size:     # a trigger no transition took this step is dropped
             s.params[:, self._triggers] = 0.0
         if self.sources:
@@ -833,6 +837,8 @@ class Crowd:
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if scale is not None:     # (r * x) / x == r exactly for the rates 0 and 1 slots hold
             s.slot_rate /= scale
+        if self._clip_steered:
+            KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self.sources:
             self._advance_sources()
         if self._analog:          # a shorter stride: the root travels less per cycle

@@ -14,8 +14,10 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
   states       name -> {"role": ROLE} or {"clip": NAME} or {"blend_space": BLEND} (a
                direction blend with a "role" too: it plays when the library cannot play
                the blend), and
-               "steer": "move" (face the move direction) or "facing" (keep Input.facing,
-               e.g. strafing); "loop": false plays the clip once (a one-shot), then
+               "steer": "move" (face the move direction), "facing" (keep Input.facing,
+               e.g. strafing) or "clip" (the clip's root turns the heading, its turn scaled
+               to the input's angle: a turn on the spot); "loop": false plays the clip once
+               (a one-shot), then
                "then": STATE follows at its blend window (absent: the machine's rules,
                whose "*" transitions wait for a one-shot to reach its blend window). BLEND plays a blend space (control/blend_state.py):
                clips        roles or clip names blended (at least two), e.g. walk, run
@@ -74,13 +76,15 @@ from ..validation import load_json, number, shown
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
          "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
-         "crouch_walk")
+         "crouch_walk", "turn_in_place_left_90", "turn_in_place_right_90",
+         "turn_in_place_left_180", "turn_in_place_right_180")
 CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
-              "move_forward", "move_left", "move_right", "move_back", "clip_done")
+              "move_forward", "move_left", "move_right", "move_back", "clip_done",
+              "turn_left_90", "turn_right_90", "turn_left_180", "turn_right_180")
 MODES = ("overlap", "endpose", "inertialize")
 CURVES = ("linear", "smooth")
 SYNCS = ("none", "phase", "foot", "window")
-STEERS = ("move", "facing")
+STEERS = ("move", "facing", "clip")     # kernels/playback.py STEER_* order
 BLEND_PARAMS = ("speed", "turn_rate", "direction")
 BLEND_SYNCS = ("auto", "all", "downs")
 QUEUE_STATE = "queue"   # the pseudo-state of queued clips (Controller.queue)
@@ -325,8 +329,8 @@ class Machine:
             self.state_names, ids[self.initial], frozen(settings), frozen(tr, np.int64),
             frozen(tr_from, np.uint8), frozen(tr_min),
             frozen([KP.EMPTY if c is None else c for c in clips], np.int64),
-            frozen([KP.STEER_FACING if self.states[n].steer == "facing" else KP.STEER_MOVE
-                     for n in names], np.int64), frozen(steering), frozen(param),
+            frozen([STEERS.index(self.states[n].steer) for n in names], np.int64),
+            frozen(steering), frozen(param),
             frozen(cmp.reshape(-1, KP.CMP_COLUMNS)),
             frozen([self.states[n].loop for n in names], np.int64))
 

@@ -64,6 +64,7 @@ class CrowdState:
         self.heading_step = np.full(n, np.nan)
         self.heading_rate = np.zeros(n)
         self.warp, self.warp_vel = np.zeros(n), np.zeros(n)   # orientation warp (rad), rate
+        self.turn_scale = np.ones(n)        # a clip-steered state's share of its clip's turn
         self.delta = np.zeros((n, 3))
         self.last_delta = np.zeros((n, 3))
         # postures
