@@ -31,7 +31,7 @@ from .features import STATIONARY_SPEED, STATIONARY_TURN
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
          "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
-         "crouch_walk", "wave")
+         "crouch_walk", "wave", "start_walk", "start_run", "stop_walk", "stop_run")
 # roles of clips for layers, set by a sidecar (standing still, features would call them idle)
 UPPER_BODY_ROLES = ("wave",)
 MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
@@ -41,7 +41,9 @@ MIRROR_ROLE = {"turn_left": "turn_right", "turn_right": "turn_left",
                "back_diagonal_right": "back_diagonal_left",
                "turn_in_place_left": "turn_in_place_right",
                "turn_in_place_right": "turn_in_place_left"}
-ONE_SHOT_ROLES = ("jump",)   # played once: they need not loop
+# played once: they need not loop (starts and stops: set by a sidecar, features would call
+# them walks or runs)
+ONE_SHOT_ROLES = ("jump", "start_walk", "start_run", "stop_walk", "stop_run")
 DIRECTION_CLASSES = ("forward", "diagonal_left", "diagonal_right", "strafe_left",
                      "strafe_right", "back_diagonal_left", "back_diagonal_right", "back")
 # upper bounds of |direction| per class, radians
@@ -113,6 +115,7 @@ def classify(ann, num_frames=None):
 
 def canonical_direction(role):
     if role in ("idle", "walk", "run", "turn_left", "turn_right", "jump", "crouch_walk") or \
+            role in ONE_SHOT_ROLES or \
             role.startswith("turn_in") or role in UPPER_BODY_ROLES:
         return 0.0
     return CANONICAL["back" if role == "walk_back" else role]

@@ -48,6 +48,7 @@ from ..ik.foot_lock import FootLock
 from ..kernels import layers as KL
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
+from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
@@ -174,6 +175,7 @@ class Crowd:
         self._layering = True
         self._rated = False        # some play rate is not 1
         self._walled = False       # some character was pushed back by a correction
+        self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -754,6 +756,11 @@ class Crowd:
                        self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
+        if self._matching:     # starts and stops play by distance (before the switch offsets)
+            KT.match_travel_into(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
+                                 s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
+                                 s.rec, store.matched, store.travel, store.clip_start,
+                                 store.clip_frames, store.clip_dt, dt)
         if s.rec.any():
             self._record(np.flatnonzero(s.rec))
         KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
@@ -765,6 +772,8 @@ class Crowd:
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if self._rated:     # (r * x) / r == x exactly for the rates 0 and 1 slots hold
             s.slot_rate /= s.play_rate[:, None]
+        if self._matching:
+            np.copyto(s.travel_time, s.slot_time)
         if self.sources:
             self._advance_sources()
         if self._watching:

@@ -65,7 +65,7 @@ from ..validation import load_json, number, shown
 ROLES = ("idle", "walk", "run", "turn_left", "turn_right", "walk_back", "strafe_left",
          "strafe_right", "diagonal_left", "diagonal_right", "back_diagonal_left",
          "back_diagonal_right", "turn_in_place_left", "turn_in_place_right", "jump",
-         "crouch_walk")
+         "crouch_walk", "start_walk", "start_run", "stop_walk", "stop_run")
 CONDITIONS = ("moving", "run", "facing_locked", "turn_left", "turn_right", "aligned",
               "move_forward", "move_left", "move_right", "move_back", "clip_done")
 MODES = ("overlap", "endpose", "inertialize")

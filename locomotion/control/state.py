@@ -80,6 +80,11 @@ class CrowdState:
         self.fade = np.zeros((n, 5))
         self.fade_curve = np.zeros(n, np.int64)
         self.last_times = np.zeros((n, 2, 2))
+        # distance matching (kernels/travel.py): per slot, the clip path travelled, the clip
+        # it counts for (-1: none) and the slot time it was left at
+        self.slot_travel = np.zeros((n, 2))
+        self.travel_clip = np.full((n, 2), -1, np.int64)
+        self.travel_time = np.zeros((n, 2))
         self.conds = np.zeros(n, np.int64)
         # the game's parameters (machine "parameters", as floats; triggers 1 until consumed)
         self.params = np.zeros((n, P))

@@ -20,6 +20,8 @@ from ..kernels import playback as KP
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
+# roles whose clips play by the distance travelled (kernels/travel.py): starts (1), stops (2)
+DISTANCE_MATCHED = {"start_walk": 1, "start_run": 1, "stop_walk": 2, "stop_run": 2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,6 +139,10 @@ class ClipStore:
         self.rel_rot = frozen(np.concatenate(rots).reshape(-1, J, 4))
         self.rel_pos = frozen(np.concatenate(poss).reshape(-1, J, 3))
         self.traj = frozen(np.concatenate(trajs).reshape(-1, 3))
+        # per frame, the motion root's path length from its clip's first frame
+        self.travel = frozen(np.concatenate([np.concatenate([[0.0], np.cumsum(np.hypot(
+            *np.diff(r[:, :2], axis=0).T))]) for r in trajs]))
+        self.matched = frozen([DISTANCE_MATCHED.get(c.role, 0) for c in infos], np.uint8)
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
         self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())

@@ -53,6 +53,7 @@ ONE_SHOTS = ("jump",)     # played once: no seam frame, not a loop
 NAMES = tuple(sorted(CATALOGUE))
 LOOPS = tuple(n for n in NAMES if n not in ONE_SHOTS)
 UPPER_BODY = {"wave": wave}    # clips for layers: legs at rest (no gait spec)
+STARTS_STOPS = ("start_walk", "start_run", "stop_walk", "stop_run")   # synth/startstop.py
 
 
 def program(name):
@@ -168,8 +169,8 @@ def upper_body(name):
 
 
 def write_all(folder):
-    """Generate every clip into folder/NAME.bvh (an upper-body clip with its sidecar
-    NAME.bvh.clip.json naming its role); returns the paths written."""
+    """Generate every clip into folder/NAME.bvh (an upper-body clip, a start or a stop with
+    its sidecar NAME.bvh.clip.json naming its role); returns the paths written."""
     import json
 
     from ..analysis.sidecar import sidecar_path
@@ -187,7 +188,15 @@ def write_all(folder):
             json.dump(module.SIDECAR, f, indent=2)
             f.write("\n")
         paths += [path, sidecar_path(path)]
+    from . import startstop
+    for name in STARTS_STOPS:     # one-shots; their sidecars give the role and the strides
+        path = os.path.join(folder, f"{name}.bvh")
+        bvh.save(startstop.generate(name), path)
+        with open(sidecar_path(path), "w") as f:
+            json.dump(startstop.sidecar(name), f, indent=2)
+            f.write("\n")
+        paths += [path, sidecar_path(path)]
     return paths
 
 
-__all__ = ["CATALOGUE", "LOOPS", "NAMES", "ONE_SHOTS", "UPPER_BODY", "upper_body", "build_skeleton", "generate", "repeated", "specs", "write_all"]
+__all__ = ["CATALOGUE", "LOOPS", "NAMES", "ONE_SHOTS", "STARTS_STOPS", "UPPER_BODY", "upper_body", "build_skeleton", "generate", "repeated", "specs", "write_all"]

@@ -1,0 +1,110 @@
+"""Distance matching: a start or stop clip plays by the distance its character travels, not
+by the clock, so its root moves as the clip's does and its planted feet hold.
+
+Per clip `matched` (C,) says whether it plays so (1: a start, 2: a stop), and `travel` (frames,) is its motion
+root's path length from its first frame (packed like the root trajectory, metres). Per
+character and slot, `slot_travel` is how far along the clip's path the character has come,
+`travel_clip` the clip it counts for (-1: none) and `travel_time` the slot's time it was last
+left at (so a slot the machine re-set is seen as entered afresh).
+
+Each step, on the slot shown most: the character's last ground step is added to its travel,
+and the slot's time is kept among the times whose clip travel equals it (moving parts: the
+one time; standing parts: the clock runs on), then the root-motion stage advances it and moves
+the root by the clip's own step. A stop entered this step while the character is slower than
+the clip there starts where the clip is as slow, so the rest point lies the clip's remaining
+travel ahead; it is reached when the clip's travel runs out.
+"""
+import math
+
+from numba import njit
+
+SLOWER = 0.75      # a stop is entered further on when the character's speed is under this
+                   # share of the clip's at the entry time
+
+
+@njit(cache=True, inline="always")
+def travel_at(travel, first, count, frame_time, t):
+    """The clip's path length at time t (linear between frames)."""
+    x = min(max(t / frame_time, 0.0), count - 1.0)
+    k = min(int(x), count - 2) if count > 1 else 0
+    if count < 2:
+        return travel[first]
+    a = x - k
+    return (1.0 - a) * travel[first + k] + a * travel[first + k + 1]
+
+
+@njit(cache=True, inline="always")
+def _time_at(travel, first, count, frame_time, m, last):
+    """The first (last=False) or last (True) time at which the clip's travel equals m,
+    clamped to the clip."""
+    tol = 1e-9
+    if last:
+        lo, hi = 0, count - 1
+        if travel[first + count - 1] <= m + tol:
+            return (count - 1) * frame_time
+        while hi - lo > 1:              # travel[lo] <= m + tol < travel[hi]
+            mid = (lo + hi) // 2
+            if travel[first + mid] <= m + tol:
+                lo = mid
+            else:
+                hi = mid
+        if travel[first + lo] > m + tol:
+            return 0.0
+    else:
+        lo, hi = 0, count - 1
+        if travel[first] >= m - tol:
+            return 0.0
+        if travel[first + count - 1] < m - tol:
+            return (count - 1) * frame_time
+        while hi - lo > 1:              # travel[lo] < m - tol <= travel[hi]
+            mid = (lo + hi) // 2
+            if travel[first + mid] < m - tol:
+                lo = mid
+            else:
+                hi = mid
+    a, b = travel[first + lo], travel[first + lo + 1]
+    u = (m - a) / (b - a) if b > a else (1.0 if not last else 0.0)
+    return (lo + min(max(u, 0.0), 1.0)) * frame_time
+
+
+@njit(cache=True)
+def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_clip, slot_rate,
+                      weight, last_delta, root_off, rec, matched, travel, clip_start,
+                      clip_frames, clip_dt, dt):
+    """Set the matched slots' times from the distance travelled (see the module's notes).
+    last_delta (N, 3) and root_off (N, 2) give the last step's ground motion; rec (N,) the
+    rows that switched this step."""
+    for n in range(slot_time.shape[0]):
+        step = math.hypot(last_delta[n, 0] + root_off[n, 0] * dt,
+                          last_delta[n, 1] + root_off[n, 1] * dt)
+        was_clip0, was_clip1 = travel_clip[n, 0], travel_clip[n, 1]
+        was_time0, was_time1 = travel_time[n, 0], travel_time[n, 1]
+        was_travel0, was_travel1 = slot_travel[n, 0], slot_travel[n, 1]
+        shown = 1 if slot_clip[n, 1] != -1 and weight[n] >= 0.5 else 0
+        for s in range(2):
+            c = slot_clip[n, s]
+            travel_clip[n, s] = -1
+            if c < 0 or matched[c] == 0 or s != shown or slot_rate[n, s] == 0.0:
+                continue
+            first, count, ft = clip_start[c], clip_frames[c], clip_dt[c]
+            t = slot_time[n, s]
+            if was_clip0 == c and was_time0 == t:        # played on (maybe moved slots)
+                m = was_travel0 + step
+            elif was_clip1 == c and was_time1 == t:
+                m = was_travel1 + step
+            else:                                         # entered
+                if rec[n] != 0 and matched[c] == 2:
+                    speed = step / dt
+                    clip_speed = (travel_at(travel, first, count, ft, t + ft)
+                                  - travel_at(travel, first, count, ft, t)) / ft
+                    if speed < SLOWER * clip_speed:
+                        k = int(t / ft)
+                        while k < count - 1 and travel[first + k + 1] - travel[first + k] > speed * ft:
+                            k += 1
+                        t = max(t, k * ft)
+                m = travel_at(travel, first, count, ft, t)
+            lo = _time_at(travel, first, count, ft, m, False)
+            hi = _time_at(travel, first, count, ft, m, True)
+            slot_time[n, s] = min(max(t, lo), hi)
+            slot_travel[n, s] = m
+            travel_clip[n, s] = c
