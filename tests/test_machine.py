@@ -7,6 +7,7 @@ import pytest
 
 from locomotion.control.machine import CONDITIONS, DEFAULT_PATH, Machine
 from locomotion.errors import LocomotionError
+from locomotion.synth import STARTS_STOPS
 
 DEFAULT = json.loads(DEFAULT_PATH.read_text())
 
@@ -21,9 +22,12 @@ def test_default_machine_loads_with_every_role_and_mode():
     m = Machine.default()
     assert m.initial == "idle"
     assert set(m.states) == {"idle", "walk", "run", "turn_left", "turn_right", "walk_back",
-                             "strafe_left", "strafe_right", "crouch_walk", "jump"}
-    # the jump starts inertialized (at once, from any pose); everything else crossfades
-    assert {t.mode for t in m.transitions if t.target != "jump"} == {"overlap"}
+                             "strafe_left", "strafe_right", "crouch_walk", "jump"} | set(STARTS_STOPS)
+    # the jump, starts and stops begin inertialized (at once, from any pose; a start or stop
+    # is entered at the gait's phase, so nothing is left to blend); everything else crossfades
+    assert {t.mode for t in m.transitions if t.target != "jump"
+            and t.target not in STARTS_STOPS} == {"overlap"}
+    assert {t.mode for t in m.transitions if t.target in STARTS_STOPS} == {"inertialize"}
     assert m.steering.max_turn_rate == pytest.approx(math.radians(200.0))
     # defaults are inherited, per-transition fields override them
     stop = next(t for t in m.transitions if t.sources == ("*",) and t.target == "idle")
@@ -75,12 +79,15 @@ def test_json_syntax_error_names_file_and_line(tmp_path):
 def test_first_matching_rule_wins_and_a_rule_to_the_current_state_means_stay():
     m = Machine.default()
     every = lambda name: True
-    t = m.choose("idle", conds(moving=True, run=True), 0.0, every)
+    earlier = lambda name: name not in STARTS_STOPS     # a library without starts and stops
+    t = m.choose("idle", conds(moving=True, run=True), 0.0, earlier)
     assert t.target == "run" and t.sync == "none"
+    assert m.choose("idle", conds(moving=True, run=True), 0.0, every).target == "start_run"
     # running with run held: the "* -> run" rule leads to the current state, so stay
     assert m.choose("run", conds(moving=True, run=True), 5.0, every) is None
     # stop beats everything
-    assert m.choose("run", conds(run=True), 5.0, every).target == "idle"
+    assert m.choose("run", conds(run=True), 5.0, earlier).target == "idle"
+    assert m.choose("run", conds(run=True), 5.0, every).target == "stop_run"
     # turn rules need the state to have lasted min_time
     assert m.choose("walk", conds(moving=True, turn_left=True), 0.1, every) is None
     assert m.choose("walk", conds(moving=True, turn_left=True), 0.3, every).target == "turn_left"

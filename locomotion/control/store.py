@@ -198,7 +198,9 @@ class ClipStore:
             b, e, seamless, whole = 0.0, duration, True, True
         else:
             b, e = (min(max(float(t), 0.0), duration) for t in ann.cycle[:2])
-            seamless, whole = bool(ann.cycle[2] < SEAMLESS_M and e > b), False
+            # a start or stop plays once through its stride: its entry is never folded into it
+            seamless = bool(ann.cycle[2] < SEAMLESS_M and e > b and lc.role not in DISTANCE_MATCHED)
+            whole = False
         fb, fe = int(round(b / dt)), int(round(e / dt))
         period = (e - b) if (ann.locomotion and e > b) else 1.0
         root = connection.motion_root(lc.traj_pos, lc.traj_yaw, dt, period, whole)

@@ -15,16 +15,18 @@ import numpy as np
 
 from .. import quat
 from ..model.clip import Clip
-from .body import _arms, _legs, _root, _trunk, solve_heights
+from .body import _arms, _hips, _legs, _root, _trunk, solve_heights
 from .gait import ROLL_RATE, Foot, GaitProgram, arm_phase, pelvis_curves
 from .idle import IDLE, IdleProgram
-from .skeleton import ANKLE_HEIGHT, build_skeleton
+from .skeleton import ANKLE_HEIGHT, SHIN, THIGH, build_skeleton
 
-LEAD = 0.3            # s: a start stands still this long before the right foot lifts
-EARLY = 0.15          # s: the body starts to move this long before that first lift
+LEAD = 0.25           # s: a start stands still this long before the right foot lifts
+EARLY = 0.2           # s: the body starts to move (leans in) this long before that first lift
 HOLD = 0.6            # s: a stop holds the idle pose at its end (the blend into idle)
 SETTLE = 0.2          # s: from the last footstep of a stop to the held pose
 FINAL_MARGIN = 0.3    # cycles: a stop's stance whose middle comes this close to rest is its last
+DIP_FRAMES = 21       # frames a dip of the hips (a leg at full stretch) is spread over
+REACH_SLACK = 0.0015  # m: the legs' IK reaches this much past the gait's reach
 # the pose fields blended between the idle's and the gait's values
 BLENDED = ("step_width", "plant_shift", "toe_out", "pelvis_tilt", "lean", "counter",
            "arm_forward", "arm_abduct", "elbow", "elbow_swing", "head_pitch")
@@ -211,6 +213,33 @@ class RampProgram:
         return (1.0 - w) * self.idle_height + w * float(self.gait_heights[fg])
 
 
+def _hips_heights(prog, skel):
+    """Per frame, the blended standing height (`RampProgram.height`) lowered where a leg would
+    stretch past the gait's reach (the trailing foot of a brisk first step): the dip is
+    spread smoothly over the frames around it, so the hips never jolt."""
+    F = prog.frames
+    want = np.array([prog.height(f) for f in range(F)])
+    limit = np.empty(F)
+    reach = prog.gait.reach * (THIGH + SHIN)
+    for f in range(F):
+        t = f / 60.0
+        pos, rot = _root(_At(prog, t), t, 0.0)
+        hips = _hips(pos, rot, skel)
+        gaps = [prog.feet[side].pose(t)[0] - hips[side] for side in (+1, -1)]
+        limit[f] = min(g[1] + np.sqrt(max(reach ** 2 - g[0] ** 2 - g[2] ** 2, 0.0)) for g in gaps)
+    window = np.hanning(DIP_FRAMES + 2)[1:-1]
+    window /= window.sum()
+    dip = np.zeros(F)
+    for _ in range(50):
+        over = np.maximum(want - dip - limit - REACH_SLACK, 0.0)
+        if over.max() <= 0.0:
+            break
+        wide = np.lib.stride_tricks.sliding_window_view(
+            np.pad(dip + 1.5 * over, DIP_FRAMES // 2, mode="edge"), DIP_FRAMES).max(axis=1)
+        dip = np.convolve(wide, window, "same")
+    return want - dip
+
+
 class _At:
     """The program as the body's pose functions read it at one time: its spec blended."""
 
@@ -232,12 +261,13 @@ def generate(name):
     prog = program(name)
     skel = build_skeleton()
     F = prog.frames
+    heights = _hips_heights(prog, skel)
     rots = np.zeros((F, skel.num_joints, 3, 3))
     trans = np.repeat(skel.offsets[None], F, axis=0)
     for f in range(F):
         t = f / 60.0
         at = _At(prog, t)
-        pos, rot = _root(at, t, prog.height(f))
+        pos, rot = _root(at, t, heights[f])
         local = np.repeat(np.eye(3)[None], skel.num_joints, axis=0)
         local[0] = rot
         _legs(at, t, pos, rot, local, skel)
