@@ -60,9 +60,11 @@ def test_events_report_state_changes_and_alternating_footsteps(ctrl):
     states, steps = [], []
     ctrl.on("state", lambda old, new, t: states.append((old, new, t)))
     ctrl.on("footstep", lambda foot, pos, t: steps.append((foot, pos, t)))
-    for k in range(240):
+    for k in range(360):
         ctrl.step(Input((0, 1)) if k < 180 else Input())
-    assert states[0][:2] == ("idle", "walk") and states[-1][1] == "idle"
+    # the built-in clips start and stop with their one-shots (issue 15), then idle
+    assert states[0][:2] == ("idle", "start_walk") and states[1][1] == "walk"
+    assert states[-2][1] == "stop_walk" and states[-1][1] == "idle"
     feet = [f for f, _, _ in steps]
     assert len(feet) >= 5 and all(a != b for a, b in zip(feet, feet[1:]))
     ankles = np.array([p for _, p, _ in steps])

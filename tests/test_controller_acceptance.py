@@ -64,8 +64,14 @@ def test_response(library):
     rate = np.abs(np.diff(np.unwrap(yaw))) * 60
     assert rate.max() <= ctrl.machine.steering.max_turn_rate + 1e-9
     v = speeds(tr)
-    assert first_time(t, v < 0.05, 15.0) < 1.0          # stop
-    assert tr["state"][int(16.0 * 60)] == "idle"
+    stop = ctrl.store.by_role("stop_walk")
+    if stop is None:                                    # a stop snaps to idle
+        assert first_time(t, v < 0.05, 15.0) < 1.0
+        assert tr["state"][int(16.0 * 60)] == "idle"
+    else:   # a stop clip brakes over its own travel (issue 15): at rest before it is done
+        done = ctrl.store.infos[stop].blend["blend_begin"]
+        assert first_time(t, v < 0.05, 15.0) < min(done, 2.0)
+        assert tr["state"][int(16.0 * 60)] == "stop_walk"
     walk = ctrl.store.infos[ctrl.store.by_role("walk")].speed
     assert first_time(t, v > 0.9 * walk, 1.0) < 1.0     # start
 

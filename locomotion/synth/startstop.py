@@ -34,18 +34,20 @@ BLENDED = ("step_width", "plant_shift", "toe_out", "pelvis_tilt", "lean", "count
 
 @dataclass(frozen=True)
 class RampSpec:
-    """One start or stop: its gait (a CATALOGUE name), which it is, and the ramp's length in
-    gait cycles."""
+    """One start or stop: its gait (a CATALOGUE name), which it is, the ramp's length in gait
+    cycles and (a start) the strides from the first lift to its end (the last one the
+    gait's, whole)."""
     name: str
     gait: str
     start: bool
     ramp_cycles: float
+    strides: int = 0
 
 
 RAMPS = {
-    "start_walk": RampSpec("start_walk", "walk", True, 1.0),
-    "start_run": RampSpec("start_run", "run", True, 1.5),
-    "stop_walk": RampSpec("stop_walk", "walk", False, 1.0),
+    "start_walk": RampSpec("start_walk", "walk", True, 0.75, 2),
+    "start_run": RampSpec("start_run", "run", True, 1.5, 3),
+    "stop_walk": RampSpec("stop_walk", "walk", False, 0.75),
     "stop_run": RampSpec("stop_run", "run", False, 1.5),
 }
 ROLES = {name: name for name in RAMPS}     # each clip's role is its own name (in its sidecar)
@@ -134,7 +136,7 @@ class RampProgram:
             self.t1 = LEAD                       # the first (right) lift; gait time 0 there
             self.t_a = LEAD - EARLY
             self.t_b = self.t_a + self.D
-            self.end = self.t1 + 3 * T           # the last stride is the gait's, whole
+            self.end = self.t1 + ramp.strides * T
             self.rest = None
         else:
             self.t1 = 0.0                        # gait time = clip time
@@ -278,6 +280,22 @@ def generate(name):
     return Clip(skel, q, trans, 1.0 / 60.0, name, "m", "Y")
 
 
+def gait_from(name):
+    """The time from which a start is its gait's loop exactly (the pose relative to the
+    hips' ground point, at the gait's phase): where it is done and hands over to the loop."""
+    from . import generate as generate_loop
+    prog = program(name)
+    n = prog.gait.cycle_frames
+    pos = generate(name).global_positions()
+    loop = generate_loop(prog.ramp.gait).global_positions()
+    f = np.arange(len(pos))
+    k = (f - int(round(prog.t1 * 60))) % n
+    body = pos - pos[:, :1] * np.array([1.0, 0.0, 1.0])
+    ref = loop[k] - loop[k, :1] * np.array([1.0, 0.0, 1.0])
+    off = np.flatnonzero(np.abs(body - ref).max(axis=(1, 2)) > 1e-9)
+    return (off[-1] + 1) / 60.0
+
+
 def contact_frames(name):
     """(F, 2) bool (left, right): the frames each foot stands (the generator's truth)."""
     prog = program(name)
@@ -299,10 +317,10 @@ def sidecar(name):
                 for i, side in enumerate(("left", "right"))}
     swing = prog.feet[-1].swing
     first = prog.t1 if prog.ramp.start else 0.0
-    strides = [first + k * T for k in range(3 if prog.ramp.start else 1)]
+    strides = [first + k * T for k in range(prog.ramp.strides if prog.ramp.start else 1)]
     keys = [[r, r + swing, r + 0.5 * T, r + (0.5 * T + swing) % T, r + T] for r in strides]
     cycle = strides[-1] if prog.ramp.start else 0.0
-    done = duration - 0.5 * T if prog.ramp.start else duration - HOLD + 0.1
+    done = gait_from(name) if prog.ramp.start else duration - HOLD + 0.1
     return {"role": ROLES[name], "locomotion": True, "contacts": contacts,
             "key_times": [[round(x, 9) for x in row] for row in keys],
             "cycle": {"begin": round(cycle, 9), "end": round(cycle + T, 9), "seam_error": 0.0},
