@@ -140,8 +140,10 @@ def _reach(run, machine, source):
     """Drive the controller into `source`; False when it never gets there."""
     st = machine.states[source]
     if st.role in ("turn_left", "turn_right"):
-        run.hold(state_input(machine.states["walk"] if "walk" in machine.states else st,
-                             0.0)[0], 1.0)
+        walk = state_input(machine.states["walk"] if "walk" in machine.states else st, 0.0)[0]
+        run.hold(walk, 1.0)
+        if "walk" in machine.states and run.ctrl.state != "walk":   # a start still playing
+            run.hold(walk, REACH_S, until=lambda: run.ctrl.state == "walk")
     inp = state_input(st, run.ctrl.heading)
     if inp is None:
         return False

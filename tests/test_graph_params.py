@@ -88,10 +88,11 @@ def test_crouch_switches_walk_and_crouch_walk_at_the_next_foot_plant(library):
         states.append(ctrl.state)
         p1.append(ctrl.pose.positions.copy())
     k = states.index("crouch_walk")
-    # not at once: when the walk's clock passed one of its foot plants in that step
+    # not at once: the step after the walk's clock passed one of its foot plants (entered
+    # from the start at the start's phase, the walk's clock need not fall on its frames)
     t1 = times[k] + 1 / HZ      # the walk's clock at the end of the switching step
     wrapped = lambda t: b + (t - b) % (e - b)  # noqa: E731
-    assert any(abs(wrapped(t1) - wrapped(p)) <= 1.5 / HZ for p in plants), (t1, plants)
+    assert any(abs(wrapped(t1) - wrapped(p)) <= 2.0 / HZ + 1e-6 for p in plants), (t1, plants)
     assert k < 0.6 * HZ
     ctrl.set("crouch", False)
     states, p2 = _run(ctrl, 90)
@@ -146,7 +147,7 @@ def test_comparisons_and_negations_decide(library):
     m["transitions"].insert(1, {"from": "crouch_walk", "to": "walk", "when": ["!crouch",
                                                                              "aim <= 0.5"]})
     ctrl = Controller(library, hz=HZ, machine=Machine.from_dict(m))
-    states, _ = _run(ctrl, 60)
+    states, _ = _run(ctrl, 90)      # the start (a one-shot) hands over to the walk
     assert states[-1] == "walk"
     ctrl.set("aim", 0.7)
     states, _ = _run(ctrl, 5)
@@ -326,4 +327,4 @@ def test_a_state_naming_a_clip_plays_it_once_then_its_next_state(library):
     jump = library.clips["jump"].ann
     # at the clip's blend window (the clip ran k + 2 steps from its begin), within a step
     assert abs((k + 2) / HZ - jump.blend["blend_begin"]) <= 1.5 / HZ
-    assert ends and ends[0][0] == "jump"
+    assert [c for c, _ in ends] == ["start_walk", "jump"]    # the start is a one-shot too

@@ -171,6 +171,28 @@ def test_stop_rests_at_the_clips_braking_distance(stop_trace, builtin_library):
     assert np.abs(np.diff(along[-30:])).max() < 1e-6            # at rest
 
 
+def test_a_stop_entered_faster_than_its_clip_still_rests_at_its_distance(builtin_library):
+    """Released right after run -> walk, the character enters the walk's stop at ~2.7 m/s
+    (the run's speed still in the inertialized root offset, ~0.4 m of extra travel were it
+    played by the clock): the clip runs ahead to take it up, the root rests the clip's own
+    remaining travel ahead and the feet hold."""
+    ctrl = Controller(builtin_library, hz=HZ)
+    tr = run_script(ctrl, [(0.0, Input(move=(0.0, 1.0), run=True)),
+                           (2.5, Input(move=(0.0, 1.0))), (2.62, Input())], 6.5)
+    entry = tr["state"].index("stop_walk")
+    speed = np.linalg.norm(tr["root"][entry - 1] - tr["root"][entry - 2]) / DT
+    assert speed > 1.5 * synth.CATALOGUE["walk"].speed
+    (name, t, _), = tr["clips"][entry]
+    along = (tr["root"][entry:] - tr["root"][entry])[:, 2]
+    assert abs(along[-1] - braking_distance(builtin_library, name, t)) < REST_TOL_M
+    assert (np.diff(along) >= -1e-6).all() and tr["state"][-1] == "idle"
+    frames = np.zeros(len(tr["joints"]), bool)
+    frames[entry:] = True
+    skate = SK.foot_skate(tr["joints"], DT, _feet(builtin_library), ctrl.store.height,
+                          SK.library_ground(builtin_library), frames)
+    assert skate.mean <= SKATE_M_S, skate.summary(100)
+
+
 def test_stop_feet_hold_and_nothing_pops(stop_trace, builtin_library):
     gait, ctrl, tr = stop_trace
     entry, end = stop_window(tr, gait)

@@ -8,8 +8,8 @@ character and slot, `slot_travel` is how far along the clip's path the character
 left at (so a slot the machine re-set is seen as entered afresh).
 
 Each step, on the slot shown most: the character's last ground step is added to its travel,
-and the slot's time is kept among the times whose clip travel equals it (moving parts: the
-one time; standing parts: the clock runs on), then the root-motion stage advances it and moves
+and the slot's time is kept among the times whose clip travel equals it, within SLACK_M
+(moving parts: about the one time; standing parts: the clock runs on), then the root-motion stage advances it and moves
 the root by the clip's own step. A stop entered this step while the character is slower than
 the clip there starts where the clip is as slow, so the rest point lies the clip's remaining
 travel ahead; it is reached when the clip's travel runs out.
@@ -20,6 +20,8 @@ from numba import njit
 
 SLOWER = 0.75      # a stop is entered further on when the character's speed is under this
                    # share of the clip's at the entry time
+SLACK_M = 1e-3     # the clock runs on while the clip's travel is this close to the character's
+                   # (where the clip barely moves, a micron would otherwise pin its time)
 
 
 @njit(cache=True, inline="always")
@@ -35,9 +37,9 @@ def travel_at(travel, first, count, frame_time, t):
 
 @njit(cache=True, inline="always")
 def _time_at(travel, first, count, frame_time, m, last):
-    """The first (last=False) or last (True) time at which the clip's travel equals m,
-    clamped to the clip."""
-    tol = 1e-9
+    """The first (last=False) or last (True) time at which the clip's travel is within
+    SLACK_M of m, clamped to the clip."""
+    tol = SLACK_M
     if last:
         lo, hi = 0, count - 1
         if travel[first + count - 1] <= m + tol:
@@ -63,7 +65,8 @@ def _time_at(travel, first, count, frame_time, m, last):
             else:
                 hi = mid
     a, b = travel[first + lo], travel[first + lo + 1]
-    u = (m - a) / (b - a) if b > a else (1.0 if not last else 0.0)
+    goal = m + tol if last else m - tol
+    u = (goal - a) / (b - a) if b > a else (1.0 if not last else 0.0)
     return (lo + min(max(u, 0.0), 1.0)) * frame_time
 
 
