@@ -29,7 +29,7 @@ DIP_FRAMES = 21       # frames a dip of the hips (a leg at full stretch) is spre
 REACH_SLACK = 0.0015  # m: the legs' IK reaches this much past the gait's reach
 # the pose fields blended between the idle's and the gait's values
 BLENDED = ("step_width", "plant_shift", "toe_out", "pelvis_tilt", "lean", "counter",
-           "arm_forward", "arm_abduct", "elbow", "elbow_swing", "head_pitch")
+           "arm_swing", "arm_forward", "arm_abduct", "elbow", "elbow_swing", "head_pitch")
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,6 @@ RAMPS = {
     "stop_walk": RampSpec("stop_walk", "walk", False, 0.75),
     "stop_run": RampSpec("stop_run", "run", False, 1.5),
 }
-ROLES = {name: name for name in RAMPS}     # each clip's role is its own name (in its sidecar)
 
 
 def _ramp_integral(u):
@@ -180,7 +179,6 @@ class RampProgram:
         """The gait's spec with the pose fields blended towards the idle's by g(t)."""
         w = float(self.g(t))
         fields = {f: (1.0 - w) * getattr(IDLE, f) + w * getattr(self.gait, f) for f in BLENDED}
-        fields["arm_swing"] = (1.0 - w) * IDLE.arm_swing + w * self.gait.arm_swing
         return replace(self.gait, **fields)
 
     def tau(self, t):
@@ -321,7 +319,7 @@ def sidecar(name):
     keys = [[r, r + swing, r + 0.5 * T, r + (0.5 * T + swing) % T, r + T] for r in strides]
     cycle = strides[-1] if prog.ramp.start else 0.0
     done = gait_from(name) if prog.ramp.start else duration - HOLD + 0.1
-    return {"role": ROLES[name], "locomotion": True, "contacts": contacts,
+    return {"role": name, "locomotion": True, "contacts": contacts,
             "key_times": [[round(x, 9) for x in row] for row in keys],
             "cycle": {"begin": round(cycle, 9), "end": round(cycle + T, 9), "seam_error": 0.0},
             "blend": {"begin": 0.0, "blend_end": round(min(0.3, duration), 9),
