@@ -22,9 +22,10 @@ NOTIFIES = [{"t": 0.25, "name": "heel"}, {"t": 0.6, "name": "toe"}]
 
 @pytest.fixture(scope="module")
 def notify_library(tmp_path_factory):
-    """The built-in clips with notifies on the walk, from its sidecar."""
+    """The built-in clips (with their sidecars: the starts' and stops' roles are in them)
+    with notifies on the walk, from its sidecar."""
     d = tmp_path_factory.mktemp("notify_clips")
-    for f in ASSETS.glob("*.bvh"):
+    for f in [*ASSETS.glob("*.bvh"), *ASSETS.glob("*.clip.json")]:
         shutil.copy(f, d / f.name)
     (d / "walk.bvh.clip.json").write_text(json.dumps({"notifies": NOTIFIES}))
     return ClipLibrary.load(d)
@@ -77,7 +78,8 @@ def test_clip_end_and_transitions_fire_at_their_steps(library):
         c.step(Input((0.0, 0.0)))
         steps.append((c.time, [x[0] for x in c.active_clips], log[seen:]))
     ends = [(t, ev) for t, _, evs in steps for ev in evs if ev[0] == "clip_end"]
-    assert [ev[1] for _, ev in ends] == ["walk_back", "strafe_left"]
+    # the machine resumes the walk, which the idle input stops (a one-shot stop, issue 15)
+    assert [ev[1] for _, ev in ends] == ["walk_back", "strafe_left", "stop_walk"]
     for t, ev in ends:
         # reported at the step's end time, the step at which the clip stopped playing
         k = next(j for j, (tt, _, _) in enumerate(steps) if tt == t)

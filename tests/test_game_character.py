@@ -198,9 +198,14 @@ def test_small_corrections_keep_planted_feet_large_ones_step_over(library):
     c = Controller(library)
     for _ in range(100):
         c.step(Input((0.0, 1.0)))
-    while not any(c.contacts):
-        c.step()
-    side = c.contacts.index(True)
+    was = c.contacts        # a foot just planted (late in its stance the lock lets it roll)
+    while True:
+        c.step(Input((0.0, 1.0)))
+        fresh = [now and not before for now, before in zip(c.contacts, was)]
+        if any(fresh):
+            break
+        was = c.contacts
+    side = fresh.index(True)
     ankle = c.store.feet[side]
     planted = c.pose.positions[ankle].copy()
     x0 = c.root_position[0]

@@ -79,8 +79,13 @@ def test_a_clip_without_strides_enters_the_next_at_its_begin(library):
     ctrl = Controller(library)
     walk = ctrl.store.infos[ctrl.store.index["walk"]]
     ctrl.step(Input((0, 1)))
-    (a, _, _), (b, tb, _) = ctrl.active_clips
-    assert (a, b) == ("idle", "walk")
+    if ctrl.store.by_role("start_walk") is not None:     # the start, inertialized (issue 15)
+        (b, tb, _), = ctrl.active_clips
+        assert b == "start_walk"
+        walk = ctrl.store.infos[ctrl.store.index["start_walk"]]
+    else:
+        (a, _, _), (b, tb, _) = ctrl.active_clips
+        assert (a, b) == ("idle", "walk")
     assert walk.blend["begin"] <= tb <= walk.blend["begin"] + ctrl.dt + 1e-12
 
 
