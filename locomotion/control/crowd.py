@@ -759,8 +759,9 @@ class Crowd:
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             KT.match_travel_into(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
                                  s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
-                                 s.rec, store.matched, store.travel, store.clip_start,
-                                 store.clip_frames, store.clip_dt, dt)
+                                 s.root_pos, s.prev_root_pos, s.rec, store.matched,
+                                 store.travel, store.clip_start, store.clip_frames,
+                                 store.clip_dt, dt)
         if s.rec.any():
             self._record(np.flatnonzero(s.rec))
         KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,

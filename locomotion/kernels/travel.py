@@ -7,7 +7,8 @@ character and slot, `slot_travel` is how far along the clip's path the character
 `travel_clip` the clip it counts for (-1: none) and `travel_time` the slot's time it was last
 left at (so a slot the machine re-set is seen as entered afresh).
 
-Each step, on the slot shown most: the character's last ground step is added to its travel,
+Each step, on the slot shown most: the character's last ground step (a stop: its motion
+root's, a game's correction included) is added to its travel,
 and the slot's time is kept among the times whose clip travel equals it, within SLACK_M
 (moving parts: about the one time; standing parts: the clock runs on), then the root-motion stage advances it and moves
 the root by the clip's own step. A stop entered this step while the character is slower than
@@ -72,14 +73,18 @@ def _time_at(travel, first, count, frame_time, m, last):
 
 @njit(cache=True)
 def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_clip, slot_rate,
-                      weight, last_delta, root_off, rec, matched, travel, clip_start,
-                      clip_frames, clip_dt, dt):
+                      weight, last_delta, root_off, root_pos, prev_root_pos, rec, matched,
+                      travel, clip_start, clip_frames, clip_dt, dt):
     """Set the matched slots' times from the distance travelled (see the module's notes).
-    last_delta (N, 3) and root_off (N, 2) give the last step's ground motion; rec (N,) the
-    rows that switched this step."""
+    A start counts the motion the last step made (last_delta (N, 3) and the root offset
+    root_off (N, 2)); a stop the root's own step (root_pos, prev_root_pos (N, 3), a game's
+    correction included: pressed to a wall, a stop holds its pose instead of sliding its feet,
+    where a start runs on rather than freeze at once); rec (N,) the rows that switched."""
     for n in range(slot_time.shape[0]):
-        step = math.hypot(last_delta[n, 0] + root_off[n, 0] * dt,
+        made = math.hypot(last_delta[n, 0] + root_off[n, 0] * dt,
                           last_delta[n, 1] + root_off[n, 1] * dt)
+        moved = math.hypot(root_pos[n, 0] - prev_root_pos[n, 0],
+                           root_pos[n, 2] - prev_root_pos[n, 2])
         was_clip0, was_clip1 = travel_clip[n, 0], travel_clip[n, 1]
         was_time0, was_time1 = travel_time[n, 0], travel_time[n, 1]
         was_travel0, was_travel1 = slot_travel[n, 0], slot_travel[n, 1]
@@ -91,6 +96,7 @@ def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_cli
                 continue
             first, count, ft = clip_start[c], clip_frames[c], clip_dt[c]
             t = slot_time[n, s]
+            step = moved if matched[c] == 2 else made
             if was_clip0 == c and was_time0 == t:        # played on (maybe moved slots)
                 m = was_travel0 + step
             elif was_clip1 == c and was_time1 == t:
