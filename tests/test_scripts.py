@@ -55,7 +55,9 @@ def test_stress_script_changes_the_controllers_state_after_every_event():
     lib = ClipLibrary.builtin()
     tr = sim.run(Controller(lib, hz=60), *sim.parse_script(script))
     state, t = tr["state"], tr["t"]
-    want = {"walk": {"walk"}, "run": {"run"}, "stop": {"idle"},
+    # starting and stopping go through the start and stop one-shots (issue 15)
+    want = {"walk": {"walk", "start_walk"}, "run": {"run", "start_run"},
+            "stop": {"idle", "stop_walk", "stop_run"},
             "turn_left": {"turn_left"}, "turn_right": {"turn_right"}}
     for e, action in zip(script["events"][1:], actions[1:]):
         after = (t > e["t"]) & (t <= e["t"] + 1.0)
