@@ -185,6 +185,10 @@ def measure_pair(library, machine, source, target, phase, ctx):
     inp, want_yaw = got
     k0 = len(run.states)
     run.hold(inp, HORIZON_S)
+    st_now = machine.states.get(run.ctrl.state)
+    if target not in run.states[k0:] and st_now is not None and not st_now.loop:
+        # on the way through a one-shot (a stop): the target follows once it is done
+        run.hold(inp, HORIZON_S, until=lambda: run.ctrl.state == target)
     states = np.array(run.states[k0:])
     k_switch = _first(states == target)
     if k_switch is None:
@@ -227,25 +231,16 @@ def machine_pairs(machine, library):
     """(source, target) state pairs of the machine's transitions whose both ends the library
     can play and the scripted input can lead to (`state_input`: a state entered through the
     machine's parameters, such as the crouch walk or the jump, is left out), in the
-    machine's order; a transition an earlier one always beats (from that source, into a
-    state the library plays, on a subset of its conditions: the walk's stop before the
-    stop to idle) is never taken and left out."""
+    machine's order."""
     playable = [n for n, s in machine.states.items() if _clips_of(library, s)
                 and state_input(s, 0.0) is not None]
     pairs = []
-    for k, tr in enumerate(machine.transitions):
+    for tr in machine.transitions:
         sources = playable if "*" in tr.sources else [s for s in tr.sources if s in playable]
         for s in sources:
-            if s != tr.target and tr.target in playable and (s, tr.target) not in pairs \
-                    and not _beaten(machine, library, machine.transitions[:k], s, tr):
+            if s != tr.target and tr.target in playable and (s, tr.target) not in pairs:
                 pairs.append((s, tr.target))
     return pairs
-
-
-def _beaten(machine, library, earlier, source, tr):
-    return any(source in e.sources and e.target != source
-               and _clips_of(library, machine.states[e.target])
-               and set(e.when) <= set(tr.when) and e.min_time <= tr.min_time for e in earlier)
 
 
 def audit(library, machine=None, phases=PHASES):

@@ -1,19 +1,20 @@
 """Distance matching: a start or stop clip plays by the distance its character travels, not
 by the clock, so its root moves as the clip's does and its planted feet hold.
 
-Per clip `matched` (C,) says whether it plays so (1: a start, 2: a stop), and `travel` (frames,) is its motion
-root's path length from its first frame (packed like the root trajectory, metres). Per
-character and slot, `slot_travel` is how far along the clip's path the character has come,
-`travel_clip` the clip it counts for (-1: none) and `travel_time` the slot's time it was last
-left at (so a slot the machine re-set is seen as entered afresh).
+Per clip `matched` (C,) says whether it plays so (1: a start, 2: a stop), and `travel`
+(frames,) is its motion root's path length from its first frame (packed like the root
+trajectory, metres). Per character and slot, `slot_travel` is how far along the clip's path
+the character has come, `travel_clip` the clip it counts for (-1: none) and `travel_time` the
+slot's time it was last left at (so a slot the machine re-set is seen as entered afresh).
 
 Each step, on the slot shown most: the character's last ground step (a stop: its motion
-root's, a game's correction included) is added to its travel,
-and the slot's time is kept among the times whose clip travel equals it, within SLACK_M
-(moving parts: about the one time; standing parts: the clock runs on), then the root-motion stage advances it and moves
-the root by the clip's own step. A stop entered this step while the character is slower than
-the clip there starts where the clip is as slow, so the rest point lies the clip's remaining
-travel ahead; it is reached when the clip's travel runs out.
+root's, a game's correction included) is added to its travel, and the slot's time is kept
+among the times whose clip travel equals it within SLACK_M (moving parts: about the one time;
+standing parts: the clock runs on); then the root-motion stage advances it and moves the root
+by the clip's own step. A stop entered this step while the character is slower than the clip
+there starts where the clip is as slow. So a stop comes to rest its clip's remaining travel
+ahead of where it was entered (its predicted rest point), reached as the clip's travel runs
+out.
 """
 import math
 
@@ -108,7 +109,8 @@ def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_cli
                                   - travel_at(travel, first, count, ft, t)) / ft
                     if speed < SLOWER * clip_speed:
                         k = int(t / ft)
-                        while k < count - 1 and travel[first + k + 1] - travel[first + k] > speed * ft:
+                        while (k < count - 1
+                               and travel[first + k + 1] - travel[first + k] > speed * ft):
                             k += 1
                         t = max(t, k * ft)
                 m = travel_at(travel, first, count, ft, t)
