@@ -162,8 +162,10 @@ def _reach(run, machine, source):
     """Drive the controller into `source`; False when it never gets there."""
     st = machine.states[source]
     if st.role in ("turn_left", "turn_right"):
-        run.hold(state_input(machine.states["walk"] if "walk" in machine.states else st,
-                             0.0)[0], 1.0)
+        walk = state_input(machine.states["walk"] if "walk" in machine.states else st, 0.0)[0]
+        run.hold(walk, 1.0)
+        if "walk" in machine.states and run.ctrl.state != "walk":   # a start still playing
+            run.hold(walk, REACH_S, until=lambda: run.ctrl.state == "walk")
     inp = state_input(st, run.ctrl.heading)
     if inp is None:
         return False
@@ -205,6 +207,10 @@ def measure_pair(library, machine, source, target, phase, ctx):
     inp, want_yaw = got
     k0 = len(run.states)
     run.hold(inp, HORIZON_S)
+    st_now = machine.states.get(run.ctrl.state)
+    if target not in run.states[k0:] and st_now is not None and not st_now.loop:
+        # on the way through a one-shot (a stop): the target follows once it is done
+        run.hold(inp, HORIZON_S, until=lambda: run.ctrl.state == target)
     states = np.array(run.states[k0:])
     k_switch = _first(states == target)
     if k_switch is None:

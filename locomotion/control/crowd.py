@@ -55,6 +55,7 @@ from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
+from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
 from ..kernels.sample import blend_into
@@ -193,6 +194,7 @@ class Crowd:
         self.analog = Analog.of(self)   # None: no walk to scale speeds from
         self._analog = False       # some character is slowed by its input's magnitude
         self._walled = False       # some character was pushed back by a correction
+        self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -822,6 +824,12 @@ class Crowd:
                        self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
+        if self._matching:     # starts and stops play by distance (before the switch offsets)
+            KT.match_travel_into(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
+                                 s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
+                                 s.root_pos, s.prev_root_pos, s.rec, store.matched,
+                                 store.travel, store.clip_start, store.clip_frames,
+                                 store.clip_dt, dt)
         if self.analog is not None:
             self._analog = self.analog.scales(s)
         if s.rec.any():
@@ -839,6 +847,8 @@ class Crowd:
             s.slot_rate /= scale
         if self._clip_steered:
             KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
+        if self._matching:
+            np.copyto(s.travel_time, s.slot_time)
         if self.sources:
             self._advance_sources()
         if self._analog:          # a shorter stride: the root travels less per cycle

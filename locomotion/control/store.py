@@ -21,6 +21,8 @@ from ..kernels import playback as KP
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
+# roles whose clips play by the distance travelled (kernels/travel.py): starts (1), stops (2)
+DISTANCE_MATCHED = {"start_walk": 1, "start_run": 1, "stop_walk": 2, "stop_run": 2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +143,10 @@ class ClipStore:
         # each clip's whole turn (root yaw, last frame less first): a state steered by its
         # clip scales it to the turn asked for
         self.clip_turn = frozen([r[-1, 2] - r[0, 2] for r in trajs])
+        # per frame, the motion root's path length from its clip's first frame
+        self.travel = frozen(np.concatenate([np.concatenate([[0.0], np.cumsum(np.hypot(
+            *np.diff(r[:, :2], axis=0).T))]) for r in trajs]))
+        self.matched = frozen([DISTANCE_MATCHED.get(c.role, 0) for c in infos], np.uint8)
         ref = library.by_role("walk") or library.by_role("idle") or next(iter(library.clips.values()))
         self.feet = self.feet_of(ref)
         self.height = float(ref.ann.body_height or ref.clip.height())
@@ -196,7 +202,9 @@ class ClipStore:
             b, e, seamless, whole = 0.0, duration, True, True
         else:
             b, e = (min(max(float(t), 0.0), duration) for t in ann.cycle[:2])
-            seamless, whole = bool(ann.cycle[2] < SEAMLESS_M and e > b), False
+            # a start or stop plays once through its stride: its entry is never folded into it
+            seamless = bool(ann.cycle[2] < SEAMLESS_M and e > b and lc.role not in DISTANCE_MATCHED)
+            whole = False
         fb, fe = int(round(b / dt)), int(round(e / dt))
         # a turn on the spot keeps its own (smooth) facing: the heading turns with the body
         period = (e - b) if (ann.locomotion and e > b) else dt if \
