@@ -82,13 +82,23 @@ def test_turning_from_standing_turns_on_the_spot_then_walks(builtin_library, deg
     assert no_pop(lib, ctrl, tr)
 
 
+def _reversal_times(library):
+    """Two times in the steady walk, one with only the left foot down and one with only the
+    right (the walk's phase there depends on the start before it: found, not assumed)."""
+    probe, _ = run(library, [{"t": 0, "move": [0, 1]}], 3.5)
+    c, steady = probe["contacts"], probe["t"] >= 2.0
+    left_only = np.flatnonzero(steady & c[:, 0] & ~c[:, 1])[0]
+    right_only = np.flatnonzero(steady & ~c[:, 0] & c[:, 1])[0]
+    return [(k + 1) / HZ for k in (left_only, right_only)]
+
+
 def test_reversal_while_walking_pivots_the_way_the_body_turns(builtin_library):
     """Straight back while walking: the foot in contact picks the side (reversals half a step
     apart take both), the pivot plays that side, the heading never turns the other way, the
     body stays near its line and faces back within 1.5 s."""
     lib = builtin_library
     seen = set()
-    for at in (2.0, 136 / HZ):
+    for at in _reversal_times(lib):
         tr, ctrl = run(lib, [{"t": 0, "move": [0, 1]}, {"t": at, "move": [0, -1]}], at + 2.0)
         k0 = int(round(at * HZ))
         left, right = tr["contacts"][k0 - 1]
@@ -111,7 +121,7 @@ def test_without_turn_clips_the_turn_state_is_the_side_turned(without_turns):
     """No turns on the spot: the old transitions; a reversal plays turn_left or turn_right,
     the side the heading turns, and never switches."""
     lib = without_turns
-    for at in (2.0, 136 / HZ):
+    for at in _reversal_times(lib):
         tr, _ = run(lib, [{"t": 0, "move": [0, 1]}, {"t": at, "move": [0, -1]}], at + 2.5)
         assert not any(s.startswith("turn_in_place") for s in tr["state"])
         k0 = int(round(at * HZ))
@@ -120,7 +130,7 @@ def test_without_turn_clips_the_turn_state_is_the_side_turned(without_turns):
         turned = sides(tr, k0)
         assert (turned == (1 if turns[0] == "turn_left" else -1)).all()
     tr, _ = run(lib, [{"t": 0, "move": [0, 0]}, {"t": START, "move": move_at(180)}], 2.0)
-    assert played(tr, START)[:2] == ["idle", "walk"]
+    assert played(tr, START)[:2] == ["idle", "start_walk"]    # the built-in starts remain
 
 
 def test_a_crowd_turns_as_its_characters_alone_and_a_snapshot_resumes_a_turn(builtin_library):
