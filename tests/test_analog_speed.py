@@ -96,7 +96,7 @@ def test_a_magnitude_change_mid_walk_has_no_pop(library):
     walk = clip_speed(library, "walk")
     mags = np.concatenate([np.full(150, 1.0), np.full(240, 0.3), np.full(240, 0.8)])
     c, joints, roots, states = walked(library, mags, steps=len(mags))
-    assert set(states[60:]) == {"walk"}
+    assert set(states[120:]) == {"walk"}     # after the start clip (about 1.2 s)
     acc = accelerations(joints, DT)[120:]
     assert acc.max() <= 1.5 * source_acceleration(library, ["walk"], HZ)
     assert steady_speed(roots[:390], 300) == pytest.approx(0.3 * walk, rel=0.05)

@@ -29,7 +29,7 @@ def test_simulate_json_summarises_the_trace_it_wrote(tmp_path, capsys):
     z = np.load(out)
     assert s["out"] == str(out) and s["steps"] == len(z["t"]) == 150
     assert s["hz"] == 50 and s["duration"] == pytest.approx(3.0)
-    assert s["states_visited"] == ["walk", "run"]
+    assert s["states_visited"] == ["start_walk", "walk", "run"]   # the built-in start first
     assert {"walk", "run"} <= set(s["clips_used"])
     assert all(any(c in step for step in z["clips"]) for c in s["clips_used"])
     # walked then ran for 3 s: the root's path, and it is no shorter than start to end

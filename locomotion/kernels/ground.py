@@ -13,6 +13,8 @@ from numba import njit
 
 from .spring import spring_decay_snap
 
+STAIR_GRADE = 0.6   # rise per run: 1.2 x common stairs' (15 cm risers, 30 cm treads)
+
 
 @njit(cache=True, inline="always")
 def _follow(off, off_vel, prev_h, prev_xz, primed, n, k, h, x, z, nx, ny, nz, halflife,
@@ -25,8 +27,10 @@ def _follow(off, off_vel, prev_h, prev_xz, primed, n, k, h, x, z, nx, ny, nz, ha
         was = prev_h[n, k] + off[n, k]
         off[n, k] -= (h - prev_h[n, k]) - explained
         off[n, k], off_vel[n, k] = spring_decay_snap(off[n, k], off_vel[n, k], halflife, dt)
-        # the level's own easing (beyond the slope's part) is rate-capped: no jump in a step
-        cap = max(max_speed * dt, abs(explained))
+        # the level's own easing (beyond the slope's part) is rate-capped: no jump in a step;
+        # a point moving fast keeps up with stairs as steep as STAIR_GRADE (a run up them)
+        moved = math.hypot(x - prev_xz[n, k, 0], z - prev_xz[n, k, 1])
+        cap = max(max_speed * dt, STAIR_GRADE * moved, abs(explained))
         rise = h + off[n, k] - was
         if rise > cap or rise < -cap:
             off[n, k] += min(max(rise, -cap), cap) - rise

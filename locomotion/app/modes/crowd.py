@@ -25,7 +25,8 @@ HOLD = (1.0, 3.0)                    # seconds an input holds before the next is
 CHOICE = (0.2, 0.5, 0.3)             # chances of stop, walk, run
 MAX_TURN = 2.0                       # radians: a new direction within +- this of the heading
 HOME_SPREAD = 0.6                    # radians of jitter on the way back to the centre
-MARGIN = 3.0                         # metres inside the edge where strays turn back
+MARGIN = 4.0                         # metres inside the edge where strays turn back (a run
+                                     # stopping or pivoting carries on up to ~3.5 m)
 COOL = (1, 2, 5, 6, 7)               # palette rows for everyone but character 0
 OVERVIEW_PITCH = 0.8                 # radians down from the horizon
 MORE_KEYS = (pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS)
