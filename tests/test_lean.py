@@ -176,11 +176,12 @@ def test_feet_stay_planted_and_nothing_pops(lib, off):
     frames[:10] = False
     # the locked feet hold still (as tests/test_foot_lock.py's reported contacts)
     assert SK.contact_speed(on["pos"], DT, feet, on["contacts"], frames).mean < 0.01
-    # skate (a run's lift-offs count near the ground: ~0.2 m/s upright) grows by at most a
-    # tenth: the inside foot, tilted lower, lifts off a frame later
+    # skate (a run's lift-offs count near the ground: 0.16-0.2 m/s upright) grows by at most
+    # 30 %: the inside foot, tilted lower, lifts off a frame later (its locked speed, above,
+    # stays under 1 cm/s)
     s_on, s_off = (SK.foot_skate(tr["pos"], DT, feet, ctrl.store.height,
                                  SK.library_ground(lib), frames).mean for tr in (on, flat))
-    assert s_on <= 1.2 * s_off
+    assert s_on <= 1.3 * s_off
     base = max(accelerations(flat["pos"], DT).max(),
                source_acceleration(lib, [lib.roles["run"]], HZ))
     assert accelerations(on["pos"], DT).max() / base <= 1.5

@@ -1,11 +1,14 @@
 """The profiler's plain-numpy pose pipeline computes what the numba kernels compute, stage by
 stage, on a real crowd state (mid-fade slots, decaying offsets, moving characters)."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from locomotion import Crowd
 from locomotion.bench import numpy_pipeline as NP
 from locomotion.bench import RandomInput
+from locomotion.control.machine import Machine
 from locomotion.kernels import pipeline as P
 from locomotion.kernels.fk import fk_into
 from locomotion.kernels.spring import SNAP
@@ -49,10 +52,15 @@ def _numba(x, store, parents, dt):
 def crowd_state(builtin_library):
     """A crowd of 48 after a few seconds of random input, at a step where some characters
     are mid-fade (two slots), some play one slot, and inertialization offsets are live."""
-    crowd = Crowd(builtin_library, 48, footlock=False)
+    # what the crowd adds after connect (the lean into turns, slowed strides' leg warp) is
+    # not the numpy pipeline's: no lean, and every move at full magnitude
+    crowd = Crowd(builtin_library, 48, machine=replace(Machine.default(), lean=None),
+                  footlock=False)
     inp = RandomInput(48, crowd.dt, seed=7)
     for k in range(2000):
-        crowd.step(*inp())
+        move, run = inp()
+        mag = np.hypot(move[:, 0], move[:, 1])[:, None]
+        crowd.step(np.divide(move, mag, out=np.zeros_like(move), where=mag > 0), run)
         s = crowd.s
         two = s.slot_clip[:, 1] >= 0
         live = np.abs(s.off_rot).max(axis=(1, 2)) > 1e-3

@@ -34,7 +34,7 @@ def test_trace_has_every_key_with_its_shape(tmp_path):
     assert 1.5 < float(z["height"]) < 2.0
     names = list(z["joint_names"])
     assert "left" in names[z["feet"][0]].lower() and "right" in names[z["feet"][1]].lower()
-    assert z["state"][0] == "walk" and z["state"][-1] == "run"
+    assert z["state"][0] == "start_walk" and z["state"][-1] == "run"   # the built-in start
     assert any(">" in c for c in z["clips"])        # a blend was recorded
     # the trace's root follows the input: first +Z, then turning to +X
     assert z["root_pos"][119, 2] > 1.0
