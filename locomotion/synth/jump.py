@@ -93,7 +93,20 @@ class JumpFoot:
         return None if TAKE_OFF < t < LANDING else 0.5
 
 
-class JumpProgram:
+class StillUpperBody:
+    """A program whose arms hang, with no breathing or shrug (the jump, the turns)."""
+
+    def arms(self, t):
+        return 0.0 * np.asarray(t, dtype=np.float64)
+
+    def breath(self, t):
+        return 0.0
+
+    def shrug(self, t):
+        return 0.0
+
+
+class JumpProgram(StillUpperBody):
     """The jump as `body.assemble` reads it: played once (no seam), its hips height given."""
     loop = False
 
@@ -112,12 +125,3 @@ class JumpProgram:
     def pelvis(self, t):
         z = 0.0 * np.asarray(t, dtype=np.float64)
         return z, z, z, z
-
-    def arms(self, t):
-        return 0.0 * np.asarray(t, dtype=np.float64)
-
-    def breath(self, t):
-        return 0.0
-
-    def shrug(self, t):
-        return 0.0

@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from .gait import GaitSpec
+from .jump import StillUpperBody
 from .rot import ry, smoothstep
 from .skeleton import ANKLE_HEIGHT, HIP_DROP, SHIN, THIGH
 
@@ -120,7 +121,7 @@ def _bump(t, a, b):
     return 0.5 * (1.0 - np.cos(2.0 * np.pi * u))
 
 
-class TurnProgram:
+class TurnProgram(StillUpperBody):
     """A turn on the spot as `body.assemble` reads it: played once, its hips height given."""
     loop = False
 
@@ -155,12 +156,3 @@ class TurnProgram:
         # the swing side's hip drops a little (the stance hip takes the weight)
         lst = np.radians(self.spec.pelvis_list) * sway / SWAY
         return z, sway, z, lst
-
-    def arms(self, t):
-        return 0.0 * np.asarray(t, dtype=np.float64)
-
-    def breath(self, t):
-        return 0.0
-
-    def shrug(self, t):
-        return 0.0
