@@ -824,10 +824,16 @@ class Crowd:
                        self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
+        hidden = s.hidden_step.any()
         if self._matching:     # starts and stops play by distance (before the switch offsets)
+            came_from = s.prev_root_pos
+            if hidden:         # a teleport's rows: from where the last step started, moved
+                came_from = came_from.copy()
+                came_from[:, 0] -= s.hidden_step[:, 0]
+                came_from[:, 2] -= s.hidden_step[:, 1]
             KT.match_travel_into(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
                                  s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
-                                 s.root_pos, s.prev_root_pos, s.rec, store.matched,
+                                 s.root_pos, came_from, s.rec, store.matched,
                                  store.travel, store.clip_start, store.clip_frames,
                                  store.clip_dt, dt)
         if self.analog is not None:
@@ -857,6 +863,8 @@ class Crowd:
             events.watch(self)
         np.copyto(s.prev_root_pos, s.root_pos)
         np.copyto(s.prev_root_yaw, s.root_yaw)
+        if hidden:
+            s.hidden_step.fill(0.0)
         delta = s.delta
         if self._warp_chain is not None:
             delta = self._warp_root()

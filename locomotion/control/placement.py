@@ -112,6 +112,8 @@ def teleport(crowd, rows, position, heading=None):
     new = ground_points(crowd, position, R)
     yaw = headings(heading, R, s.root_yaw[rows])
     m = Rigid(s.root_pos[rows].copy(), new, yaw - s.root_yaw[rows])
+    # the step just made, turned, still counts for a stop's distance and a wall (see correct)
+    s.hidden_step[rows] = m.vectors(last_step(s, rows))
     s.root_pos[rows] = new
     s.root_yaw[rows] = yaw
     s.prev_root_pos[rows], s.prev_root_yaw[rows] = new, yaw
@@ -132,10 +134,10 @@ def correct(crowd, rows, position):
     new = ground_points(crowd, position, R)
     new[:, 1] = s.root_pos[rows, 1]     # the level stays: the ground follow eases it on
     d = new - s.root_pos[rows]
-    step = s.root_pos[rows] - s.prev_root_pos[rows]
+    step = last_step(s, rows)
     s.root_pos[rows] = new
     length = np.hypot(d[:, 0], d[:, 2])
-    back = (length > 1e-9) & (d[:, 0] * step[:, 0] + d[:, 2] * step[:, 2] < 0.0)
+    back = (length > 1e-9) & (d[:, 0] * step[:, 0] + d[:, 2] * step[:, 1] < 0.0)
     r = rows[back]
     s.wall[r, 0], s.wall[r, 1] = d[back, 0] / length[back], d[back, 2] / length[back]
     s.wall[r, 2], s.wall[r, 3] = new[back, 0], new[back, 2]
@@ -143,6 +145,12 @@ def correct(crowd, rows, position):
     if far.any() and crowd.foot_lock is not None:
         crowd.foot_lock.release(rows[far])
     return d
+
+
+def last_step(s, rows):
+    """(R, 2) the rows' last ground step (x, z), a teleport's jump left out."""
+    return (s.root_pos[rows][:, [0, 2]] - s.prev_root_pos[rows][:, [0, 2]]
+            + s.hidden_step[rows])
 
 
 def slide_along_walls(s):

@@ -49,6 +49,7 @@ class CrowdState:
         self.root_yaw = np.zeros(n)
         self.prev_root_pos = np.zeros((n, 3))       # where the last step started
         self.prev_root_yaw = np.zeros(n)
+        self.hidden_step = np.zeros((n, 2))         # the last step (x, z) a teleport cleared
         self.play_rate = np.ones(n)                 # scales clip time and root motion
         # analog speed (kernels/stride.py): the magnitude and run springs (columns A_*; the
         # magnitude starts at 1), this step's slot rate factors (cadence x play rate) and
