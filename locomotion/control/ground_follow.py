@@ -104,7 +104,7 @@ class GroundFollow:
             # foot locking switched off: the feet are where they are posed, none held
             L = len(self.ankles)
             corr = corr_vel = np.zeros((len(root), L, 3))
-            keep, standing = np.zeros((len(root), L)), np.zeros((len(root), L), np.bool_)
+            keep = np.zeros((len(root), L))
         if len(self.ankles):
             # where the lock will put them: the correction a step on at its rate
             c = corr[..., ::2] + corr_vel[..., ::2] * dt
@@ -117,13 +117,14 @@ class GroundFollow:
             # a swinging toe about to pass a riser's edge is on the step already
             along = _unit(t - a)
             xz[:, W + 3::5] = t + along * ((1.0 - keep) * TOE_FRONT_M)[..., None]
-            # a swinging heel just past a stair's edge (walking down) rests on the edge, as a
-            # heel is not a point. Otherwise the ankle aims at the lower step, which the leg
+            # a heel just past a stair's edge (walking down) rests on the edge, as a heel is
+            # not a point. Otherwise the ankle aims at the lower step, which the leg
             # may not reach yet (the root and the rate-capped pelvis drop still lower):
             # falling short, the ankle ends up back over the upper step, below its surface.
             # Only 1 cm back, so a foot that is really past the edge still lands on the lower
-            # step; a standing foot (locked) stands on the ground under it
-            xz[:, W + 4::5] = a - along * np.where(standing, 0.0, HEEL_BACK_M)[..., None]
+            # step. Locked too: a foot that landed on the edge (a start's first step) would
+            # otherwise sink toward the lower step once held, and its lock break
+            xz[:, W + 4::5] = a - along * HEEL_BACK_M
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
         h[:, W::5] = np.maximum(h[:, W::5], h[:, W + 4::5])
         level, n = self._root_level(h[:, :W], h[:, W::5], normal[:, W::5], way)
