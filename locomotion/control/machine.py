@@ -95,6 +95,7 @@ COMPARISONS = ("<", "<=", ">", ">=", "==", "!=")     # kernel op codes: their in
 MAX_CONDITION_BITS = 63    # built-ins, parameters and comparisons share one int64 of bits
 DEFAULT_PATH = pathlib.Path(__file__).with_name("default_machine.json")
 BLEND_PATH = pathlib.Path(__file__).with_name("blend_machine.json")   # walk/run as a blend space
+_DEFAULT = {}     # Machine class -> its parsed built-in machine (Machine.default)
 
 _SETTINGS = {"mode": "overlap", "duration": 0.3, "curve": "smooth", "sync": "none",
              "halflife": 0.08}
@@ -218,12 +219,18 @@ class Machine:
         if path is not None and not isinstance(path, (str, os.PathLike)):
             raise LocomotionError("machine", f"must be a Machine or a path to a machine file, got "
                                   f"{shown(path)}")
-        path = pathlib.Path(path) if path else DEFAULT_PATH
+        if not path:
+            return cls.default()
+        path = pathlib.Path(path)
         return cls.from_dict(load_json(path), where=path.name)
 
     @classmethod
     def default(cls):
-        return cls.load(DEFAULT_PATH)
+        """The built-in machine, parsed once and shared (a Machine is immutable): each
+        Controller on it would otherwise hold its own copy of the parsed file."""
+        if cls not in _DEFAULT:
+            _DEFAULT[cls] = cls.from_dict(load_json(DEFAULT_PATH), where=DEFAULT_PATH.name)
+        return _DEFAULT[cls]
 
     @classmethod
     def from_dict(cls, data, where="machine"):

@@ -69,7 +69,9 @@ class Layout:
     def _add(self, prefix, owner, named, scratch):
         for attr, a in named:
             if attr not in scratch:
-                self.items.append((f"{prefix}.{attr}", owner, attr, a.nbytes // a.shape[0]))
+                # interned: every crowd on a library names the same arrays
+                self.items.append((sys.intern(f"{prefix}.{attr}"), owner, attr,
+                                   a.nbytes // a.shape[0]))
 
     def _rehome(self, n):
         buffer = np.zeros(self.nbytes(n), np.uint8)
