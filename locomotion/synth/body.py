@@ -163,6 +163,18 @@ def _legs(program, t, pos, rot, local, skel):
     return contact
 
 
+def pose_frame(program, t, height, skel):
+    """The root's position and every joint's local rotation matrix (J, 3, 3) of `program` at
+    time t, its hips at `height`."""
+    pos, rot = _root(program, t, height)
+    local = np.repeat(np.eye(3)[None], skel.num_joints, axis=0)
+    local[0] = rot
+    _legs(program, t, pos, rot, local, skel)
+    _trunk(program, t, rot, local)
+    _arms(program, t, local)
+    return pos, local
+
+
 def assemble(program, name):
     """The program's clip: one cycle of `cycle_frames` frames plus the seam frame (a program
     with `loop` False, played once: its frame n is its own pose at the end, and it gives its
@@ -176,13 +188,7 @@ def assemble(program, name):
     rots = np.zeros((n + 1, skel.num_joints, 3, 3))
     trans = np.repeat(skel.offsets[None], n + 1, axis=0)
     for f, t in enumerate(times):
-        pos, rot = _root(program, t, heights[f])
-        local = np.repeat(np.eye(3)[None], skel.num_joints, axis=0)
-        local[0] = rot
-        _legs(program, t, pos, rot, local, skel)
-        _trunk(program, t, rot, local)
-        _arms(program, t, local)
-        rots[f], trans[f, 0] = local, pos
+        trans[f, 0], rots[f] = pose_frame(program, t, heights[f], skel)
     if once:
         q = quat.normalize(quat.from_matrix(rots))
         return Clip(skel, q, trans, sp.frame_time, name, "m", "Y"), heights

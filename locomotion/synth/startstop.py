@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import quat
 from ..model.clip import Clip
-from .body import _arms, _hips, _legs, _root, _trunk, solve_heights
+from .body import _hips, _root, pose_frame, solve_heights
 from .gait import ROLL_RATE, Foot, GaitProgram, arm_phase, pelvis_curves
 from .idle import IDLE, IdleProgram
 from .skeleton import ANKLE_HEIGHT, SHIN, THIGH, build_skeleton
@@ -266,14 +266,7 @@ def generate(name):
     trans = np.repeat(skel.offsets[None], F, axis=0)
     for f in range(F):
         t = f / 60.0
-        at = _At(prog, t)
-        pos, rot = _root(at, t, heights[f])
-        local = np.repeat(np.eye(3)[None], skel.num_joints, axis=0)
-        local[0] = rot
-        _legs(at, t, pos, rot, local, skel)
-        _trunk(at, t, rot, local)
-        _arms(at, t, local)
-        rots[f], trans[f, 0] = local, pos
+        trans[f, 0], rots[f] = pose_frame(_At(prog, t), t, heights[f], skel)
     q = quat.normalize(quat.from_matrix(rots))
     return Clip(skel, q, trans, 1.0 / 60.0, name, "m", "Y")
 
