@@ -404,13 +404,11 @@ class Crowd:
     def _follow_ground(self):
         """The foot lock's ground hook: the pose raised onto the ground, the feet's ground."""
         lock = self.foot_lock
-        keep, locked = lock.keep, lock.locked
+        keep = lock.keep
         if not lock.primed.all():
             # at a character's first step its feet in contact start locked
-            first = lock.primed[:, None] == 0
-            keep = np.where(first, self.s.labels, keep)
-            locked = np.where(first, self.s.labels, locked)
-        return self.ground_follow.step(self.s, lock.corr, lock.corr_vel, keep, locked, self.dt)
+            keep = np.where(lock.primed[:, None] == 0, self.s.labels, keep)
+        return self.ground_follow.step(self.s, lock.corr, lock.corr_vel, keep, self.dt)
 
     def _source_begin(self, k, rows):
         """The blend-window begin (phase) of source k at the rows' weights."""
@@ -898,7 +896,7 @@ class Crowd:
             self.foot_lock(s, s.labels, dt, self.parallel,
                            None if self.ground_follow is None else self._follow_ground)
         elif self.ground_follow is not None:
-            self.ground_follow.step(s, None, None, None, None, dt)
+            self.ground_follow.step(s, None, None, None, dt)
         t7 = clock()
         self._publish()
         t8 = clock()

@@ -84,13 +84,13 @@ class GroundFollow:
             n = np.where(under[:, None], ankle_normals[np.arange(len(k)), k], n)
         return level, n
 
-    def step(self, s, corr, corr_vel, keep, standing, dt):
+    def step(self, s, corr, corr_vel, keep, dt):
         """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
         local_pos joint 0, world_pos); returns the feet's (ground (N, L, 4), normal (N, L, 3))
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
         3) moving at corr_vel: the ground under ankle and toe, and the foot's level over the
         root's, the ground's ahead of a swinging foot, under a held one (keep (N, L) the
-        lock's hold shares; standing (N, L) bool the locked feet), and 1 where the ground
+        lock's hold shares), and 1 where the ground
         under ankle and toe is at that level."""
         xz, W = self.xz, self.window
         root = s.root_pos[:, ::2]
