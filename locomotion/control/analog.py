@@ -52,8 +52,17 @@ class Analog:
                               KS.HALFLIFE, self.dt)
 
     @staticmethod
+    def move_feet(s, lock, parallel):
+        """Shorten the posed characters' strides with foot locking on (after FK, before the
+        foot lock): the animated feet move (their shifts in lock.stride_off), the foot lock's
+        IK carries them (`lock(..., warped=True)`)."""
+        move = KS.stride_feet_into_par if parallel else KS.stride_feet_into
+        move(s.world_pos, lock.stride_off, s.stride, s.delta, s.root_pos, s.root_yaw,
+             lock.leg_joints, lock.toes)
+
+    @staticmethod
     def warp(s, lock, parallel):
-        """Shorten the posed characters' strides (after FK, before the foot lock). The legs
+        """Shorten the posed characters' strides with foot locking off (after FK). The legs
         are solved exactly (no rest zone: a shortened leg is within its reach, and a soft
         zone here would lift every near-straight leg a few mm before the foot lock's own)."""
         warp = KS.stride_warp_into_par if parallel else KS.stride_warp_into

@@ -22,8 +22,10 @@ blend-space state adds a few batched calls per source):
   6. layers                   pose layers, the lean into turns (kernels/lean.py; the
                               machine's "lean") and look-at on the placed posture
                               (kernels/layers.py; rows with no layer on and no look-at skip it)
-  7. fk                       world joint transforms; slowed strides warped (legs IK)
-  8. foot lock                planted feet held, legs re-solved (ik/foot_lock.py); on
+  7. fk                       world joint transforms (FK alone)
+  8. foot lock                slowed strides warped (control/analog.py: the feet moved, or
+                              with foot locking off the legs solved), planted feet held,
+                              legs re-solved (ik/foot_lock.py); on
                               uneven ground (`ground=fn`) the ground is sampled once for
                               all characters, the pose raised onto it (control/
                               ground_follow.py) and the feet planted on it
@@ -888,13 +890,16 @@ class Crowd:
         self._layers()
         t5b = clock()
         k.fk(s.world_rot, s.world_pos, s.local_rot, s.local_pos, self._parents)
-        if self._analog and self.foot_lock is not None:
-            self.analog.warp(s, self.foot_lock, self.parallel)
         t6 = clock()
+        locking = self.footlock and self.foot_lock is not None
+        warped = self._analog and self.foot_lock is not None
+        if warped:    # legs IK: the foot lock's stage, whose one solve per leg carries it
+            (self.analog.move_feet if locking else self.analog.warp)(s, self.foot_lock,
+                                                                     self.parallel)
         self._labels()
-        if self.footlock and self.foot_lock is not None:
+        if locking:
             self.foot_lock(s, s.labels, dt, self.parallel,
-                           None if self.ground_follow is None else self._follow_ground)
+                           None if self.ground_follow is None else self._follow_ground, warped)
         elif self.ground_follow is not None:
             self.ground_follow.step(s, None, None, None, dt)
         t7 = clock()

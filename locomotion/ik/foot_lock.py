@@ -48,7 +48,7 @@ PIVOT = 1.0            # share of the steering's yaw correction turned about the
 PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 # per-character arrays each step overwrites before reading: no part of a snapshot
-SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight")
+SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight", "stride_off")
 MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
@@ -133,6 +133,8 @@ class FootLock:
         self.pole = np.zeros((N, 2, 3))
         self.foot_goal = np.zeros((N, 2, 4))
         self.foot_weight = np.zeros((N, 2))
+        self.stride_off = np.zeros((N, 2, 2))   # the stride warp's feet shifts (kernels/stride.py)
+        self._no_stride = np.zeros((0, 2, 2))
         # uneven ground's scratch, allocated on first use
         self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
 
@@ -200,19 +202,20 @@ class FootLock:
                    if isinstance(a, np.ndarray) and a.shape[:1] == (self.num_characters,))
 
     # ---------------------------------------------------------------- per step
-    def __call__(self, bufs, contacts, dt, parallel=False, ground=None):
+    def __call__(self, bufs, contacts, dt, parallel=False, ground=None, warped=False):
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
         controller was reset) start with no lock. ground: None (flat), or a function called
-        after the pivot with no arguments that returns `run`'s (ground, normal)."""
+        after the pivot with no arguments that returns `run`'s (ground, normal); warped: as
+        for `run`."""
         self.pivot_body(bufs, dt, parallel)
         if ground is None:
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel)
+                     dt, False, parallel, warped=warped)
         else:
             g, nrm = ground()
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, g, nrm)
+                     dt, False, parallel, g, nrm, warped)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
@@ -237,14 +240,16 @@ class FootLock:
                                  f"({N}, {J}, {w}) array")
 
     def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False,
-            ground=None, normal=None):
+            ground=None, normal=None, warped=False):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
         for one character. Uneven ground: ground (N, 2, 4) per foot the ground heights under
         its ankle and toe, the foot's ground level over the root's and 1 where the ground
         under ankle and toe is at the foot's level (it lands as on the flat floor), else 0;
         normal (N, 2, 3) unit
-        normals under the feet (None: the flat floor y = 0). Returns `locked` (N, 2)."""
+        normals under the feet (None: the flat floor y = 0). warped: the stride warp moved
+        the animated feet by `stride_off` (control/analog.py `Analog.move_feet`): the legs
+        solve from the ankles FK placed to the moved feet. Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
             if not (np.isfinite(dt) and dt > 0):
@@ -270,8 +275,9 @@ class FootLock:
                 self.knee_axes, self.rest, self.body, self.body_stop, self.radius,
                 self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
                 self.halflife, self.drop_halflife, float(dt))
+        stride_off = self.stride_off if warped else self._no_stride
         if ground is None:
-            foot_lock(*args)
+            foot_lock(*args, stride_off)
             return self.locked
         N = self.num_characters
         if check:
@@ -282,7 +288,7 @@ class FootLock:
         if self.floor.shape[0] != N:
             self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
         on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
-        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt)
+        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt, stride_off)
         return self.locked
 
     @property

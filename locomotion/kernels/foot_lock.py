@@ -231,7 +231,7 @@ def _step_rise(corr, keep, n, leg, step_max):
 
 @njit(cache=True, inline="always")
 def _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls, n, legs,
-             soften, step_max):
+             soften, step_max, stride_off):
     """Ankle targets and foot rotation goals of one character; the pelvis drop its holding
     legs ask for (each by its hold share)."""
     goal = 0.0
@@ -239,6 +239,9 @@ def _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
         hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
         for c in range(3):
             target[n, leg, c] = pos_ws[n, ankle, c] + corr[n, leg, c]
+        if stride_off.shape[0] > 0:
+            target[n, leg, 0] += stride_off[n, leg, 0]
+            target[n, leg, 2] += stride_off[n, leg, 1]
         target[n, leg, 1] += _step_rise(corr, keep, n, leg, step_max)
         for c in range(4):
             foot_goal[n, leg, c] = rot_ws[n, ankle, c]
@@ -370,7 +373,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, start, stop):
+                    ground, normal, floor, tilt, max_tilt, stride_off, start, stop):
     grounded = ground.shape[0] > 0
     fl = rest
     # a foot placed on uneven ground can be far from it where the animation has it down
@@ -396,8 +399,14 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
                        radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
         primed[n] = 1
+        if stride_off.shape[0] > 0:
+            # the stride warp moved the animated feet: the legs solve from the ankles where
+            # FK has them (their reach too), the moved feet are the targets
+            for leg in range(legs.shape[0]):
+                pos_ws[n, legs[leg, 2], 0] -= stride_off[n, leg, 0]
+                pos_ws[n, legs[leg, 2], 2] -= stride_off[n, leg, 1]
         goal = _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
-                        n, legs, soften, step_max)
+                        n, legs, soften, step_max, stride_off)
         cap = max_drop
         if grounded:
             cap += _ground_targets(foot_goal, tilt, ground, n, legs)
@@ -431,7 +440,8 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+                   max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                   stride_off):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
     State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
@@ -444,6 +454,8 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     legs (L, 4) int32 (hip, knee, ankle, stop), toes (L,), knee_axis (L, 3), rest (L, 2)
     lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
     step_max, max_drop in metres; halflife (released correction) and drop_halflife in s.
+    stride_off (N, L, 2): the ground shifts by which the stride warp moved the animated feet
+    (kernels/stride.py `stride_feet_into`), or (0, L, 2): none.
     The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
     L = legs.shape[0]
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
@@ -452,7 +464,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
                     np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
-                    np.zeros((0, L, 4)), 0.0, 0, rot_ls.shape[0])
+                    np.zeros((0, L, 4)), 0.0, stride_off, 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -460,7 +472,8 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt):
+                       max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                       stride_off):
     """`foot_lock_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     L = legs.shape[0]
@@ -473,7 +486,7 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, 0.0, start, stop)
+                        ground, normal, floor, tilt, 0.0, stride_off, start, stop)
 
 
 @njit(cache=True)
@@ -482,7 +495,7 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                           drop_vel, primed, out_reached, target, pole, foot_goal, foot_weight,
                           contact, parents, legs, toes, knee_axis, rest, body, body_stop,
                           radius, max_lag, near_m, step_max, max_drop, soften, halflife,
-                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
+                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt, stride_off):
     """`foot_lock_into` on uneven ground: ground (N, L, 4) per foot the ground heights under
     its ankle and toe, its followed ground level over the root's (kernels/ground.py) and 1
     where the ground under ankle and toe is at that level (else 0),
@@ -493,7 +506,7 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, 0, rot_ls.shape[0])
+                    ground, normal, floor, tilt, max_tilt, stride_off, 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -503,7 +516,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                               foot_goal, foot_weight, contact, parents, legs, toes, knee_axis,
                               rest, body, body_stop, radius, max_lag, near_m, step_max,
                               max_drop, soften, halflife, drop_halflife, dt, ground, normal,
-                              floor, tilt, max_tilt):
+                              floor, tilt, max_tilt, stride_off):
     """`foot_lock_ground_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     for c in prange(num_chunks(n)):
@@ -513,7 +526,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, max_tilt, start, stop)
+                        ground, normal, floor, tilt, max_tilt, stride_off, start, stop)
 
 
 @njit(cache=True)

@@ -17,9 +17,11 @@ motion together; its stride is sigma / cadence. Slots that play no looping locom
 walk's speed up, is slowed below the walk as a clip is (its cadence rounded: see
 `analog_into`). The character's stride factor k is the
 slots' strides by weight (1 for the unscaled): the root's ground step is scaled by it, and
-`stride_warp_into` (after FK) scales each ankle's offset from the motion root along the
-travel direction by the same k and re-solves the leg with the two-bone IK (the foot keeps
-its world rotation). A planted foot then moves k x cadence x v back relative to the root
+the stride warp (after FK) scales each ankle's offset from the motion root along the
+travel direction by the same k: with foot locking `stride_feet_into` moves the animated
+foot (ankle and toe) by that shift, so the foot lock reads the shortened stride as the
+animation and its one IK solve per leg carries it; without, `stride_warp_into` re-solves
+the leg with the two-bone IK (the foot keeps its world rotation). A planted foot then moves k x cadence x v back relative to the root
 while the root moves sigma x v = k x cadence x v forward: it stays put. The stride only
 shortens, so the legs always reach; the foot lock after it lowers the pelvis where a held
 leg would not.
@@ -108,23 +110,38 @@ def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight
     return scaled
 
 
+@njit(cache=True, inline="always")
+def _travel(stride, delta, root_yaw, n):
+    """Whether a row's stride is shortened, and its world travel direction (ux, uz)."""
+    step = math.hypot(delta[n, 0], delta[n, 1])
+    if stride[n] == 1.0 or step < MIN_STEP_M:
+        return False, 0.0, 0.0
+    ux, uz = h_rotate(root_yaw[n], delta[n, 0] / step, delta[n, 1] / step)
+    return True, ux, uz
+
+
+@njit(cache=True, inline="always")
+def _shift(pos_ws, root_pos, n, ankle, k, ux, uz):
+    """The ground shift (x, z) of a foot whose ankle's offset from the root along (ux, uz)
+    is scaled by k."""
+    along = (pos_ws[n, ankle, 0] - root_pos[n, 0]) * ux + (pos_ws[n, ankle, 2] - root_pos[n, 2]) * uz
+    return (k - 1.0) * along * ux, (k - 1.0) * along * uz
+
+
 @njit(cache=True)
 def _warp_rows(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, root_yaw, target,
                pole, foot_goal, foot_weight, reached, parents, legs, knee_axis, soften,
                min_rest, start, stop):
     for n in range(start, stop):
-        k = stride[n]
-        step = math.hypot(delta[n, 0], delta[n, 1])
-        if k == 1.0 or step < MIN_STEP_M:
+        warped, ux, uz = _travel(stride, delta, root_yaw, n)
+        if not warped:
             continue
-        ux, uz = h_rotate(root_yaw[n], delta[n, 0] / step, delta[n, 1] / step)
         for leg in range(legs.shape[0]):
             hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
-            along = ((pos_ws[n, ankle, 0] - root_pos[n, 0]) * ux
-                     + (pos_ws[n, ankle, 2] - root_pos[n, 2]) * uz)
-            target[n, leg, 0] = pos_ws[n, ankle, 0] + (k - 1.0) * along * ux
+            sx, sz = _shift(pos_ws, root_pos, n, ankle, stride[n], ux, uz)
+            target[n, leg, 0] = pos_ws[n, ankle, 0] + sx
             target[n, leg, 1] = pos_ws[n, ankle, 1]
-            target[n, leg, 2] = pos_ws[n, ankle, 2] + (k - 1.0) * along * uz
+            target[n, leg, 2] = pos_ws[n, ankle, 2] + sz
             for c in range(4):
                 foot_goal[n, leg, c] = rot_ws[n, ankle, c]
             foot_weight[n, leg] = 1.0
@@ -141,7 +158,9 @@ def stride_warp_into(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, ro
     each ankle's offset from the motion root (root_pos (N, 3)) along the travel direction
     (the ground step delta (N, 3) in the root's frame, turned by root_yaw) scaled by
     stride (N,), the legs re-solved by two-bone IK. target, pole, foot_goal, foot_weight,
-    reached: the IK's scratch rows (N, L, ...); legs (L, 4) int32 (hip, knee, ankle, stop)."""
+    reached: the IK's scratch rows (N, L, ...); legs (L, 4) int32 (hip, knee, ankle, stop).
+    Without foot locking only: with it `stride_feet_into` moves the feet and the foot lock's
+    IK carries them."""
     _warp_rows(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, root_yaw, target,
                pole, foot_goal, foot_weight, reached, parents, legs, knee_axis, soften,
                min_rest, 0, rot_ls.shape[0])
@@ -158,3 +177,40 @@ def stride_warp_into_par(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos
         _warp_rows(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, root_yaw, target,
                    pole, foot_goal, foot_weight, reached, parents, legs, knee_axis, soften,
                    min_rest, start, stop)
+
+
+@njit(cache=True)
+def _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, start, stop):
+    for n in range(start, stop):
+        for leg in range(legs.shape[0]):
+            shift[n, leg, 0], shift[n, leg, 1] = 0.0, 0.0
+        warped, ux, uz = _travel(stride, delta, root_yaw, n)
+        if not warped:
+            continue
+        for leg in range(legs.shape[0]):
+            sx, sz = _shift(pos_ws, root_pos, n, legs[leg, 2], stride[n], ux, uz)
+            ankle, toe = legs[leg, 2], toes[leg]
+            pos_ws[n, ankle, 0] += sx
+            pos_ws[n, ankle, 2] += sz
+            pos_ws[n, toe, 0] += sx
+            pos_ws[n, toe, 2] += sz
+            shift[n, leg, 0], shift[n, leg, 1] = sx, sz
+
+
+@njit(cache=True)
+def stride_feet_into(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes):
+    """The stride warp with foot locking: only the animated feet move (each ankle and toe
+    world point (N, J, 3) by its shift, as `stride_warp_into` moves the ankle), so the foot
+    lock reads them as the animation and its one IK solve per leg carries them (from the
+    ankles back where FK has them: `foot_lock_into`'s stride_off). shift (N, L, 2): out, the
+    feet's ground shifts (x, z), 0 where the stride is not shortened; toes (L,)."""
+    _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, 0, pos_ws.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def stride_feet_into_par(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes):
+    """`stride_feet_into` with the characters spread over threads."""
+    n = pos_ws.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, start, stop)
