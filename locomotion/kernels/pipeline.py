@@ -32,12 +32,13 @@ and writes only its own character, so both give the same bits for any thread cou
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
-from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
+from .quat import HALF_PI2, q_log, q_mul, q_rotate, q_slerp, sinc_cos2
 from .sample import frame_and_alpha, traj_segment
-from .spring import h_compose, h_rotate, spring_decay_snap
+from .spring import SNAP, damping, h_compose, h_rotate, spring_decay_by, spring_decay_snap
 
 
 # ---------------------------------------------------------------- stage: root motion
@@ -279,39 +280,58 @@ def inertialize_record_into_par(off_rot, off_rot_vel, off_pos, off_pos_vel, src_
 
 
 @njit(cache=True, inline="always")
-def _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
-    """Whether character n has no offset left (all exactly 0; NaN is not)."""
-    for j in range(off_rot.shape[1]):
-        for i in range(3):
-            if (off_rot[n, j, i] != 0.0 or off_rot_vel[n, j, i] != 0.0 or off_pos[n, j, i] != 0.0
-                    or off_pos_vel[n, j, i] != 0.0):
-                return False
-    return True
+def _decay_row(off, vel, n, y, e, dt):
+    """Decay row n of the springs off / vel (N, M) in place (damping y, e = exp(-y dt)),
+    snapped; whether any is left. Branch-free over the row, so it runs 4 springs a vector."""
+    live = False
+    for m in range(off.shape[1]):
+        x, v = spring_decay_by(off[n, m], vel[n, m], y, e, dt)
+        settled = (abs(x) < SNAP) & (abs(v) < SNAP)
+        off[n, m] = 0.0 if settled else x
+        vel[n, m] = 0.0 if settled else v
+        live |= not settled
+    return live
 
 
 @njit(cache=True)
 def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                             pose_rot, pose_pos, halflife, dt, start, stop):
+    N, J = out_rot.shape[0], out_rot.shape[1]
+    # the springs of a character as one flat row each (contiguous: the loops vectorise)
+    rot, rot_vel = off_rot.reshape(N, J * 3), off_rot_vel.reshape(N, J * 3)
+    pos, pos_vel = off_pos.reshape(N, J * 3), off_pos_vel.reshape(N, J * 3)
+    pose_flat, out_flat = pose_pos.reshape(N, J * 3), out_pos.reshape(N, J * 3)
+    a2, k, c = np.empty(J), np.empty(J), np.empty(J)
     for n in range(start, stop):
-        if _offsets_zero(off_rot, off_rot_vel, off_pos, off_pos_vel, n):
-            for j in range(out_rot.shape[1]):
-                for i in range(3):
-                    out_pos[n, j, i] = pose_pos[n, j, i] + 0.0
+        y = damping(halflife[n])
+        e = math.exp(-y * dt)
+        turning = _decay_row(rot, rot_vel, n, y, e, dt)
+        _decay_row(pos, pos_vel, n, y, e, dt)
+        for m in range(J * 3):
+            out_flat[n, m] = pose_flat[n, m] + pos[n, m]
+        if not turning:     # every exp would be the identity
+            for j in range(J):
                 out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
                     1.0, 0.0, 0.0, 0.0,
                     pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
             continue
-        h = halflife[n]
-        for j in range(out_rot.shape[1]):
-            for i in range(3):
-                off_rot[n, j, i], off_rot_vel[n, j, i] = spring_decay_snap(
-                    off_rot[n, j, i], off_rot_vel[n, j, i], h, dt)
-                off_pos[n, j, i], off_pos_vel[n, j, i] = spring_decay_snap(
-                    off_pos[n, j, i], off_pos_vel[n, j, i], h, dt)
-                out_pos[n, j, i] = pose_pos[n, j, i] + off_pos[n, j, i]
-            ew, ex, ey, ez = q_exp(off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2])
+        # q_exp of every joint, its series in a loop of its own (vectorised over the joints)
+        # and the rare angle past its range redone as q_exp does
+        big = False
+        for j in range(J):
+            x, y_, z = off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2]
+            a2[j] = x * x + y_ * y_ + z * z
+            big |= a2[j] > HALF_PI2
+        for j in range(J):
+            k[j], c[j] = sinc_cos2(a2[j])
+        if big:
+            for j in range(J):
+                if a2[j] > HALF_PI2:
+                    a = math.sqrt(a2[j])
+                    k[j], c[j] = math.sin(a) / a, math.cos(a)
+        for j in range(J):
             out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-                ew, ex, ey, ez,
+                c[j], off_rot[n, j, 0] * k[j], off_rot[n, j, 1] * k[j], off_rot[n, j, 2] * k[j],
                 pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
 
 
@@ -319,9 +339,8 @@ def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off
 def inertialize_apply_into(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                            pose_rot, pose_pos, halflife, dt):
     """Decay the offsets by dt (critically damped, exact; below SNAP they become exactly 0)
-    and add them to the posture. A character with no offset left skips the decay and exp:
-    its decayed offsets would be +0 and exp(0) the identity, so it gets pose + 0.0 and
-    identity . pose, the same bits (x + 0.0 turns -0.0 into +0.0 as the full path does)."""
+    and add them to the posture. A character whose rotation offsets are all 0 after the
+    decay skips the exp: exp(0) is the identity, so it gets identity . pose, the same bits."""
     _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                             pose_rot, pose_pos, halflife, dt, 0, out_rot.shape[0])
 

@@ -28,8 +28,14 @@ def spring_decay(x, v, halflife, dt):
     """(x, v) after dt of a critically damped spring pulling x to 0 (Holden's
     decay_spring_damper_exact)."""
     y = damping(halflife)
+    return spring_decay_by(x, v, y, math.exp(-y * dt), dt)
+
+
+@njit(cache=True, inline="always")
+def spring_decay_by(x, v, y, e, dt):
+    """`spring_decay` given the damping y and e = exp(-y dt): many springs of one halflife
+    (a character's joint offsets) pay for one division and one exp."""
     j1 = v + x * y
-    e = math.exp(-y * dt)
     return e * (x + j1 * dt), e * (v - j1 * y * dt)
 
 
