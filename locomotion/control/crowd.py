@@ -186,6 +186,8 @@ class Crowd:
         self._listening = False    # someone listens at all
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
+        self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
+        self._plays = [_NOT_PLAYING] * len(self.sources)
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
         # layer stage once it finds none): an idle stage costs one attribute test
@@ -795,7 +797,7 @@ class Crowd:
         s, t, store, dt, k = self.s, self.tables, self.store, self.dt, self.k
         clock = time.perf_counter
         t0 = clock()
-        if not KP.inputs_into(s.move, s.run, s.facing, move, run, facing):
+        if not k.inputs(s.move, s.run, s.facing, move, run, facing):
             bad = ~np.isfinite(np.asarray(move)).all(1)
             raise LocomotionError("move" if bad.any() else "facing",
                                   f"must be finite (character {int(np.argmax(bad))})"
@@ -815,54 +817,50 @@ class Crowd:
             s.params[:, self._triggers] = 0.0
         if self.sources:
             self._prepare_sources()
-        KP.switch_into(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late, s.go_entry,
-                       s.state, s.time_in_state, s.pend, s.fade, s.fade_curve, s.slot_clip,
-                       s.slot_time, s.slot_loop, s.slot_rate, s.weight, s.last_times,
-                       store.table, t.settings, self.src_f, s.src_w, self.src_seg,
-                       self.src_period, t.loop_settings, s.play_fade)
+        switched = k.switch(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late,
+                            s.go_entry, s.state, s.time_in_state, s.pend, s.fade, s.fade_curve,
+                            s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate, s.weight,
+                            s.last_times, store.table, t.settings, self.src_f, s.src_w,
+                            self.src_seg, self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
             self._enter_sources()
-        hidden = s.hidden_step.any()
+            self._find_playing()
+        hidden = bool(s.hidden_step.any())
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
             if hidden:         # a teleport's rows: from where the last step started, moved
                 came_from = came_from.copy()
                 came_from[:, 0] -= s.hidden_step[:, 0]
                 came_from[:, 2] -= s.hidden_step[:, 1]
-            KT.match_travel_into(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
-                                 s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
-                                 s.root_pos, came_from, s.rec, store.matched,
-                                 store.travel, store.clip_start, store.clip_frames,
-                                 store.clip_dt, dt)
+            k.match_travel(s.slot_time, s.slot_travel, s.travel_clip, s.travel_time,
+                           s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
+                           s.root_pos, came_from, s.rec, store.matched, store.travel,
+                           store.clip_start, store.clip_frames, store.clip_dt, dt)
         if self.analog is not None:
             self._analog = self.analog.scales(s)
-        if s.rec.any():
+        if switched:
             self._record(np.flatnonzero(s.rec))
-        KP.advance_fade_into(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times,
-                             s.slot_time, dt)
+        k.advance_fade(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times, s.slot_time,
+                       dt)
         # the slots' rates times the play rates (and the analog cadences), for this stage only
         scale = s.cadence if self._analog else s.play_rate[:, None] if self._rated else None
+        rate = s.slot_rate
         if scale is not None:
-            s.slot_rate *= scale
-        k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, s.slot_rate,
+            rate = np.multiply(rate, scale, out=self._scaled_rate)
+        k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
-        if scale is not None:     # (r * x) / x == r exactly for the rates 0 and 1 slots hold
-            s.slot_rate /= scale
         if self._clip_steered:
             KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self._matching:
             np.copyto(s.travel_time, s.slot_time)
         if self.sources:
             self._advance_sources()
-        if self._analog:          # a shorter stride: the root travels less per cycle
-            s.delta[:, :2] *= s.stride[:, None]
         if self._watching:
             events.watch(self)
-        np.copyto(s.prev_root_pos, s.root_pos)
-        np.copyto(s.prev_root_yaw, s.root_yaw)
-        if hidden:
-            s.hidden_step.fill(0.0)
+        # a shorter stride (analog): the root travels less per cycle
+        k.root_step(s.delta, s.stride, self._analog, s.prev_root_pos, s.root_pos,
+                    s.prev_root_yaw, s.root_yaw, s.hidden_step, hidden)
         delta = s.delta
         if self._warp_chain is not None:
             delta = self._warp_root()
@@ -938,16 +936,16 @@ class Crowd:
 
     def _labels(self):
         s = self.s
-        KP.contacts_into(s.labels, s.slot_clip, s.slot_time, s.weight, self.store.table,
-                         self.store.contact_rows, self.store.clip_start, s.src_contacts)
+        self.k.contacts(s.labels, s.slot_clip, s.slot_time, s.weight, self.store.table,
+                        self.store.contact_rows, self.store.clip_start, s.src_contacts)
 
     def _publish(self):
         s = self.s
         locking = self.footlock and self.foot_lock is not None
-        planted = KP.publish_into(s.contacts, s.planted, s.time_in_state, s.last_delta, s.delta,
-                                  s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate,
-                                  s.weight, s.last_times,
-                                  self.foot_lock.locked if locking else s.labels, self.dt)
+        planted = self.k.publish(s.contacts, s.planted, s.time_in_state, s.last_delta, s.delta,
+                                 s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate,
+                                 s.weight, s.last_times,
+                                 self.foot_lock.locked if locking else s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
         if planted:
@@ -968,17 +966,18 @@ class Crowd:
         J = self.skeleton.num_joints
         R = len(rows)
         now_rot, now_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
-        P.sample_slots_into(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
-                            store.clip_frames, store.clip_dt, clip, times)
+        kn = self.k      # the parallel twins in a large crowd (a spike of switches)
+        kn.sample(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
+                 store.clip_frames, store.clip_dt, clip, times)
         ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
-        P.root_motion_into(ahead_delta, ahead_time, times, clip,
-                           rate * s.cadence[rows] if self._analog else
-                           rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
-                           store.traj, store.clip_start, store.clip_frames, store.clip_dt,
-                           store.clip_wrap, dt)
+        kn.root_motion(ahead_delta, ahead_time, times, clip,
+                       rate * s.cadence[rows] if self._analog else
+                       rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
+                       store.traj, store.clip_start, store.clip_frames, store.clip_dt,
+                       store.clip_wrap, dt)
         next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
-        P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
-                            store.clip_frames, store.clip_dt, clip, ahead_time)
+        kn.sample(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
+                  store.clip_frames, store.clip_dt, clip, ahead_time)
         for k, src in enumerate(self.sources):
             held_slot = clip == src.code
             sel = np.flatnonzero(held_slot.any(1))
@@ -995,10 +994,10 @@ class Crowd:
                 next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
         # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
         dst_rot, dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
-        P.blend_slots_into(dst_rot, dst_pos, now_rot, now_pos, clip, w)
+        kn.blend(dst_rot, dst_pos, now_rot, now_pos, clip, w)
         next_dst_rot, next_dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
-        P.blend_slots_into(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
-        self.k.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
+        kn.blend(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
+        kn.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
                       s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot,
                       next_dst_pos, rows, dt)
         if self._analog:
@@ -1084,11 +1083,22 @@ class Crowd:
                                                          held[part], rate * dt)
         return rot, pos, delta
 
+    def _find_playing(self):
+        """The rows playing each source, once the step's switches are made (the slots' clips
+        hold until the step is published): one test when no row plays any."""
+        clip = self.s.slot_clip
+        if clip.min() > -2:
+            self._plays = [_NOT_PLAYING] * len(self.sources)
+            return
+        self._plays = []
+        for src in self.sources:
+            held = clip == src.code
+            rows = np.flatnonzero(held[:, 0] | held[:, 1])
+            self._plays.append((rows, held[rows]))
+
     def _playing(self, k):
         """Rows playing source k, and whether each has it in slot 0 / slot 1."""
-        held = self.s.slot_clip == self.sources[k].code
-        rows = np.flatnonzero(held.any(1))
-        return rows, held[rows]
+        return self._plays[k]
 
     def _advance_sources(self):
         """Step the blend sources playing: weights from the input's speed and the steering's
@@ -1169,7 +1179,8 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
         a = np.asarray(v)
         if a.dtype == object or a.dtype.kind not in "biuf" or a.dtype == np.bool_:
             raise TypeError
-        a = a.astype(np.float64)
+        if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+            a = a.astype(np.float64)   # (the kernels take one array type: no recompile)
         a = np.broadcast_to(a, shape) if broadcast else a
     except (TypeError, ValueError, OverflowError):
         raise LocomotionError(where, f"must be numbers of shape {shape}"
@@ -1177,6 +1188,8 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
                               f"{shown(v)}") from None
     if a.shape != shape:
         raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
+    if (np.abs(a) <= bound).all():
+        return a
     bad = ~(np.abs(a) <= bound)
     if nan:
         bad &= ~np.isnan(a)
@@ -1198,7 +1211,13 @@ def _kernels(parallel):
         layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
         lean=pick(KLean, "lean_into"),
         record=pick(P, "inertialize_record_into"), warp_root=pick(KW, "warp_root_into"),
-        warp_pose=pick(KW, "warp_pose_into"))
+        warp_pose=pick(KW, "warp_pose_into"), inputs=pick(KP, "inputs_into"),
+        switch=pick(KP, "switch_into"), match_travel=pick(KT, "match_travel_into"),
+        advance_fade=pick(KP, "advance_fade_into"), root_step=pick(KP, "root_step_into"),
+        contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"))
+
+
+_NOT_PLAYING = (np.zeros(0, np.int64), np.zeros((0, 2), np.bool_))
 
 
 def _share(held_slot, single, weight):

@@ -689,17 +689,13 @@ def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, l
 
 # ---------------------------------------------------------------- stage 4b: switch
 @njit(cache=True)
-def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
-                time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
-                slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
-                loop_set, play_fade):
-    """Start the switches `decide_into` found due (GO_PENDING / GO_LOOP): slots, crossfade or
-    inertialized jump. rec[n] = settings row + 1 when the switch is to be inertialized
-    (offsets recorded; every switch is, to absorb what it changed at once); enter_src[n] the
-    blend source that enters (at slot time), else -1; changed / prev_state the state events.
-    fade (N, 5): active, duration, elapsed, start weight, loop; fade_curve (N,);
-    play_fade (N,) the duration of a `play` fade."""
-    for n in range(go.shape[0]):
+def _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                 time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                 slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
+                 loop_set, play_fade, start, stop):
+    """Characters [start, stop) of `switch_into`; how many of them switch."""
+    switched = 0
+    for n in range(start, stop):
         rec[n], enter_src[n], changed[n] = 0, -1, 0
         if go[n] == GO_PENDING:
             new_state = pend[n, 1]
@@ -717,6 +713,44 @@ def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, stat
                    True, rec, enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop,
                    slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
                    loop_set, play_fade[n])
+        if rec[n] != 0:
+            switched += 1
+    return switched
+
+
+@njit(cache=True)
+def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
+                loop_set, play_fade):
+    """Start the switches `decide_into` found due (GO_PENDING / GO_LOOP): slots, crossfade or
+    inertialized jump. rec[n] = settings row + 1 when the switch is to be inertialized
+    (offsets recorded; every switch is, to absorb what it changed at once); enter_src[n] the
+    blend source that enters (at slot time), else -1; changed / prev_state the state events.
+    fade (N, 5): active, duration, elapsed, start weight, loop; fade_curve (N,);
+    play_fade (N,) the duration of a `play` fade. Returns how many characters switch."""
+    return _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                        time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                        slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg,
+                        src_period, loop_set, play_fade, 0, go.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def switch_into_par(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                    time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                    slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
+                    loop_set, play_fade):
+    """`switch_into` with the characters spread over threads."""
+    n = go.shape[0]
+    switched = 0
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        switched += _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry,
+                                 state, time_in_state, pend, fade, fade_curve, slot_clip,
+                                 slot_time, slot_loop, slot_rate, weight, last_times, ct, st,
+                                 src_f, src_w, src_seg, src_period, loop_set, play_fade, start,
+                                 stop)
+    return switched
 
 
 @njit(cache=True, inline="always")
@@ -820,7 +854,24 @@ def _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve, slot_clip,
 def advance_fade_into(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt):
     """Move running fades on by one step (weight_mid: the mid-step weight the root motion
     uses) and remember where the slots' times start the step."""
-    for n in range(weight.shape[0]):
+    _advance_fade_rows(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt, 0,
+                       weight.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def advance_fade_into_par(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt):
+    """`advance_fade_into` with the characters spread over threads."""
+    n = weight.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _advance_fade_rows(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt,
+                           start, stop)
+
+
+@njit(cache=True)
+def _advance_fade_rows(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt, start,
+                       stop):
+    for n in range(start, stop):
         last_times[n, 0, 0], last_times[n, 1, 0] = slot_time[n, 0], slot_time[n, 1]
         if fade[n, 0] == 0.0:
             weight_mid[n] = 0.0
@@ -843,7 +894,25 @@ def scale_turn_into(delta, turn_scale, state, state_steer):
 def contacts_into(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start, src_contacts):
     """Contact labels (N, 2) (left, right) of the clip each character shows most, at its
     nearest frame (a blend source: its blended labels)."""
-    for n in range(out.shape[0]):
+    _contacts_rows(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start,
+                   src_contacts, 0, out.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def contacts_into_par(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start,
+                      src_contacts):
+    """`contacts_into` with the characters spread over threads."""
+    n = out.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _contacts_rows(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start,
+                       src_contacts, start, stop)
+
+
+@njit(cache=True)
+def _contacts_rows(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start,
+                   src_contacts, start, stop):
+    for n in range(start, stop):
         s = dominant(n, slot_clip, weight)
         c = slot_clip[n, s]
         if c < 0:
@@ -858,17 +927,35 @@ def contacts_into(out, slot_clip, slot_time, weight, ct, contact_rows, clip_star
 def inputs_into(out_move, out_run, out_facing, move, run, facing):
     """Copy one step's input in, move clamped to unit length; False if a move is not finite
     or a facing infinite (NaN facing is "none")."""
-    ok = True
-    for n in range(out_move.shape[0]):
+    return _inputs_rows(out_move, out_run, out_facing, move, run, facing, 0,
+                        out_move.shape[0]) == 0
+
+
+@njit(cache=True, parallel=True)
+def inputs_into_par(out_move, out_run, out_facing, move, run, facing):
+    """`inputs_into` with the characters spread over threads."""
+    n = out_move.shape[0]
+    bad = 0
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        bad += _inputs_rows(out_move, out_run, out_facing, move, run, facing, start, stop)
+    return bad == 0
+
+
+@njit(cache=True)
+def _inputs_rows(out_move, out_run, out_facing, move, run, facing, start, stop):
+    """How many of characters [start, stop) have a move not finite or a facing infinite."""
+    bad = 0
+    for n in range(start, stop):
         x, z = move[n, 0], move[n, 1]
         if not (math.isfinite(x) and math.isfinite(z)) or math.isinf(facing[n]):
-            ok = False
+            bad += 1
         m = math.hypot(x, z)
         if m > 1.0:
             x, z = x / m, z / m
         out_move[n, 0], out_move[n, 1] = x, z
         out_run[n], out_facing[n] = run[n], facing[n]
-    return ok
+    return bad
 
 
 @njit(cache=True)
@@ -877,12 +964,37 @@ def publish_into(contacts, planted, time_in_state, last_delta, delta, fade, slot
     """End of the step: where the slots' times ended, a completed fade leaves slot 1 alone in
     slot 0, the state's clock and the last root step; the reported contacts (N, 2) and
     whether any foot was planted this step (planted (N, 2): newly in contact)."""
-    any_planted = False
-    for n in range(weight.shape[0]):
+    return _publish_rows(contacts, planted, time_in_state, last_delta, delta, fade, slot_clip,
+                         slot_time, slot_loop, slot_rate, weight, last_times, reported, dt, 0,
+                         weight.shape[0]) > 0
+
+
+@njit(cache=True, parallel=True)
+def publish_into_par(contacts, planted, time_in_state, last_delta, delta, fade, slot_clip,
+                     slot_time, slot_loop, slot_rate, weight, last_times, reported, dt):
+    """`publish_into` with the characters spread over threads."""
+    n = weight.shape[0]
+    feet = 0
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        feet += _publish_rows(contacts, planted, time_in_state, last_delta, delta, fade,
+                              slot_clip, slot_time, slot_loop, slot_rate, weight, last_times,
+                              reported, dt, start, stop)
+    return feet > 0
+
+
+@njit(cache=True)
+def _publish_rows(contacts, planted, time_in_state, last_delta, delta, fade, slot_clip,
+                  slot_time, slot_loop, slot_rate, weight, last_times, reported, dt, start,
+                  stop):
+    """Characters [start, stop) of `publish_into`; how many feet they planted."""
+    feet = 0
+    for n in range(start, stop):
         for f in range(2):
             now = reported[n, f]
             planted[n, f] = now and not contacts[n, f]
-            any_planted |= planted[n, f]
+            if planted[n, f]:
+                feet += 1
             contacts[n, f] = now
         last_times[n, 0, 1], last_times[n, 1, 1] = slot_time[n, 0], slot_time[n, 1]
         if fade[n, 0] != 0.0 and fade[n, 2] >= fade[n, 1] - 1e-9:
@@ -890,7 +1002,42 @@ def publish_into(contacts, planted, time_in_state, last_delta, delta, fade, slot
                            fade[:, 0])
         time_in_state[n] += dt
         last_delta[n, 0], last_delta[n, 1], last_delta[n, 2] = delta[n, 0], delta[n, 1], delta[n, 2]
-    return any_planted
+    return feet
+
+
+@njit(cache=True)
+def root_step_into(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw, root_yaw,
+                   hidden_step, hidden):
+    """Before the root moves: its step shortened by the stride factor (N,) when `strided`
+    (analog speed: the root travels less per cycle), where it starts kept (prev_root_pos,
+    prev_root_yaw) and, when `hidden`, a teleport's hidden step (N, 2) spent."""
+    _root_step_rows(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw, root_yaw,
+                    hidden_step, hidden, 0, delta.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def root_step_into_par(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw,
+                       root_yaw, hidden_step, hidden):
+    """`root_step_into` with the characters spread over threads."""
+    n = delta.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _root_step_rows(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw,
+                        root_yaw, hidden_step, hidden, start, stop)
+
+
+@njit(cache=True)
+def _root_step_rows(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw, root_yaw,
+                    hidden_step, hidden, start, stop):
+    for n in range(start, stop):
+        if strided:
+            delta[n, 0] *= stride[n]
+            delta[n, 1] *= stride[n]
+        prev_root_pos[n, 0], prev_root_pos[n, 1], prev_root_pos[n, 2] = (
+            root_pos[n, 0], root_pos[n, 1], root_pos[n, 2])
+        prev_root_yaw[n] = root_yaw[n]
+        if hidden:
+            hidden_step[n, 0], hidden_step[n, 1] = 0.0, 0.0
 
 
 @njit(cache=True)

@@ -18,7 +18,9 @@ out.
 """
 import math
 
-from numba import njit
+from numba import njit, prange
+
+from .chunks import chunk_rows, num_chunks
 
 SLOWER = 0.75      # a stop is entered further on when the character's speed is under this
                    # share of the clip's at the entry time
@@ -81,7 +83,30 @@ def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_cli
     root_off (N, 2)); a stop the root's own step (root_pos, prev_root_pos (N, 3), a game's
     correction included: pressed to a wall, a stop holds its pose instead of sliding its feet,
     where a start runs on rather than freeze at once); rec (N,) the rows that switched."""
-    for n in range(slot_time.shape[0]):
+    _match_travel_rows(slot_time, slot_travel, travel_clip, travel_time, slot_clip, slot_rate,
+                       weight, last_delta, root_off, root_pos, prev_root_pos, rec, matched,
+                       travel, clip_start, clip_frames, clip_dt, dt, 0, slot_time.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def match_travel_into_par(slot_time, slot_travel, travel_clip, travel_time, slot_clip,
+                          slot_rate, weight, last_delta, root_off, root_pos, prev_root_pos, rec,
+                          matched, travel, clip_start, clip_frames, clip_dt, dt):
+    """`match_travel_into` with the characters spread over threads."""
+    n = slot_time.shape[0]
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _match_travel_rows(slot_time, slot_travel, travel_clip, travel_time, slot_clip,
+                           slot_rate, weight, last_delta, root_off, root_pos, prev_root_pos,
+                           rec, matched, travel, clip_start, clip_frames, clip_dt, dt, start,
+                           stop)
+
+
+@njit(cache=True)
+def _match_travel_rows(slot_time, slot_travel, travel_clip, travel_time, slot_clip, slot_rate,
+                       weight, last_delta, root_off, root_pos, prev_root_pos, rec, matched,
+                       travel, clip_start, clip_frames, clip_dt, dt, start, stop):
+    for n in range(start, stop):
         made = math.hypot(last_delta[n, 0] + root_off[n, 0] * dt,
                           last_delta[n, 1] + root_off[n, 1] * dt)
         moved = math.hypot(root_pos[n, 0] - prev_root_pos[n, 0],
