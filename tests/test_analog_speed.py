@@ -74,6 +74,32 @@ def test_magnitude_sets_the_walk_speed_and_feet_stay_planted(library, mag, machi
     assert mq.knees(joints[SETTLE:], legs, np.zeros(STEPS - SETTLE)).report()["ok"]
 
 
+@pytest.mark.parametrize("mag", [0.3, 0.5])
+def test_a_shortened_stride_does_not_lower_the_pelvis(library, mag):
+    """The foot lock carries the slowed stride (its one leg solve per leg): the shortened
+    legs reach, so the pelvis stays at the animated height (at full magnitude the walk's
+    planted legs take it down a few mm)."""
+    c = Controller(library, hz=HZ)
+    drop = []
+    for k in range(STEPS):
+        c.step(Input((0.0, mag)))
+        drop.append(c.crowd.foot_lock.drop[0])
+    assert max(drop[SETTLE:]) <= 1e-3
+
+
+def test_without_foot_locking_the_legs_still_take_the_shortened_stride(library):
+    """Foot locking off, the stride warp solves the legs itself: the slowed feet slide no
+    more than the clip's own at full magnitude (not a third of each stride), knees forward."""
+    skates = {}
+    for mag in (1.0, 0.5):
+        c, joints, roots, _ = walked(library, np.full(STEPS, mag), footlock=False)
+        assert steady_speed(roots) == pytest.approx(mag * clip_speed(library, "walk"), rel=0.05)
+        skates[mag] = skate(c, joints, library)
+    assert skates[0.5] <= skates[1.0]
+    legs = mq.leg_chains(library.skeleton, library.by_role("walk").ann.feet)
+    assert mq.knees(joints[SETTLE:], legs, np.zeros(STEPS - SETTLE)).report()["ok"]
+
+
 @pytest.mark.parametrize("machine", [None, BLEND_PATH])
 @pytest.mark.parametrize("mag", [0.2, 0.5, 1.0])
 def test_with_run_held_the_run_slows_down_to_the_walk_speed(library, mag, machine):

@@ -39,7 +39,9 @@ BENCHMARKS = {
 REPO = pathlib.Path(__file__).resolve().parents[2]
 MOCAP = REPO.parent / "shared" / "mocap" / "bandai-namco-2"   # the one place the path is written
 MOCAP_WALK = MOCAP / "dataset-2_walk_normal_001.bvh"
-# `Crowd.stage_seconds` keys (the profiler's stages_us), total last
+# `Crowd.stage_seconds` keys (the profiler's stages_us), total last; what each holds is listed
+# in control/crowd.py's docstring (fk: forward kinematics alone; foot_lock: all leg IK, the
+# slowed strides' warp included)
 STAGES = ("input_machine", "sample", "blend", "inertialize", "connect", "layers", "fk",
           "foot_lock")
 KEYS = STAGES + ("total",)

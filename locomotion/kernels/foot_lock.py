@@ -36,6 +36,10 @@ normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may 
 further by the lowest foot's level under the root's; a foot lands only close to the ground.
 `foot_lock_into` runs the flat code as it did, bit for bit.
 
+A slowed stride (kernels/stride.py `stride_feet_into`) arrives as animated feet moved by
+their shifts (stride_off): the lock reads the moved feet as the animation, and the legs
+solve from the ankles where FK put them, so one IK solve per leg carries both.
+
 `pivot_body_into` runs first in the controller: the steering's root-yaw correction turns the
 body about the held feet, as a decaying ground offset of the pose.
 """
@@ -46,7 +50,8 @@ from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
-from .spring import h_rotate, smoothstep, spring_decay_snap, spring_decay_snap_h
+from .spring import (damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by,
+                     spring_decay_snap_h)
 from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -135,7 +140,7 @@ def _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, comp, j, k, share, x, v, dt
 @njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
-               first, halflife, dt, land_m):
+               first, y, e, dt, land_m):
     """Advance one foot's phase and correction by one step (before any IK). On the first
     step (`first`: nothing moved before) a foot in contact starts locked."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
@@ -159,13 +164,19 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     # the released part decays over the share of the step not held (horizontally as one
     # ground vector: the same in any yaw frame); vertically a foot is held only while
     # locked: it lands and lifts as animated
-    x, z, vx, vz = spring_decay_snap_h(corr[n, leg, 0], corr[n, leg, 2], corr_vel[n, leg, 0],
-                                       corr_vel[n, leg, 2], halflife, (1.0 - s) * dt)
+    # (exp(-y dt) is e over a whole step, 1 over none: computed only in between)
+    t = (1.0 - s) * dt
+    eh = e if s == 0.0 else 1.0 if s == 1.0 else math.exp(-y * t)
+    x, vx = spring_decay_by(corr[n, leg, 0], corr_vel[n, leg, 0], y, eh, t)
+    z, vz = spring_decay_by(corr[n, leg, 2], corr_vel[n, leg, 2], y, eh, t)
+    x, z, vx, vz = snap_h(x, z, vx, vz)
     up = 1.0 if phase[n, leg] == LOCKED else 0.0
-    y, vy = spring_decay_snap(corr[n, leg, 1], corr_vel[n, leg, 1], halflife, (1.0 - up) * dt)
+    hy, vy = spring_decay_by(corr[n, leg, 1], corr_vel[n, leg, 1], y, 1.0 if up == 1.0 else e,
+                             (1.0 - up) * dt)
+    hy, vy = snap(hy, vy)
     held = (_hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 0, j, k, s, x, vx, dt)
             + _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 2, j, k, s, z, vz, dt))
-    _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 1, j, k, up, y, vy, dt)
+    _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, 1, j, k, up, hy, vy, dt)
     if phase[n, leg] == LANDING:
         lag[n, leg] += math.sqrt(held)
     for c in range(3):
@@ -282,9 +293,11 @@ def _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos
     """A locked leg that, with the pelvis down, cannot reach its pin within the IK's exact
     zone lets go (smoothly: it starts lifting)."""
     for leg in range(legs.shape[0]):
+        if phase[n, leg] != LOCKED:
+            continue
         hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
         reach = (1.0 + REACH_SLACK) * _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften)
-        if phase[n, leg] == LOCKED and _leg_need(pos_ws, target, n, leg, hip, reach) > 0.0:
+        if _leg_need(pos_ws, target, n, leg, hip, reach) > 0.0:
             _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
 
 
@@ -380,6 +393,8 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
     # (straddling a stair's edge): it lands only close to the ground; one whose ground is
     # level at its placed level (ground[..., 3]) stands as on the flat floor and lands so
     near_ground = min(near_m, GROUND_NEAR_M)
+    y, e = damping(halflife), math.exp(-damping(halflife) * dt)     # the springs' per step
+    yd, ed = damping(drop_halflife), math.exp(-damping(drop_halflife) * dt)
     for n in range(start, stop):
         first = not primed[n]
         if grounded:
@@ -397,7 +412,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             land_m = near_ground if grounded and ground[n, leg, 3] == 0.0 else near_m
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
+                       radius, max_lag, near_m, not primed[n], y, e, dt, land_m)
         primed[n] = 1
         if stride_off.shape[0] > 0:
             # the stride warp moved the animated feet: the legs solve from the ankles where
@@ -416,7 +431,8 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             # ground a standing character's root may lie above the ground under its feet)
             drop[n], drop_vel[n] = max(0.0, goal), 0.0
         else:
-            x, v = spring_decay_snap(drop[n] - goal, drop_vel[n], drop_halflife, dt)
+            x, v = spring_decay_by(drop[n] - goal, drop_vel[n], yd, ed, dt)
+            x, v = snap(x, v)
             # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
             step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
             drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
@@ -554,6 +570,8 @@ def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, hea
             spring_decay_snap_h(body_off[n, 0], body_off[n, 1], body_off_vel[n, 0],
                                 body_off_vel[n, 1], halflife, dt)
         ox, oz = body_off[n, 0], body_off[n, 1]
+        if ox == 0.0 and oz == 0.0:     # no offset (decayed, or never turned): nothing moves
+            continue
         local_pos[n, 0, 0] += ox
         local_pos[n, 0, 2] += oz
         for j in range(world_pos.shape[1]):

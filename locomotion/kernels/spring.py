@@ -28,9 +28,31 @@ def spring_decay(x, v, halflife, dt):
     """(x, v) after dt of a critically damped spring pulling x to 0 (Holden's
     decay_spring_damper_exact)."""
     y = damping(halflife)
+    return spring_decay_by(x, v, y, math.exp(-y * dt), dt)
+
+
+@njit(cache=True, inline="always")
+def spring_decay_by(x, v, y, e, dt):
+    """`spring_decay` given its damping y and e = exp(-y dt) (one exp for many springs)."""
     j1 = v + x * y
-    e = math.exp(-y * dt)
     return e * (x + j1 * dt), e * (v - j1 * y * dt)
+
+
+@njit(cache=True, inline="always")
+def snap(x, v):
+    """(x, v), or exactly (0, 0) once both are below SNAP."""
+    if abs(x) < SNAP and abs(v) < SNAP:
+        return 0.0, 0.0
+    return x, v
+
+
+@njit(cache=True, inline="always")
+def snap_h(x, z, vx, vz):
+    """(x, z, vx, vz), or exactly 0 once the ground vector and its rate are both shorter than
+    SNAP."""
+    if x * x + z * z < SNAP * SNAP and vx * vx + vz * vz < SNAP * SNAP:
+        return 0.0, 0.0, 0.0, 0.0
+    return x, z, vx, vz
 
 
 @njit(cache=True, inline="always")
@@ -38,9 +60,7 @@ def spring_decay_snap(x, v, halflife, dt):
     """`spring_decay`, with a value and rate that have both decayed below SNAP set to exactly
     0: decaying offsets otherwise end in subnormal numbers, which cost ~25x per operation."""
     x, v = spring_decay(x, v, halflife, dt)
-    if abs(x) < SNAP and abs(v) < SNAP:
-        return 0.0, 0.0
-    return x, v
+    return snap(x, v)
 
 
 @njit(cache=True, inline="always")
@@ -50,9 +70,7 @@ def spring_decay_snap_h(x, z, vx, vz, halflife, dt):
     per axis ends a step earlier or later in a turned world)."""
     x, vx = spring_decay(x, vx, halflife, dt)
     z, vz = spring_decay(z, vz, halflife, dt)
-    if x * x + z * z < SNAP * SNAP and vx * vx + vz * vz < SNAP * SNAP:
-        return 0.0, 0.0, 0.0, 0.0
-    return x, z, vx, vz
+    return snap_h(x, z, vx, vz)
 
 
 @njit(cache=True, inline="always")
