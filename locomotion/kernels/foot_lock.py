@@ -50,8 +50,7 @@ from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
 from .ik import legs_ik_rows
-from .spring import (damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by,
-                     spring_decay_snap_h)
+from .spring import damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by
 from .quat import q_mul, q_rotate
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
@@ -549,6 +548,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
 def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
                      delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
                      start, stop):
+    y, e = damping(halflife), math.exp(-damping(halflife) * dt)     # the spring's per step
     for n in range(start, stop):
         c = heading_step[n] - delta[n, 2]
         w, px, pz = 0.0, 0.0, 0.0
@@ -566,10 +566,10 @@ def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, hea
             k = share * min(w, 1.0)
             body_off[n, 0] += k * (dx - rx)
             body_off[n, 1] += k * (dz - rz)
-        body_off[n, 0], body_off[n, 1], body_off_vel[n, 0], body_off_vel[n, 1] = \
-            spring_decay_snap_h(body_off[n, 0], body_off[n, 1], body_off_vel[n, 0],
-                                body_off_vel[n, 1], halflife, dt)
-        ox, oz = body_off[n, 0], body_off[n, 1]
+        ox, vx = spring_decay_by(body_off[n, 0], body_off_vel[n, 0], y, e, dt)
+        oz, vz = spring_decay_by(body_off[n, 1], body_off_vel[n, 1], y, e, dt)
+        ox, oz, vx, vz = snap_h(ox, oz, vx, vz)
+        body_off[n, 0], body_off[n, 1], body_off_vel[n, 0], body_off_vel[n, 1] = ox, oz, vx, vz
         if ox == 0.0 and oz == 0.0:     # no offset (decayed, or never turned): nothing moves
             continue
         local_pos[n, 0, 0] += ox
