@@ -117,6 +117,14 @@ def threads(request):
     numba.set_num_threads(before)
 
 
+def fork(batch):
+    """A deep copy that shares the frozen arrays (the store's, the lock's skeleton): copied,
+    they would be writeable, a second signature every kernel compiles for again (a minute)."""
+    frozen = [batch.bank] + [a for a in vars(batch.lock).values()
+                             if isinstance(a, np.ndarray) and not a.flags.writeable]
+    return copy.deepcopy(batch, {id(x): x for x in frozen})
+
+
 def _same_bits(a, b):
     assert a.keys() == b.keys()
     for name in a:
@@ -134,7 +142,7 @@ def test_twins_have_the_serial_signatures():
 
 @pytest.mark.parametrize("name", PIPELINE + ("fk_into", "pivot_body_into"))
 def test_each_twin_gives_the_serial_bits(played, threads, name):
-    serial, par = copy.deepcopy(played), copy.deepcopy(played)
+    serial, par = fork(played), fork(played)
     serial.mask[::4] = 1
     par.mask[::4] = 1
     kernel(name, False)(*serial.args(name))
@@ -143,7 +151,7 @@ def test_each_twin_gives_the_serial_bits(played, threads, name):
 
 
 def test_foot_lock_twin_gives_the_serial_bits(played, threads):
-    serial, par = copy.deepcopy(played), copy.deepcopy(played)
+    serial, par = fork(played), fork(played)
     for batch, parallel in ((serial, False), (par, True)):
         b = batch.b
         batch.lock.run(b.local_rot, b.local_pos, b.world_rot, b.world_pos, batch.contacts(), DT,
@@ -153,7 +161,7 @@ def test_foot_lock_twin_gives_the_serial_bits(played, threads):
 
 
 def test_a_chain_of_twins_stays_on_the_serial_bits(played, threads):
-    serial, par = copy.deepcopy(played), copy.deepcopy(played)
+    serial, par = fork(played), fork(played)
     for _ in range(30):
         serial.step(parallel=False)
         par.step(parallel=True)
