@@ -1,6 +1,7 @@
 """Pipeline kernels skip what adds zero: decayed offsets snap to exactly 0 (no subnormal
-tails), a character with no offset left skips the decay, an empty second slot is copied.
-Each skip gives the same bits as the work it skips."""
+tails), a character with no rotation offset left skips the exp, a character playing one
+slot is sampled straight into its blend, the slerp between a clip's frames reads the bank's
+precomputed arcs. Each shortcut gives the same bits as the work it skips."""
 import numpy as np
 import pytest
 
@@ -35,8 +36,9 @@ def _sampled(bank, n, seed):
     b = CrowdState(n, bank.skeleton.num_joints)
     b.slot_clip[:] = rng.integers(0, len(bank.infos), (n, 2))
     b.slot_time[:] = rng.uniform(0.0, 0.6, (n, 2))
-    P.sample_slots_into(b.slot_rot, b.slot_pos, bank.rel_rot, bank.rel_pos, bank.clip_start,
-                        bank.clip_frames, bank.clip_dt, b.slot_clip, b.slot_time)
+    P.sample_slots_into(b.slot_rot, b.slot_pos, b.blend_rot, b.blend_pos, bank.rel_rot,
+                        bank.rel_pos, bank.rel_arc, bank.clip_start, bank.clip_frames,
+                        bank.clip_dt, b.slot_clip, b.slot_time)
     return b
 
 
@@ -114,20 +116,70 @@ def test_decayed_offsets_snap_to_exactly_zero(bank, library):
     assert np.array_equal(b.rel_pos, dst_pos + 0.0)
 
 
-def test_an_empty_second_slot_is_copied_whatever_it_holds(bank):
-    """One slot: the blend is slot 0's posture to the bit (the slerp at weight 0 it replaces
-    renormalised it: ~7 % of the components moved, by at most 2.2e-16), and an empty slot 1 is
-    never read, even when it holds NaN."""
+def test_one_slot_is_sampled_straight_into_the_blend_whatever_slot_1_holds(bank):
+    """One slot: the blend is slot 0's clip posture to the bit (the slerp at weight 0 it
+    replaces renormalised it: ~7 % of the components moved, by at most 2.2e-16), sampled
+    there directly and left by the blend, and an empty slot 1 is never read, even when it
+    holds NaN."""
     b = _sampled(bank, 6, seed=5)
-    b.slot_clip[::2, 1] = -1
-    b.slot_rot[::2, 1], b.slot_pos[::2, 1] = np.nan, np.nan
-    b.weight[:] = 0.7
+    alone = _sampled(bank, 6, seed=5)
+    alone.slot_clip[::2, 1] = -1
+    alone.slot_rot[::2, 1], alone.slot_pos[::2, 1] = np.nan, np.nan
+    alone.blend_rot[:], alone.blend_pos[:] = np.nan, np.nan
+    P.sample_slots_into(alone.slot_rot, alone.slot_pos, alone.blend_rot, alone.blend_pos,
+                        bank.rel_rot, bank.rel_pos, bank.rel_arc, bank.clip_start,
+                        bank.clip_frames, bank.clip_dt, alone.slot_clip, alone.slot_time)
+    alone.weight[:] = 0.7
+    P.blend_slots_into(alone.blend_rot, alone.blend_pos, alone.slot_rot, alone.slot_pos,
+                       alone.slot_clip, alone.weight)
+    # b sampled both slots of every character: its slot 0 is the clip's posture
+    assert np.array_equal(_bits(alone.blend_rot[::2]), _bits(b.slot_rot[::2, 0]))
+    assert np.array_equal(_bits(alone.blend_pos[::2]), _bits(b.slot_pos[::2, 0]))
+    assert np.isfinite(alone.blend_rot).all()
+    two = alone.blend_pos[1::2]   # both slots: the crossfade
+    assert np.allclose(two, 0.3 * alone.slot_pos[1::2, 0] + 0.7 * alone.slot_pos[1::2, 1])
+
+
+def test_a_blend_source_alone_is_copied(bank):
+    """A slot 0 the kernels do not sample (a blend source, code <= -2, posed by the caller
+    into slot 0) with slot 1 empty: the blend is that posture to the bit."""
+    b = _sampled(bank, 4, seed=6)
+    b.slot_clip[:, 0], b.slot_clip[:, 1] = -2, -1
+    b.slot_rot[:, 1] = np.nan
     P.blend_slots_into(b.blend_rot, b.blend_pos, b.slot_rot, b.slot_pos, b.slot_clip, b.weight)
-    assert np.array_equal(_bits(b.blend_rot[::2]), _bits(b.slot_rot[::2, 0]))
-    assert np.array_equal(_bits(b.blend_pos[::2]), _bits(b.slot_pos[::2, 0]))
-    assert np.isfinite(b.blend_rot).all()
-    two = b.blend_pos[1::2]   # both slots: the crossfade
-    assert np.allclose(two, 0.3 * b.slot_pos[1::2, 0] + 0.7 * b.slot_pos[1::2, 1])
+    assert np.array_equal(_bits(b.blend_rot), _bits(b.slot_rot[:, 0]))
+    assert np.array_equal(_bits(b.blend_pos), _bits(b.slot_pos[:, 0]))
+
+
+def test_the_bank_arcs_give_the_bits_of_the_slerp(bank):
+    """Sampling with the precomputed frame-to-frame arcs is q_slerp between the two frames
+    to the bit: at every frame of every clip, at fractions 0, 1 and between, nlerp and slerp
+    joints alike."""
+    from locomotion.kernels.quat import slerp_into
+    from locomotion.kernels.sample import frame_and_alpha
+    rng = np.random.default_rng(8)
+    n = 400
+    c = rng.integers(0, len(bank.infos), n)
+    dur = (bank.clip_frames[c] - 1) * bank.clip_dt[c]
+    t = np.where(rng.uniform(size=n) < 0.2, np.round(rng.uniform(0, 1, n) * (bank.clip_frames[c] - 1))
+                 * bank.clip_dt[c], rng.uniform(0, 1, n) * dur)
+    b = CrowdState(n, bank.skeleton.num_joints)
+    b.slot_clip[:, 0], b.slot_clip[:, 1] = c, c
+    b.slot_time[:, 0], b.slot_time[:, 1] = t, t
+    P.sample_slots_into(b.slot_rot, b.slot_pos, b.blend_rot, b.blend_pos, bank.rel_rot,
+                        bank.rel_pos, bank.rel_arc, bank.clip_start, bank.clip_frames,
+                        bank.clip_dt, b.slot_clip, b.slot_time)
+    J = bank.skeleton.num_joints
+    k_a = [frame_and_alpha.py_func(ti, bank.clip_dt[ci], bank.clip_frames[ci], False)
+           for ci, ti in zip(c, t)]
+    r0 = bank.clip_start[c] + np.array([k for k, _ in k_a])
+    r1 = bank.clip_start[c] + np.minimum(np.array([k for k, _ in k_a]) + 1, bank.clip_frames[c] - 1)
+    alpha = np.repeat(np.array([a for _, a in k_a]), J)
+    want = np.empty((n * J, 4))
+    slerp_into(want, bank.rel_rot[r0].reshape(-1, 4), bank.rel_rot[r1].reshape(-1, 4), alpha)
+    assert np.array_equal(_bits(b.slot_rot[:, 0].reshape(-1, 4)), _bits(want))
+    d = np.abs((bank.rel_rot[r0] * bank.rel_rot[r1]).sum(-1))
+    assert (d < 0.999).any() and (d > 0.9999).any()     # both of q_slerp's branches
 
 
 @pytest.mark.parametrize("halflives", [1, 2])

@@ -33,9 +33,9 @@ def _numba(x, store, parents, dt):
     out = {k: np.empty((n, J, 4 if k.endswith("rot") else 3))
            for k in ("blend_rot", "blend_pos", "rel_rot", "rel_pos", "local_rot", "local_pos",
                      "world_rot", "world_pos")}
-    P.sample_slots_into(x["slot_rot"], x["slot_pos"], store.rel_rot, store.rel_pos,
-                        store.clip_start, store.clip_frames, store.clip_dt, x["slot_clip"],
-                        x["slot_time"])
+    P.sample_slots_into(x["slot_rot"], x["slot_pos"], out["blend_rot"], out["blend_pos"],
+                        store.rel_rot, store.rel_pos, store.rel_arc, store.clip_start,
+                        store.clip_frames, store.clip_dt, x["slot_clip"], x["slot_time"])
     P.blend_slots_into(out["blend_rot"], out["blend_pos"], x["slot_rot"], x["slot_pos"],
                        x["slot_clip"], x["weight"])
     P.inertialize_apply_into(out["rel_rot"], out["rel_pos"], x["off_rot"], x["off_rot_vel"],
@@ -78,9 +78,12 @@ def test_numpy_pipeline_matches_the_kernels(crowd_state, monkeypatch):
     got, seconds = NP.run({k: v.copy() for k, v in x.items()}, crowd.store,
                           crowd.skeleton.parents, crowd.dt)
     assert set(seconds) == set(NP.STAGES) and all(v >= 0 for v in seconds.values())
+    # the kernels sample a character playing slot 0 alone straight into its blend
+    two = x["slot_clip"][:, 1] != -1
     for key in ("slot_rot", "slot_pos", "blend_rot", "blend_pos", "rel_rot", "rel_pos",
                 "local_rot", "local_pos", "world_rot", "world_pos"):
-        err = np.abs(np.asarray(got[key]) - want[key]).max()
+        rows = two if key.startswith("slot") else slice(None)
+        err = np.abs(np.asarray(got[key])[rows] - want[key][rows]).max()
         assert err < TOL, f"{key}: numpy differs from numba by {err:.2e}"
     # the state was worth testing on: moving characters, a real crossfade, real offsets
     assert np.ptp(x["root_pos"][:, [0, 2]]) > 1.0

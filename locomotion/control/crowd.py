@@ -869,8 +869,9 @@ class Crowd:
         k.integrate_root(s.root_pos, s.root_yaw, s.root_off, s.root_off_vel, delta,
                          s.heading_step, s.halflife, dt)
         t1 = clock()
-        k.sample(s.slot_rot, s.slot_pos, store.rel_rot, store.rel_pos, store.clip_start,
-                 store.clip_frames, store.clip_dt, s.slot_clip, s.slot_time)
+        k.sample(s.slot_rot, s.slot_pos, s.blend_rot, s.blend_pos, store.rel_rot, store.rel_pos,
+                 store.rel_arc, store.clip_start, store.clip_frames, store.clip_dt, s.slot_clip,
+                 s.slot_time)
         if self.sources:
             self._pose_sources()
         t2 = clock()
@@ -968,8 +969,11 @@ class Crowd:
         J = self.skeleton.num_joints
         R = len(rows)
         now_rot, now_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
-        P.sample_slots_into(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
-                            store.clip_frames, store.clip_dt, clip, times)
+        # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
+        dst_rot, dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
+        P.sample_slots_into(now_rot, now_pos, dst_rot, dst_pos, store.rel_rot, store.rel_pos,
+                            store.rel_arc, store.clip_start, store.clip_frames, store.clip_dt,
+                            clip, times)
         ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
         P.root_motion_into(ahead_delta, ahead_time, times, clip,
                            rate * s.cadence[rows] if self._analog else
@@ -977,8 +981,10 @@ class Crowd:
                            store.traj, store.clip_start, store.clip_frames, store.clip_dt,
                            store.clip_wrap, dt)
         next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
-        P.sample_slots_into(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
-                            store.clip_frames, store.clip_dt, clip, ahead_time)
+        next_dst_rot, next_dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
+        P.sample_slots_into(next_rot, next_pos, next_dst_rot, next_dst_pos, store.rel_rot,
+                            store.rel_pos, store.rel_arc, store.clip_start, store.clip_frames,
+                            store.clip_dt, clip, ahead_time)
         for k, src in enumerate(self.sources):
             held_slot = clip == src.code
             sel = np.flatnonzero(held_slot.any(1))
@@ -993,10 +999,7 @@ class Crowd:
                 m = held_slot[sel, slot]
                 now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
                 next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
-        # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
-        dst_rot, dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
         P.blend_slots_into(dst_rot, dst_pos, now_rot, now_pos, clip, w)
-        next_dst_rot, next_dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
         P.blend_slots_into(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
         self.k.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
                       s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot,
@@ -1016,9 +1019,9 @@ class Crowd:
         for name in ("slot_clip", "slot_time", "weight", "root_pos", "root_yaw", "off_rot",
                      "off_rot_vel", "off_pos", "off_pos_vel", "halflife"):
             getattr(sub, name)[:] = getattr(s, name)[rows]
-        P.sample_slots_into(sub.slot_rot, sub.slot_pos, store.rel_rot, store.rel_pos,
-                            store.clip_start, store.clip_frames, store.clip_dt, sub.slot_clip,
-                            sub.slot_time)
+        P.sample_slots_into(sub.slot_rot, sub.slot_pos, sub.blend_rot, sub.blend_pos,
+                            store.rel_rot, store.rel_pos, store.rel_arc, store.clip_start,
+                            store.clip_frames, store.clip_dt, sub.slot_clip, sub.slot_time)
         for k, src in enumerate(self.sources):
             st = self.rows[k].state
             for slot in (0, 1):

@@ -18,6 +18,7 @@ from ..io.bvh import body_root
 from ..model import frozen
 from ..validation import text
 from ..kernels import playback as KP
+from ..kernels.sample import frame_arcs_into
 from . import connection
 
 SEAMLESS_M = 0.02        # a cycle whose seam error is below this wraps without blending
@@ -139,6 +140,9 @@ class ClipStore:
         self.clip_wrap = frozen([c.cycle if c.seamless else (0.0, 0.0) for c in infos])
         self.rel_rot = frozen(np.concatenate(rots).reshape(-1, J, 4))
         self.rel_pos = frozen(np.concatenate(poss).reshape(-1, J, 3))
+        arc = np.empty(self.rel_rot.shape)
+        frame_arcs_into(arc, self.rel_rot, self.clip_start, self.clip_frames)
+        self.rel_arc = frozen(arc)   # each frame's slerp terms to the next (kernels/sample.py)
         self.traj = frozen(np.concatenate(trajs).reshape(-1, 3))
         # each clip's whole turn (root yaw, last frame less first): a state steered by its
         # clip scales it to the turn asked for

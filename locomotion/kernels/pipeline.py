@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, prange
 
 from .chunks import chunk_rows, num_chunks
-from .quat import HALF_PI2, q_log, q_mul, q_rotate, q_slerp, sinc_cos2
+from .quat import HALF_PI2, q_log, q_mul, q_rotate, q_slerp, q_slerp_arc, sinc_cos2
 from .sample import frame_and_alpha, traj_segment
 from .spring import SNAP, damping, h_compose, h_rotate, spring_decay_by, spring_decay_snap
 
@@ -144,49 +144,60 @@ def integrate_root_into_par(root_pos, root_yaw, root_off, root_off_vel, delta, h
 
 # ---------------------------------------------------------------- stage: sample and blend
 @njit(cache=True)
-def _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
-                       slot_clip, slot_time, start, stop):
+def _sample_slots_rows(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
+                       clip_start, clip_frames, clip_dt, slot_clip, slot_time, start, stop):
+    J = rel_rot.shape[1]
     for n in range(start, stop):
         for s in range(2):
             c = slot_clip[n, s]
             if c < 0:
                 continue
+            # slot 0 alone is the blend: written there, not copied there later
+            rot, pos = (blend_rot[n], blend_pos[n]) if slot_clip[n, 1] == -1 else (out_rot[n, s], out_pos[n, s])
             k, a = frame_and_alpha(slot_time[n, s], clip_dt[c], clip_frames[c], False)
             r0 = clip_start[c] + k
             r1 = clip_start[c] + min(k + 1, clip_frames[c] - 1)
-            for j in range(rel_rot.shape[1]):
-                out_rot[n, s, j, 0], out_rot[n, s, j, 1], out_rot[n, s, j, 2], out_rot[n, s, j, 3] = q_slerp(
+            for j in range(J):
+                rot[j, 0], rot[j, 1], rot[j, 2], rot[j, 3] = q_slerp_arc(
                     rel_rot[r0, j, 0], rel_rot[r0, j, 1], rel_rot[r0, j, 2], rel_rot[r0, j, 3],
-                    rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3], a)
+                    rel_rot[r1, j, 0], rel_rot[r1, j, 1], rel_rot[r1, j, 2], rel_rot[r1, j, 3],
+                    rel_arc[r0, j, 0], rel_arc[r0, j, 1], rel_arc[r0, j, 2], rel_arc[r0, j, 3], a)
                 for i in range(3):
-                    out_pos[n, s, j, i] = (1.0 - a) * rel_pos[r0, j, i] + a * rel_pos[r1, j, i]
+                    pos[j, i] = (1.0 - a) * rel_pos[r0, j, i] + a * rel_pos[r1, j, i]
 
 
 @njit(cache=True)
-def sample_slots_into(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
-                      slot_clip, slot_time):
-    """out (N, 2, J, 4/3): each slot's clip posture at its time (empty slots are left as is)."""
-    _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
-                       slot_clip, slot_time, 0, slot_clip.shape[0])
+def sample_slots_into(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
+                      clip_start, clip_frames, clip_dt, slot_clip, slot_time):
+    """out (N, 2, J, 4/3): each slot's clip posture at its time (empty slots are left as is);
+    a character that plays slot 0 alone (slot 1 empty) gets it in blend (N, J, 4/3) instead,
+    which is then its blend (`blend_slots_into` leaves it). rel_arc (P, J, 4) holds the
+    bank's frame-to-next-frame slerp terms (sample.frame_arcs_into of rel_rot): the slerp
+    between frames k and k+1 gives q_slerp's bits without its acos."""
+    _sample_slots_rows(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
+                       clip_start, clip_frames, clip_dt, slot_clip, slot_time, 0,
+                       slot_clip.shape[0])
 
 
 @njit(cache=True, parallel=True)
-def sample_slots_into_par(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames,
-                          clip_dt, slot_clip, slot_time):
+def sample_slots_into_par(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
+                          clip_start, clip_frames, clip_dt, slot_clip, slot_time):
     """`sample_slots_into` with the characters spread over threads."""
     n = slot_clip.shape[0]
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
-        _sample_slots_rows(out_rot, out_pos, rel_rot, rel_pos, clip_start, clip_frames, clip_dt,
-                           slot_clip, slot_time, start, stop)
+        _sample_slots_rows(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
+                           clip_start, clip_frames, clip_dt, slot_clip, slot_time, start, stop)
 
 
 @njit(cache=True)
 def _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, start, stop):
     for n in range(start, stop):
         if slot_clip[n, 1] == -1:
-            # one slot: its posture as it is (a slerp at weight 0 would renormalise it, and read
-            # whatever an empty slot 1 still holds)
+            if slot_clip[n, 0] >= 0:    # sampled straight into out
+                continue
+            # a blend source alone: its posture as it is (a slerp at weight 0 would
+            # renormalise it, and read whatever an empty slot 1 still holds)
             for j in range(out_rot.shape[1]):
                 for i in range(4):
                     out_rot[n, j, i] = slot_rot[n, 0, j, i]
@@ -205,7 +216,9 @@ def _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, s
 @njit(cache=True)
 def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
     """Crossfade slot 0 -> slot 1 by weight (N,): shortest-arc slerp per joint, translations
-    (the motion-root relative root too) lerp. A character whose slot 1 is empty copies slot 0."""
+    (the motion-root relative root too) lerp. A character whose slot 1 is empty has its
+    blend already (`sample_slots_into` put slot 0's clip there), or copies slot 0 (a blend
+    source's posture, control/blend_state.py)."""
     _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, 0, slot_clip.shape[0])
 
 

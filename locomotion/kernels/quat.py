@@ -73,6 +73,39 @@ def q_axis_angle(ax, ay, az, angle):
 
 
 @njit(cache=True, inline="always")
+def q_arc(aw, ax, ay, az, bw, bx, by, bz):
+    """What a slerp from a to b works out before t: (sign, d, theta, sin theta) with b's
+    sign flipped for the shorter arc (q and -q are the same rotation) and d = cos theta
+    >= 0; theta = sin theta = 0 where a and b are so nearly parallel that the slerp is an
+    nlerp (exact to rounding, and no 0/0). A clip's frames give these once per frame pair
+    (kernels/sample.py frame_arcs_into)."""
+    d = aw * bw + ax * bx + ay * by + az * bz
+    sign = 1.0
+    if d < 0.0:
+        sign, d = -1.0, -d
+    if d > 0.9995:
+        return sign, d, 0.0, 0.0
+    return sign, d, math.acos(d), math.sqrt((1.0 - d) * (1.0 + d))
+
+
+@njit(cache=True, inline="always")
+def q_slerp_arc(aw, ax, ay, az, bw, bx, by, bz, sign, d, th, sin_th, t):
+    """q_slerp(a, b, t) given q_arc(a, b): q_slerp's own operations in its order, so the
+    same bits (q_slerp keeps its single pass: splitting it costs ~10 % where a and b are
+    new every call)."""
+    bw, bx, by, bz = sign * bw, sign * bx, sign * by, sign * bz
+    if th == 0.0:
+        return q_normalize(aw + t * (bw - aw), ax + t * (bx - ax),
+                           ay + t * (by - ay), az + t * (bz - az))
+    # sin((1-t) th) = sin th cos(t th) - cos th sin(t th); t th <= th <= pi/2 (d >= 0)
+    a = t * th
+    sn, cs = sinc_cos2(a * a)
+    kb = sn * a / sin_th
+    ka = cs - d * kb
+    return ka * aw + kb * bw, ka * ax + kb * bx, ka * ay + kb * by, ka * az + kb * bz
+
+
+@njit(cache=True, inline="always")
 def q_slerp(aw, ax, ay, az, bw, bx, by, bz, t):
     d = aw * bw + ax * bx + ay * by + az * bz
     if d < 0.0:  # shorter arc: q and -q are the same rotation

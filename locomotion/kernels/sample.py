@@ -4,7 +4,7 @@ import math
 
 from numba import njit
 
-from .quat import q_slerp
+from .quat import q_arc, q_slerp
 from .spring import h_compose, h_inverse
 
 
@@ -77,3 +77,18 @@ def blend_into(out_rot, out_pos, a_rot, a_pos, b_rot, b_pos, weights):
                 b_rot[n, j, 0], b_rot[n, j, 1], b_rot[n, j, 2], b_rot[n, j, 3], w)
             for c in range(3):
                 out_pos[n, j, c] = (1.0 - w) * a_pos[n, j, c] + w * b_pos[n, j, c]
+
+
+@njit(cache=True)
+def frame_arcs_into(out, rot, clip_start, clip_frames):
+    """out (P, J, 4): q_arc of every bank row (a clip's frame k) to its next frame, per joint;
+    a clip's last frame to itself. Sampling between frames k and k+1 (q_slerp_arc) then
+    needs no dot product, acos or square root."""
+    for c in range(clip_start.shape[0]):
+        first, count = clip_start[c], clip_frames[c]
+        for p in range(first, first + count):
+            q = min(p + 1, first + count - 1)
+            for j in range(rot.shape[1]):
+                out[p, j, 0], out[p, j, 1], out[p, j, 2], out[p, j, 3] = q_arc(
+                    rot[p, j, 0], rot[p, j, 1], rot[p, j, 2], rot[p, j, 3],
+                    rot[q, j, 0], rot[q, j, 1], rot[q, j, 2], rot[q, j, 3])
