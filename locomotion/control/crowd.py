@@ -823,7 +823,8 @@ class Crowd:
                             s.last_times, store.table, t.settings, self.src_f, s.src_w,
                             self.src_seg, self.src_period, t.loop_settings, s.play_fade)
         if self.sources:
-            self._enter_sources()
+            if switched:      # only a switch enters a source
+                self._enter_sources()
             self._find_playing()
         hidden = bool(s.hidden_step.any())
         if self._matching:     # starts and stops play by distance (before the switch offsets)
@@ -980,7 +981,7 @@ class Crowd:
                   store.clip_frames, store.clip_dt, clip, ahead_time)
         for k, src in enumerate(self.sources):
             held_slot = clip == src.code
-            sel = np.flatnonzero(held_slot.any(1))
+            sel = np.flatnonzero(held_slot[:, 0] | held_slot[:, 1])
             if not sel.size:
                 continue
             first = np.argmax(held_slot[sel], 1)
