@@ -187,6 +187,7 @@ class Crowd:
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
+        self._switching = None     # _record's buffers (_switch_buffers)
         self._plays = [_NOT_PLAYING] * len(self.sources)
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
@@ -964,9 +965,9 @@ class Crowd:
         s, store, dt = self.s, self.store, self.dt
         clip, times = s.slot_clip[rows], s.slot_time[rows]
         rate, loop, w = s.slot_rate[rows], s.slot_loop[rows], s.weight[rows]
-        J = self.skeleton.num_joints
         R = len(rows)
-        now_rot, now_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
+        now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos = (
+            self._switch_buffers(R))
         kn = self.k      # the parallel twins in a large crowd (a spike of switches)
         kn.sample(now_rot, now_pos, store.rel_rot, store.rel_pos, store.clip_start,
                  store.clip_frames, store.clip_dt, clip, times)
@@ -976,7 +977,6 @@ class Crowd:
                        rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
                        store.traj, store.clip_start, store.clip_frames, store.clip_dt,
                        store.clip_wrap, dt)
-        next_rot, next_pos = identity((R, 2, J)), np.zeros((R, 2, J, 3))
         kn.sample(next_rot, next_pos, store.rel_rot, store.rel_pos, store.clip_start,
                   store.clip_frames, store.clip_dt, clip, ahead_time)
         for k, src in enumerate(self.sources):
@@ -994,19 +994,33 @@ class Crowd:
                 now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
                 next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
         # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
-        dst_rot, dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
         kn.blend(dst_rot, dst_pos, now_rot, now_pos, clip, w)
-        next_dst_rot, next_dst_pos = np.empty((R, J, 4)), np.empty((R, J, 3))
         kn.blend(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
         kn.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
-                      s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot,
-                      next_dst_pos, rows, dt)
+                  s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos,
+                  rows, dt)
         if self._analog:
             ahead_delta[:, :2] *= s.stride[rows, None]
         # shown ground velocity (clips + the offset still decaying) minus the new motion's
         s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
         s.root_off_vel[rows] = 0.0
         s.halflife[rows] = self.tables.settings[s.rec[rows] - 1, KP.S_HALFLIFE]
+
+    def _switch_buffers(self, R):
+        """`_record`'s buffers for R switching rows: the slots' postures now and one step on
+        (identity and zero, as the empty slots stay), the new motion's (written whole).
+        Kept between steps, grown to the most rows a step switched: a step where thousands
+        switch at once then costs no fresh pages (milliseconds at 10,000 characters)."""
+        if self._switching is None or self._switching[0].shape[0] < R:
+            J = self.skeleton.num_joints
+            self._switching = tuple(np.empty((R,) + shape) for shape in (
+                (2, J, 4), (2, J, 3), (2, J, 4), (2, J, 3), (J, 4), (J, 3), (J, 4), (J, 3)))
+        out = [a[:R] for a in self._switching]
+        for slots in out[:4]:
+            slots.fill(0.0)
+        out[0][..., 0] = 1.0
+        out[2][..., 0] = 1.0
+        return out
 
     def _pose_rows(self, rows):
         """The rows' posture now (no time passes), as the previous one too: after a reset."""
