@@ -21,8 +21,9 @@ the stride warp (after FK) scales each ankle's offset from the motion root along
 travel direction by the same k: with foot locking `stride_feet_into` moves the animated
 foot (ankle and toe) by that shift, so the foot lock reads the shortened stride as the
 animation and its one IK solve per leg carries it; without, `stride_warp_into` re-solves
-the leg with the two-bone IK (the foot keeps its world rotation). A planted foot then moves k x cadence x v back relative to the root
-while the root moves sigma x v = k x cadence x v forward: it stays put. The stride only
+the leg with the two-bone IK (the foot keeps its world rotation). A planted foot then
+moves k x cadence x v back relative to the root while the root moves sigma x v =
+k x cadence x v forward: it stays put. The stride only
 shortens, so the legs always reach; the foot lock after it lowers the pelvis where a held
 leg would not.
 
@@ -124,7 +125,8 @@ def _travel(stride, delta, root_yaw, n):
 def _shift(pos_ws, root_pos, n, ankle, k, ux, uz):
     """The ground shift (x, z) of a foot whose ankle's offset from the root along (ux, uz)
     is scaled by k."""
-    along = (pos_ws[n, ankle, 0] - root_pos[n, 0]) * ux + (pos_ws[n, ankle, 2] - root_pos[n, 2]) * uz
+    along = ((pos_ws[n, ankle, 0] - root_pos[n, 0]) * ux
+             + (pos_ws[n, ankle, 2] - root_pos[n, 2]) * uz)
     return (k - 1.0) * along * ux, (k - 1.0) * along * uz
 
 
