@@ -172,7 +172,8 @@ class Crowd:
         feet = None
         if self.footlock and self.foot_lock is not None:
             feet = (self.foot_lock.leg_joints[:, 2], self.foot_lock.toes)
-        self.ground_follow = None if ground is None else GroundFollow(ground, self.n, feet)
+        body = None if feet is None else self.foot_lock.body
+        self.ground_follow = None if ground is None else GroundFollow(ground, self.n, feet, body)
         self._parents = np.ascontiguousarray(self.skeleton.parents)
         J = self.skeleton.num_joints
         self._layer_tables(J)
@@ -408,7 +409,8 @@ class Crowd:
         if not lock.primed.all():
             # at a character's first step its feet in contact start locked
             keep = np.where(lock.primed[:, None] == 0, self.s.labels, keep)
-        return self.ground_follow.step(self.s, lock.corr, lock.corr_vel, keep, self.dt)
+        return self.ground_follow.step(self.s, lock.corr, lock.corr_vel, keep, self.dt,
+                                       lock.drop, lock.drop_vel)
 
     def _source_begin(self, k, rows):
         """The blend-window begin (phase) of source k at the rows' weights."""

@@ -52,6 +52,13 @@ SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight")
 MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
+def clip_pace(s):
+    """The rate (N,) crowd state `s`'s characters' clips play at this step: its slots' rates
+    (analog cadence x play rate) by their blend weights."""
+    c = s.cadence
+    return np.where(s.slot_clip[:, 1] == -1, c[:, 0], c[:, 0] + s.weight * (c[:, 1] - c[:, 0]))
+
+
 class FootLock:
     """Foot-lock job for `num_characters` characters sharing one skeleton.
 
@@ -204,15 +211,15 @@ class FootLock:
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
         controller was reset) start with no lock. ground: None (flat), or a function called
-        after the pivot with no arguments that returns `run`'s (ground, normal)."""
+        after the pivot with no arguments that returns `run`'s (ground, normal, drop_band)."""
         self.pivot_body(bufs, dt, parallel)
         if ground is None:
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
                      dt, False, parallel)
         else:
-            g, nrm = ground()
+            g, nrm, band = ground()
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, g, nrm)
+                     dt, False, parallel, g, nrm, clip_pace(bufs), band)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
@@ -237,14 +244,17 @@ class FootLock:
                                  f"({N}, {J}, {w}) array")
 
     def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False,
-            ground=None, normal=None):
+            ground=None, normal=None, pace=None, drop_band=None):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
         for one character. Uneven ground: ground (N, 2, 4) per foot the ground heights under
         its ankle and toe, the foot's ground level over the root's and 1 where the ground
         under ankle and toe is at the foot's level (it lands as on the flat floor), else 0;
         normal (N, 2, 3) unit
-        normals under the feet (None: the flat floor y = 0). Returns `locked` (N, 2)."""
+        normals under the feet (None: the flat floor y = 0); pace (N,) the rate each
+        character's clips play at (None: 1), which the landing and lifting times follow;
+        drop_band (N, 2) the pelvis drops this step may move within (None: any).
+        Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
             if not (np.isfinite(dt) and dt > 0):
@@ -282,7 +292,9 @@ class FootLock:
         if self.floor.shape[0] != N:
             self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
         on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
-        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt)
+        pace = np.ones(N) if pace is None else np.ascontiguousarray(pace, np.float64)
+        band = np.zeros((0, 2)) if drop_band is None else drop_band
+        on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt, pace, band)
         return self.locked
 
     @property

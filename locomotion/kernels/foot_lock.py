@@ -135,9 +135,11 @@ def _hold(corr, corr_vel, prev_anim, pos_ws, n, leg, comp, j, k, share, x, v, dt
 @njit(cache=True, inline="always")
 def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
                fresh, pos_ws, rest, n, leg, ankle, toe, contact, radius, max_lag, near_m,
-               first, halflife, dt, land_m):
+               first, halflife, dt, land_m, pace):
     """Advance one foot's phase and correction by one step (before any IK). On the first
-    step (`first`: nothing moved before) a foot in contact starts locked."""
+    step (`first`: nothing moved before) a foot in contact starts locked. The phases' times
+    run at `pace` (the clip's rate): a slowed clip lands and lifts its feet as it does at
+    full rate."""
     k = _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe)
     j = ankle if k == ANKLE else toe
     pin_point[n, leg] = k
@@ -153,7 +155,7 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
         phase[n, leg], phase_time[n, leg], keep_from[n, leg] = LOCKED, 0.0, 1.0
     if phase[n, leg] == LANDING or phase[n, leg] == LOCKED:
         fresh[n, leg] = False   # this contact has had its lock
-    phase_time[n, leg] += dt
+    phase_time[n, leg] += dt * pace
     s = _keep(phase[n, leg], phase_time[n, leg], keep_from[n, leg], keep[n, leg], height, near_m)
     keep[n, leg] = s
     # the released part decays over the share of the step not held (horizontally as one
@@ -350,6 +352,32 @@ def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_t
 
 
 @njit(cache=True, inline="always")
+def _ground_land_m(phase, pin_point, corr, prev_anim, pos_ws, floor, ground, n, leg, ankle, toe,
+                   near_m, near_ground):
+    """How close to its floor a foot lands on uneven ground: near_ground, or near_m where its
+    ground is level at its level (it lands as on the flat floor); -1 (it does not land, a
+    lock lets go) when a held foot's pin point (the one it takes this step) is held higher
+    than that over its floor: the hold keeps it where it was last step, over a floor that
+    can have dropped away under it (a foot rolling over a stair's edge, a heel on the edge)."""
+    land_m = near_ground if ground[n, leg, 3] == 0.0 else near_m
+    if phase[n, leg] == LOCKED or phase[n, leg] == LANDING:
+        k = _pin_choice(pin_point, pos_ws, floor, n, leg, ankle, toe)
+        if prev_anim[n, leg, k, 1] + corr[n, leg, 1] - floor[leg, k] > land_m:
+            return -1.0
+    return land_m
+
+
+@njit(cache=True, inline="always")
+def _ground_drop(drop_band, n, was, drop, drop_vel):
+    """The pelvis drop (and its rate) held back within drop_band[n] from `was`, never pushed
+    onto it; unchanged without a band."""
+    if drop_band.shape[0] == 0:
+        return drop, drop_vel
+    held = min(max(drop, min(was, drop_band[n, 0])), max(was, drop_band[n, 1]))
+    return held, (drop_vel if held == drop else 0.0)
+
+
+@njit(cache=True, inline="always")
 def _ground_targets(foot_goal, tilt, ground, n, legs):
     """Soles turned to the ground; how much further than on flat ground the pelvis may go
     down (the lowest foot's ground level under the root's)."""
@@ -370,7 +398,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, start, stop):
+                    ground, normal, floor, tilt, max_tilt, pace, drop_band, start, stop):
     grounded = ground.shape[0] > 0
     fl = rest
     # a foot placed on uneven ground can be far from it where the animation has it down
@@ -391,10 +419,14 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             if contact[n, leg] and not was_contact[n, leg]:
                 fresh[n, leg] = True
             was_contact[n, leg] = contact[n, leg]
-            land_m = near_ground if grounded and ground[n, leg, 3] == 0.0 else near_m
+            land_m = near_m
+            if grounded:
+                land_m = _ground_land_m(phase, pin_point, corr, prev_anim, pos_ws, fl, ground,
+                                        n, leg, ankle, toe, near_m, near_ground)
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], halflife, dt, land_m)
+                       radius, max_lag, near_m, not primed[n], halflife, dt, land_m,
+                       pace[n] if grounded else 1.0)
         primed[n] = 1
         goal = _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
                         n, legs, soften, step_max)
@@ -411,7 +443,10 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             # the pelvis moves at most DROP_SPEED, so it never jumps down or up within a step
             step = min(max(goal + x - drop[n], -DROP_SPEED * dt), DROP_SPEED * dt)
             drop_vel[n] = min(max(v, -DROP_SPEED), DROP_SPEED)
+            was = drop[n]
             drop[n] = max(0.0, drop[n] + step)
+            if grounded:
+                drop[n], drop_vel[n] = _ground_drop(drop_band, n, was, drop[n], drop_vel[n])
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
         _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
@@ -452,7 +487,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
                     np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
-                    np.zeros((0, L, 4)), 0.0, 0, rot_ls.shape[0])
+                    np.zeros((0, L, 4)), 0.0, np.zeros(0), np.zeros((0, 2)), 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -473,7 +508,8 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, 0.0, start, stop)
+                        ground, normal, floor, tilt, 0.0, np.zeros(0), np.zeros((0, 2)), start,
+                        stop)
 
 
 @njit(cache=True)
@@ -482,18 +518,22 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                           drop_vel, primed, out_reached, target, pole, foot_goal, foot_weight,
                           contact, parents, legs, toes, knee_axis, rest, body, body_stop,
                           radius, max_lag, near_m, step_max, max_drop, soften, halflife,
-                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt):
+                          drop_halflife, dt, ground, normal, floor, tilt, max_tilt, pace,
+                          drop_band):
     """`foot_lock_into` on uneven ground: ground (N, L, 4) per foot the ground heights under
     its ankle and toe, its followed ground level over the root's (kernels/ground.py) and 1
     where the ground under ankle and toe is at that level (else 0),
     normal (N, L, 3) the ground's normal under it; floor (N, L, 2) and tilt (N, L, 4)
-    scratch; max_tilt (rad) how far a sole turns to the normal."""
+    scratch; max_tilt (rad) how far a sole turns to the normal; pace (N,) the rate the
+    characters' clips play at (the phases' times run at it); drop_band (N, 2) the drops the
+    pelvis's may move within this step (held back at the band's edge, never pushed onto
+    it): the pelvis's height change a step stays bounded with the root's."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, 0, rot_ls.shape[0])
+                    ground, normal, floor, tilt, max_tilt, pace, drop_band, 0, rot_ls.shape[0])
 
 
 @njit(cache=True, parallel=True)
@@ -503,7 +543,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                               foot_goal, foot_weight, contact, parents, legs, toes, knee_axis,
                               rest, body, body_stop, radius, max_lag, near_m, step_max,
                               max_drop, soften, halflife, drop_halflife, dt, ground, normal,
-                              floor, tilt, max_tilt):
+                              floor, tilt, max_tilt, pace, drop_band):
     """`foot_lock_ground_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     for c in prange(num_chunks(n)):
@@ -513,7 +553,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, max_tilt, start, stop)
+                        ground, normal, floor, tilt, max_tilt, pace, drop_band, start, stop)
 
 
 @njit(cache=True)

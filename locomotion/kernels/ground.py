@@ -44,15 +44,19 @@ def _follow(off, off_vel, prev_h, prev_xz, primed, n, k, h, x, z, nx, ny, nz, ha
 @njit(cache=True)
 def ground_follow_into(root_pos, local_pos, world_pos, lift, off, off_vel, prev_h, prev_xz,
                        primed, height, normal, xz, columns, root_halflife, foot_halflife,
-                       root_speed, dt):
+                       root_speed, dt, band):
     """Raise N connected poses (placed at y = 0) onto the ground, in place.
 
     State (N, 1 + L, ...): off/off_vel the followed levels' offsets, prev_h/prev_xz (2) last
     sample; primed (N,) (0: start at the ground, no easing); the root's level changes by at
     most root_speed (m/s) per step or what the slope explains. Inputs: height (N, P), normal
     (N, P, 3) and xz (N, P, 2) of the step's samples; columns (1 + L,) which sample the root
-    and each foot follow. Out: root_pos y = the root's level; local_pos joint 0 and every
-    world_pos joint go up by it; lift (N, L) each foot's level over the root's."""
+    and each foot follow; band (N, 2) (or (0, 2): none) the levels the root's may move
+    within this step: it is held back at the band's edge (moving off it, never pushed
+    onto it), so the pelvis riding on it moves at most so far in a step. Out: root_pos y =
+    the root's level; local_pos joint 0 and every world_pos joint go up by it; lift (N, L)
+    each foot's level over the root's."""
+    prev_level = prev_h[:, 0] + off[:, 0]
     for n in range(root_pos.shape[0]):
         y = 0.0
         for k in range(columns.shape[0]):
@@ -62,6 +66,14 @@ def ground_follow_into(root_pos, local_pos, world_pos, lift, off, off_vel, prev_
                             normal[n, c, 2], root_halflife if k == 0 else foot_halflife,
                             root_speed if k == 0 else math.inf, dt)
             if k == 0:
+                if band.shape[0] and primed[n]:
+                    was = prev_level[n]
+                    held = min(max(level, min(was, band[n, 0])), max(was, band[n, 1]))
+                    if held != level:
+                        # the root is held back: its offset takes what it could not move
+                        off[n, 0] += held - level
+                        off_vel[n, 0] = 0.0
+                        level = held
                 y = level
             else:
                 lift[n, k - 1] = level - y
