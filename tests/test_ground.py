@@ -120,15 +120,13 @@ def _check_walk(joints, contacts, yaw, lock, fn):
     assert below.min() >= -0.01                            # no foot into it
     report = MQ.knees(joints, [(g.hip, g.knee, g.ankle) for g in lock.legs], yaw).report()
     assert report["ok"] and report["backward_frames"] == 0, report
-    # no step-rise jump: no step's change of the pelvis height departs more than 2 cm from
-    # the steady climb (or descent) around it, the mean change over 0.5 s; raw, no step
-    # changes it by more than 2.5 cm (the clip's own bob, up to 0.94 cm a step, rides on a
-    # climb of up to 0.83 cm a step at 1 m/s up these stairs: 2 cm raw leaves no room to
-    # ease a stair in)
+    # no step-rise jump: no step changes the pelvis height by more than 2 cm (60 Hz), nor
+    # departs more than 2 cm from the steady climb (or descent) around it, the mean change
+    # over 0.5 s
     rate = np.diff(joints[:, lock.body, 1])
     steady = np.convolve(rate, np.ones(31) / 31, mode="same")
     assert np.abs(rate - steady)[15:-15].max() <= 0.02
-    assert np.abs(rate).max() <= 0.025
+    assert np.abs(rate).max() <= 0.02
 
 
 WALKS = {   # ground, start, heading, move: up walks toward the rise, down away from it
@@ -139,18 +137,25 @@ WALKS = {   # ground, start, heading, move: up walks toward the rise, down away 
 }
 
 
+PACES = {   # stick magnitude, play rate: the slower cadences land their feet as the full one
+    "full": (1.0, 1.0), "stick 0.4": (0.4, 1.0), "rate 0.5": (1.0, 0.5)}
+
+
+@pytest.mark.parametrize("pace", list(PACES))
 @pytest.mark.parametrize("walk", list(WALKS))
-def test_walk_on_uneven_ground(library, walk):
+def test_walk_on_uneven_ground(library, walk, pace):
     fn, start, heading, move = WALKS[walk]
+    magnitude, rate = PACES[pace]
     ctrl = Controller(library, ground=fn)
     ctrl.reset(start, heading)
+    ctrl.play_rate = rate
     duration, events = sim.parse_script({"duration": 5.0, "events": [
-        {"t": 0.0, "move": [0.0, 0.0]}, {"t": 0.3, "move": list(move)}]})
+        {"t": 0.0, "move": [0.0, 0.0]}, {"t": 0.3, "move": [magnitude * m for m in move]}]})
     tr = sim.run(ctrl, duration, events)
     _check_walk(tr["joints"], tr["contacts"], tr["root_yaw"], ctrl.foot_lock, fn)
     root = tr["root_pos"]
     want = fn(*root[-1, ::2])[0] - fn(*root[0, ::2])[0]
-    assert abs(want) > 0.5                     # it went up (down) the ground
+    assert abs(want) > (0.5 if pace == "full" else 0.2)    # it went up (down) the ground
     if walk.startswith("slope"):
         assert -0.25 < root[-1, 1] - root[0, 1] - want < 0.1
     else:
@@ -161,27 +166,28 @@ def test_walk_on_uneven_ground(library, walk):
         assert -0.45 < gap.min() and gap.max() < 0.2 and abs(gap.mean()) < 0.35
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("kind", ["slope", "stairs"])
-def test_crowd_of_sixteen_with_different_inputs(library, kind):
-    """Five crowds of 16 (random starts from five seeds) as one crowd of 80."""
+def test_crowd_of_sixteen_with_different_inputs(library, kind, seed):
+    """A crowd of 64 (four of 16) from random starts (standing anywhere on the ground, by a
+    stair's edge too), walking up and down at random stick magnitudes and play rates."""
     fn = G.slope(10.0) if kind == "slope" else G.stairs(0.15, 0.3)
-    seeds = (3, 0, 2, 5, 6)   # 5, 6: standing starts by a stair's edge
-    N = 16 * len(seeds)
+    N = 64
+    rng = np.random.default_rng(seed)
     crowd = Crowd(library, N, ground=fn)
     start = np.zeros((N, 3))
-    for k, seed in enumerate(seeds):
-        rng = np.random.default_rng(seed)
-        rows = slice(16 * k, 16 * (k + 1))
-        start[rows, 0] = np.arange(16) * 1.5 - 12.0 + 30.0 * k
-        start[rows, 2] = rng.uniform(-1.0, 4.0, 16)
-    up = np.arange(N) % 2 == 0
+    start[:, 0] = np.arange(N) * 1.5
+    start[:, 2] = rng.uniform(-1.0, 4.0, N)
+    up = rng.random(N) < 0.5
     heading = np.where(up, 0.0, np.pi)
     crowd.reset(slice(None), start, heading)
-    # full magnitude, as these walks always went (the magnitude set no speed before analog
-    # speed): a slower cadence (analog speed, or a play rate < 1) lands feet up to ~1.5 cm
-    # off a stair's or a downhill slope's surface, which the 1 cm bound below does not allow
-    move = np.stack([np.zeros(N), np.where(up, 1.0, -1.0)], -1)
-    run = (np.arange(N) % 5 == 4) & (kind == "slope")   # stairs are walked (a run strides over 3)
+    # a quarter at full magnitude and rate, the others slowed by the stick (analog speed) or
+    # the play rate (both slow the cadence)
+    magnitude = np.where(np.arange(N) % 4 == 1, rng.uniform(0.3, 1.0, N), 1.0)
+    crowd.set_play_rate(np.arange(N) % 4 == 2, rng.uniform(0.5, 1.0, N)[np.arange(N) % 4 == 2])
+    crowd.set_play_rate(np.arange(N) % 4 == 3, 0.5)
+    move = np.stack([np.zeros(N), np.where(up, 1.0, -1.0) * magnitude], -1)
+    run = (rng.random(N) < 0.2) & (kind == "slope")   # stairs are walked (a run strides over 3)
     T = 240
     joints = np.zeros((T, N) + crowd.positions.shape[1:])
     contacts = np.zeros((T, N, 2), bool)

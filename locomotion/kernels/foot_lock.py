@@ -369,12 +369,11 @@ def _ground_land_m(phase, pin_point, corr, prev_anim, pos_ws, floor, ground, n, 
 
 @njit(cache=True, inline="always")
 def _ground_drop(drop_band, n, was, drop, drop_vel):
-    """The pelvis drop (and its rate) held back within drop_band[n] from `was`, never pushed
-    onto it; unchanged without a band."""
+    """The pelvis drop held back within drop_band[n] from `was`, never pushed onto it. Its
+    rate stays what the spring asks: the root's level leaves room for that next step."""
     if drop_band.shape[0] == 0:
         return drop, drop_vel
-    held = min(max(drop, min(was, drop_band[n, 0])), max(was, drop_band[n, 1]))
-    return held, (drop_vel if held == drop else 0.0)
+    return min(max(drop, min(was, drop_band[n, 0])), max(was, drop_band[n, 1])), drop_vel
 
 
 @njit(cache=True, inline="always")
