@@ -4,7 +4,7 @@ foot is heading for), the motion root raised onto its followed ground level and 
 level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
 
     follow = GroundFollow(ground_fn, n, feet=(ankles, toes), body=lock.body)
-    feet_ground, feet_normal, drop_band = follow.step(crowd_state, lock.corr, lock.corr_vel,
+    feet_ground, feet_normal, drop_band, flat = follow.step(crowd_state, lock.corr, lock.corr_vel,
                                                       lock.keep, dt, lock.drop, lock.drop_vel)
 """
 import numpy as np
@@ -98,7 +98,8 @@ class GroundFollow:
     def step(self, s, corr, corr_vel, keep, dt, drop=None, drop_vel=None):
         """Raise the connected pose of crowd state `s` (after FK) onto the ground (root_pos y,
         local_pos joint 0, world_pos); returns the feet's (ground (N, L, 4), normal (N, L, 3))
-        and the pelvis drops the lock may move within ((N, 2), or (0, 2): any)
+        and the pelvis drops the lock may move within ((N, 2), or (0, 2): any) and (N,) bool
+        which characters stand on flat ground (all of this step's samples at one height)
         for the foot lock, sampled where each foot will be with its correction `corr` (N, L,
         3) moving at corr_vel: the ground under ankle and toe, and the foot's level over the
         root's, the ground's ahead of a swinging foot, under a held one (keep (N, L) the
@@ -143,6 +144,7 @@ class GroundFollow:
             # where the foot's roll about the ankle takes it: its floor is the lower of both
             xz[:, F:] = s.prev_world_pos[:, self.toes][..., ::2]
         h, normal = self.sampler(xz[..., 0], xz[..., 1])
+        flat = np.ptp(h, 1) <= LEVEL_M
         h[:, W:F:5] = np.maximum(h[:, W:F:5], h[:, W + 4:F:5])
         level, n = self._root_level(h[:, :W], h[:, W:F:5], normal[:, W:F:5], way)
         h[:, 0], normal[:, 0], xz[:, 0] = level, n, root
@@ -179,7 +181,7 @@ class GroundFollow:
             level = s.root_pos[:, 1:2] + g[..., 2]
             g[..., 3] = np.maximum(np.abs(g[..., 0] - level), np.abs(g[..., 1] - level)) <= LEVEL_M
         self.feet_normal[:] = normal[:, W + 2:F:5]
-        return g, self.feet_normal, drop_band if bounded else drop_band[:0]
+        return g, self.feet_normal, drop_band if bounded else drop_band[:0], flat
 
     def state_arrays(self):
         """(name, array) of the per-character state a snapshot keeps (the springs and what

@@ -211,15 +211,19 @@ class FootLock:
         """The controller's stage 11 hook: correct `bufs` (local/world rot/pos) in place: the
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
         controller was reset) start with no lock. ground: None (flat), or a function called
-        after the pivot with no arguments that returns `run`'s (ground, normal, drop_band)."""
+        after the pivot with no arguments that returns `run`'s (ground, normal, drop_band) and
+        (N,) bool which characters stand on flat ground (they land as on the flat floor)."""
         self.pivot_body(bufs, dt, parallel)
         if ground is None:
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
                      dt, False, parallel)
         else:
-            g, nrm, band = ground()
+            g, nrm, band, flat = ground()
+            # a character on flat ground walks as on the flat floor (landing and lifting in
+            # seconds); on uneven ground at its clips' pace
+            pace = np.where(flat, 1.0, clip_pace(bufs))
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, g, nrm, clip_pace(bufs), band)
+                     dt, False, parallel, g, nrm, pace, band)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
