@@ -105,8 +105,9 @@ def _surface_errors(pos, rest, fn):
     return np.abs(over).min(-1) * np.sign(over[..., 0]), h - near.min(-1)
 
 
-def _check_walk(joints, contacts, yaw, lock, fn):
-    """The acceptance properties of a walk on uneven ground."""
+def _check_walk(joints, contacts, yaw, lock, fn, raw=0.02):
+    """The acceptance properties of a walk on uneven ground (a run: at most `raw` m of
+    pelvis height change a step)."""
     dist, below = [], []
     for g, toe, (ra, rt) in zip(lock.legs, lock.toes, lock.rest):
         da, ba = _surface_errors(joints[:, g.ankle], ra, fn)
@@ -120,13 +121,13 @@ def _check_walk(joints, contacts, yaw, lock, fn):
     assert below.min() >= -0.01                            # no foot into it
     report = MQ.knees(joints, [(g.hip, g.knee, g.ankle) for g in lock.legs], yaw).report()
     assert report["ok"] and report["backward_frames"] == 0, report
-    # no step-rise jump: no step changes the pelvis height by more than 2 cm (60 Hz), nor
-    # departs more than 2 cm from the steady climb (or descent) around it, the mean change
-    # over 0.5 s
+    # no step-rise jump: no step of a walk changes the pelvis height by more than 2 cm (60
+    # Hz; a run's pelvis is not held back: it would lag a run down stairs), nor departs more
+    # than 2 cm from the steady climb (or descent) around it, the mean change over 0.5 s
     rate = np.diff(joints[:, lock.body, 1])
     steady = np.convolve(rate, np.ones(31) / 31, mode="same")
     assert np.abs(rate - steady)[15:-15].max() <= 0.02
-    assert np.abs(rate).max() <= 0.02
+    assert np.abs(rate).max() <= raw
 
 
 WALKS = {   # ground, start, heading, move: up walks toward the rise, down away from it
@@ -209,7 +210,8 @@ def test_crowd_of_sixteen_with_different_inputs(library, kind, seed):
         crowd.step(move if k > 10 else np.zeros((N, 2)), run)
         joints[k], contacts[k], yaw[k] = crowd.positions, crowd.contacts, crowd.heading
     for i in range(N):
-        _check_walk(joints[:, i], contacts[:, i], yaw[:, i], crowd.foot_lock, fn)
+        _check_walk(joints[:, i], contacts[:, i], yaw[:, i], crowd.foot_lock, fn,
+                    0.025 if run[i] else 0.02)
 
 
 def test_crowd_rows_match_controllers_and_threads_agree(library):

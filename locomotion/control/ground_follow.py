@@ -29,6 +29,7 @@ LEVEL_M = 1e-4         # a foot's ground this close to its level is level: as on
 # up to no more (on stairs the bob's fall would otherwise ride on the descent and a stair's
 # easing); the root leaves room for the drop at its present rate
 PELVIS_SPEED = 1.19
+WALK_SPEED = 2.0       # m/s: ... while the root walks (a run down stairs must fall faster)
 
 
 def _unit(v):
@@ -155,7 +156,7 @@ class GroundFollow:
             # of where it was, less what the drop moves at its rate; a row not primed starts
             pelvis = s.prev_world_pos[:, self.body, 1]
             step = PELVIS_SPEED * dt - np.minimum(np.abs(drop_vel), DROP_SPEED) * dt
-            step = np.where(self.primed == 1, step, np.inf)
+            step = np.where((self.primed == 1) & (length <= WALK_SPEED * dt), step, np.inf)
             at = pelvis - s.world_pos[:, self.body, 1] + drop
             band[:, 0], band[:, 1] = at - step, at + step
         ground_follow_into(s.root_pos, s.local_pos, s.world_pos, self.lift, self.off,
