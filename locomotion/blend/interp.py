@@ -168,7 +168,8 @@ class BlendSet:
         if w.shape not in ((len(self.names),), (n, len(self.names))):
             raise LocomotionError("weights", f"shape {w.shape}, want ({len(self.names)},) or "
                                              f"({n}, {len(self.names)}) for {', '.join(self.names)}")
-        w = np.ascontiguousarray(np.broadcast_to(w, (n, len(self.names))))
+        # a writeable copy, as the runtime's weights are: the kernels compile for one flag
+        w = np.broadcast_to(w, (n, len(self.names))).copy()
         if not np.isfinite(w).all() or (w < 0).any():
             raise LocomotionError("weights", "weights must be finite and >= 0")
         return w

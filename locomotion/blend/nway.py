@@ -38,7 +38,7 @@ def blend_postures(rots, poss, weights, out_rot=None, out_pos=None):
     written into out_rot / out_pos when given. Validates once; hot loops call `nway_into`."""
     rots = np.ascontiguousarray(rots, dtype=np.float64)
     poss = np.ascontiguousarray(poss, dtype=np.float64)
-    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    weights = np.array(weights, dtype=np.float64, order="C")   # writeable: one kernel signature
     if rots.ndim != 4 or rots.shape[-1] != 4 or poss.shape != rots.shape[:3] + (3,):
         raise LocomotionError("postures", f"rotations {rots.shape} / translations {poss.shape}, "
                                           "want (N, K, J, 4) / (N, K, J, 3)")
