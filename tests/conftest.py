@@ -1,6 +1,7 @@
 """Shared fixtures. Real mocap lives in ../shared/mocap (CI has it; a user's machine may not)."""
 import os
 import pathlib
+import shutil
 
 import pytest
 
@@ -10,6 +11,27 @@ ASSETS = ROOT / "assets"
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+
+INSTALL_CHECK = pytest.StashKey()
+WHEEL_TEST = "test_install.py::test_the_wheel_installed_in_a_fresh_venv_runs_from_another_folder"
+
+
+def pytest_collection_finish(session):
+    """When the wheel test is selected, start its install check now, in the background
+    (tests/install_check.py: a minute or more of pip and a cold compile in child processes,
+    on the second core): the test then waits for the result."""
+    if not (os.environ.get("LOCOMOTION_INSTALL_CHECKED") or session.config.option.collectonly) \
+            and any(item.nodeid.endswith(WHEEL_TEST) for item in session.items):
+        import install_check
+        session.config.stash[INSTALL_CHECK] = install_check.Background()
+
+
+def pytest_unconfigure(config):
+    started = config.stash.get(INSTALL_CHECK, None)
+    if started is not None:   # also when the test never ran (-x): leave nothing behind
+        started.thread.join()
+        shutil.rmtree(started.work, ignore_errors=True)
 
 
 def mocap_files(pattern="*.bvh"):

@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import zipfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -150,6 +151,30 @@ def check(work):
     assert builtin and not missing, f"the wheel lacks {missing}"
     py = install(wheel, work)
     return [f"built {sdist.name}, {wheel.name} ({len(names)} files)"] + smoke(py, work)
+
+
+class Background:
+    """`check` in a thread from now on: its work is in child processes (pip, the venv's cold
+    numba compile), so it runs on another core while the suite runs; `lines()` waits."""
+
+    def __init__(self):
+        self.work = pathlib.Path(tempfile.mkdtemp(prefix="install-check-")).resolve()
+        self.outcome = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        try:
+            self.outcome = check(self.work)
+        except BaseException as e:   # raised again in the test that asks
+            self.outcome = e
+
+    def lines(self):
+        self.thread.join()
+        shutil.rmtree(self.work, ignore_errors=True)
+        if isinstance(self.outcome, BaseException):
+            raise self.outcome
+        return self.outcome
 
 
 def main(argv):

@@ -5,14 +5,16 @@ import os
 
 import pytest
 
+import conftest
 import install_check
 
 
-def test_the_wheel_installed_in_a_fresh_venv_runs_from_another_folder(tmp_path):
+def test_the_wheel_installed_in_a_fresh_venv_runs_from_another_folder(tmp_path, request):
     if os.environ.get("LOCOMOTION_INSTALL_CHECKED"):
-        pytest.skip(".ci/run ran tests/install_check.py already in this run")
+        pytest.skip("tests/install_check.py ran already in this run")
+    started = request.config.stash.get(conftest.INSTALL_CHECK, None)   # conftest started it
     try:
-        lines = install_check.check(tmp_path)
+        lines = started.lines() if started else install_check.check(tmp_path)
     except install_check.Unavailable as e:
         pytest.skip(str(e))
     version = next(line for line in lines if line.startswith("locomotion "))
