@@ -130,8 +130,9 @@ class BlendSpace:
                  iterations=20):
         self.axes = tuple(axes)
         self.columns = feature_columns(self.axes)
+        # synced a writeable copy whatever the caller's: one kernel signature
         self.cycles = (np.asarray(durations, float), np.asarray(displacements, float).reshape(-1, 2),
-                       np.asarray(turns, float), np.asarray(synced, bool))
+                       np.asarray(turns, float), np.array(synced, bool))
         K = len(names)
         if any(len(c) != K for c in self.cycles):
             raise LocomotionError("blend space", "one duration, displacement, turn and flag per clip")

@@ -170,7 +170,8 @@ class CCDChain:
         N = rot.shape[0]
         if pos.shape[0] != N:
             raise ValueError(f"rot_ls has {N} poses, pos_ls {pos.shape[0]}")
-        target = read_only(np.ascontiguousarray(np.broadcast_to(np.asarray(target, np.float64), (N, 3))))
+        target = read_only(np.ascontiguousarray(
+            np.broadcast_to(np.asarray(target, np.float64), (N, 3))))
         rot_ws = np.empty((N, J, 4)) if out_rot_ws is None else out_rot_ws.reshape(N, J, 4)
         pos_ws = np.empty((N, J, 3)) if out_pos_ws is None else out_pos_ws.reshape(N, J, 3)
         iters, reached, error = np.empty(N, np.int64), np.empty(N, np.bool_), np.empty(N)

@@ -159,7 +159,8 @@ def two_bone(hip_pos, knee_pos, ankle_pos, hip_rot, knee_rot, ankle_rot, target,
     hd, kd, fd, reached = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n, np.bool_)
     K.two_bone_into(hd, kd, fd, reached, *map(read_only, (
                     a["hip_pos"], a["knee_pos"], a["ankle_pos"], a["hip_rot"], a["knee_rot"],
-                    a["ankle_rot"], a["target"], pole, goal, weight, a["knee_axis"])), float(soften))
+                    a["ankle_rot"], a["target"], pole, goal, weight, a["knee_axis"])),
+                    float(soften))
     return TwoBoneResult(hd.reshape(lead + (4,)), kd.reshape(lead + (4,)),
                          fd.reshape(lead + (4,)), reached.reshape(lead))
 
@@ -217,8 +218,8 @@ class LegIK:
         """Solve and apply. check=False skips validation (hot loop, same buffers as before)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
-        K.legs_ik_into(rot_ls, rot_ws, pos_ws, self.reached, read_only(pos_ls), self.parents, self.target,
-                       self.pole, self.foot_goal, self.foot_weight, self.leg_joints,
+        K.legs_ik_into(rot_ls, rot_ws, pos_ws, self.reached, read_only(pos_ls), self.parents,
+                       self.target, self.pole, self.foot_goal, self.foot_weight, self.leg_joints,
                        self.knee_axes, self.soften, self.min_rest)
         return self.reached
 
