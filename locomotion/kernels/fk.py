@@ -1,7 +1,7 @@
 """Forward kinematics: local rotations/translations -> world (model) rotations/positions."""
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .quat import q_mul, q_rotate
 
 # Fused multiply-add only (no reassociation, no NaN assumptions): ~1.2-1.3x the throughput,
@@ -50,7 +50,7 @@ def fk_into(out_rot, out_pos, rot_ls, pos_ls, parents):
     """Batch FK over (N, J, 4) rotations and (N, J, 3) translations -> world (N, J, 4/3).
     float64 is the layout everywhere; float32 arrays get their own compiled specialisation
     (`python -m locomotion.bench fk` prints both throughputs)."""
-    _fk_rows(out_rot, out_pos, rot_ls, pos_ls, parents, 0, rot_ls.shape[0])
+    _fk_rows(out_rot, out_pos, rot_ls, pos_ls, parents, *all_rows(rot_ls.shape[0]))
 
 
 @njit(cache=True, fastmath=FMA, parallel=True)

@@ -48,7 +48,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .ik import legs_ik_rows
 from .spring import damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by
 from .quat import q_mul, q_rotate
@@ -515,8 +515,8 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
                     np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
-                    np.zeros((0, L, 4)), 0.0, stride_off, no_pace, no_band, 0,
-                    rot_ls.shape[0])
+                    np.zeros((0, L, 4)), 0.0, stride_off, no_pace, no_band,
+                    *all_rows(rot_ls.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -564,8 +564,8 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band, 0,
-                    rot_ls.shape[0])
+                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band,
+                    *all_rows(rot_ls.shape[0]))
 
 
 @njit(cache=True, parallel=True)

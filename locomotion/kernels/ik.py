@@ -13,6 +13,7 @@ import math
 
 from numba import njit
 
+from .chunks import all_rows
 from .fk import fk_joint, fk_pose
 from .quat import EPS, q_axis_angle, q_mul, q_normalize, q_rotate, q_slerp
 from .spring import smoothstep
@@ -457,7 +458,7 @@ def legs_ik_into(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents,
     The soft zone starts at soften x full reach or the leg's extension, but no farther than
     (1 - min_rest) x full reach (0: a target at the ankle is always exact)."""
     legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole, foot_goal,
-                 foot_weight, legs, knee_axis, soften, min_rest, 0, rot_ls.shape[0])
+                 foot_weight, legs, knee_axis, soften, min_rest, *all_rows(rot_ls.shape[0]))
 
 
 @njit(cache=True)

@@ -25,7 +25,7 @@ import math
 
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .quat import q_exp, q_log, q_mul, q_rotate, q_slerp
 from .sample import frame_and_alpha
 from .spring import SNAP, smoothstep, spring_follow, wrap_angle
@@ -104,7 +104,7 @@ def layers_into(local_rot, layer_clip, layer_time, layer_fade, layer_fade_rate, 
     """Advance every character's layers by dt and apply them to local_rot (N, J, 4) in place."""
     _layers_rows(local_rot, layer_clip, layer_time, layer_fade, layer_fade_rate, layer_weight,
                  layer_loop, masks, modes, rel_rot, clip_start, clip_frames, clip_dt, clip_ref,
-                 dt, 0, local_rot.shape[0])
+                 dt, *all_rows(local_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -212,7 +212,7 @@ def look_into(local_rot, local_pos, path, chain_from, unit, forward, look_target
     radians, wrot / wpos (N, P, 4 / 3) scratch."""
     _look_rows(local_rot, local_pos, path, chain_from, unit, forward, look_target, look_goal,
                look_w, look_w_vel, look_ang, look_ang_vel, look_raw, root_yaw, limits, halflife,
-               wrot, wpos, dt, 0, local_rot.shape[0])
+               wrot, wpos, dt, *all_rows(local_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)

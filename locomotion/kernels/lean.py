@@ -22,7 +22,7 @@ import math
 
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .quat import q_mul, q_rotate
 from .spring import SNAP, spring_follow
 
@@ -98,8 +98,8 @@ def lean_into(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, roo
     """Step every character's lean by dt and roll its chain in local_rot / local_pos
     (N, J, 4 / 3) in place."""
     _lean_rows(local_rot, local_pos, lean, lean_vel, root_pos, prev_root_pos, root_yaw,
-               prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt, 0,
-               local_rot.shape[0])
+               prev_root_yaw, chain, pelvis_at, shares, gain, max_roll, halflife, dt,
+               *all_rows(local_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)

@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .quat import HALF_PI2, q_log, q_mul, q_rotate, q_slerp, q_slerp_arc, sinc_cos2
 from .sample import frame_and_alpha, traj_segment
 from .spring import SNAP, damping, h_compose, h_rotate, spring_decay_by, spring_decay_snap
@@ -88,7 +88,7 @@ def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_
     """out_delta (N, 3) blended (dx, dz, dyaw) per character in its motion-root frame;
     out_time (N, 2) the slots' new times (may be slot_time itself)."""
     _root_motion_rows(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
-                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, 0, slot_clip.shape[0])
+                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, *all_rows(slot_clip.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -128,7 +128,7 @@ def integrate_root_into(root_pos, root_yaw, root_off, root_off_vel, delta, headi
     path barely depends on the step rate). root_off (N, 2) is an inertialized ground-velocity
     offset in the character frame (m/s) that decays to zero (exactly, below SNAP)."""
     _integrate_root_rows(root_pos, root_yaw, root_off, root_off_vel, delta, heading_step,
-                         halflife, dt, 0, root_pos.shape[0])
+                         halflife, dt, *all_rows(root_pos.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -175,8 +175,8 @@ def sample_slots_into(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, 
     bank's frame-to-next-frame slerp terms (sample.frame_arcs_into of rel_rot): the slerp
     between frames k and k+1 gives q_slerp's bits without its acos."""
     _sample_slots_rows(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos, rel_arc,
-                       clip_start, clip_frames, clip_dt, slot_clip, slot_time, 0,
-                       slot_clip.shape[0])
+                       clip_start, clip_frames, clip_dt, slot_clip, slot_time,
+                       *all_rows(slot_clip.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -219,7 +219,7 @@ def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
     (the motion-root relative root too) lerp. A character whose slot 1 is empty has its
     blend already (`sample_slots_into` put slot 0's clip there), or copies slot 0 (a blend
     source's posture, control/blend_state.py)."""
-    _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, 0, slot_clip.shape[0])
+    _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, *all_rows(slot_clip.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -276,7 +276,7 @@ def inertialize_record_into(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot,
     posture. Rotation offsets are half rotation vectors, left-multiplied."""
     _inertialize_record_rows(off_rot, off_rot_vel, off_pos, off_pos_vel, src_rot, src_pos,
                              src_prev_rot, src_prev_pos, dst_rot, dst_pos, dst_next_rot,
-                             dst_next_pos, rows, dt, 0, rows.shape[0])
+                             dst_next_pos, rows, dt, *all_rows(rows.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -355,7 +355,7 @@ def inertialize_apply_into(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_
     and add them to the posture. A character whose rotation offsets are all 0 after the
     decay skips the exp: exp(0) is the identity, so it gets identity . pose, the same bits."""
     _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
-                            pose_rot, pose_pos, halflife, dt, 0, out_rot.shape[0])
+                            pose_rot, pose_pos, halflife, dt, *all_rows(out_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -391,7 +391,7 @@ def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
     """World-placed local posture: joint 0 (relative to the motion root) is mapped through the
     character's horizontal transform; only yaw and ground translation are applied, so the body
     keeps the clip's height and tilt. Other joints are copied."""
-    _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, 0, out_rot.shape[0])
+    _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, *all_rows(out_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)

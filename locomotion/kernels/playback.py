@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .spring import smoothstep, spring_follow, wrap_angle
 
 EMPTY = -1
@@ -510,7 +510,7 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                  slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
                  facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                  src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, 0, go.shape[0])
+                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, *all_rows(go.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -732,7 +732,7 @@ def switch_into(rec, enter_src, changed, prev_state, go, go_late, go_entry, stat
     return _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
                         time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
                         slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg,
-                        src_period, loop_set, play_fade, 0, go.shape[0])
+                        src_period, loop_set, play_fade, *all_rows(go.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -854,8 +854,8 @@ def _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve, slot_clip,
 def advance_fade_into(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt):
     """Move running fades on by one step (weight_mid: the mid-step weight the root motion
     uses) and remember where the slots' times start the step."""
-    _advance_fade_rows(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt, 0,
-                       weight.shape[0])
+    _advance_fade_rows(weight_mid, weight, fade, fade_curve, last_times, slot_time, dt,
+                       *all_rows(weight.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -895,7 +895,7 @@ def contacts_into(out, slot_clip, slot_time, weight, ct, contact_rows, clip_star
     """Contact labels (N, 2) (left, right) of the clip each character shows most, at its
     nearest frame (a blend source: its blended labels)."""
     _contacts_rows(out, slot_clip, slot_time, weight, ct, contact_rows, clip_start,
-                   src_contacts, 0, out.shape[0])
+                   src_contacts, *all_rows(out.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -927,8 +927,8 @@ def _contacts_rows(out, slot_clip, slot_time, weight, ct, contact_rows, clip_sta
 def inputs_into(out_move, out_run, out_facing, move, run, facing):
     """Copy one step's input in, move clamped to unit length; False if a move is not finite
     or a facing infinite (NaN facing is "none")."""
-    return _inputs_rows(out_move, out_run, out_facing, move, run, facing, 0,
-                        out_move.shape[0]) == 0
+    return _inputs_rows(out_move, out_run, out_facing, move, run, facing,
+                        *all_rows(out_move.shape[0])) == 0
 
 
 @njit(cache=True, parallel=True)
@@ -965,8 +965,8 @@ def publish_into(contacts, planted, time_in_state, last_delta, delta, fade, slot
     slot 0, the state's clock and the last root step; the reported contacts (N, 2) and
     whether any foot was planted this step (planted (N, 2): newly in contact)."""
     return _publish_rows(contacts, planted, time_in_state, last_delta, delta, fade, slot_clip,
-                         slot_time, slot_loop, slot_rate, weight, last_times, reported, dt, 0,
-                         weight.shape[0]) > 0
+                         slot_time, slot_loop, slot_rate, weight, last_times, reported, dt,
+                         *all_rows(weight.shape[0])) > 0
 
 
 @njit(cache=True, parallel=True)
@@ -1012,7 +1012,7 @@ def root_step_into(delta, stride, strided, prev_root_pos, root_pos, prev_root_ya
     (analog speed: the root travels less per cycle), where it starts kept (prev_root_pos,
     prev_root_yaw) and, when `hidden`, a teleport's hidden step (N, 2) spent."""
     _root_step_rows(delta, stride, strided, prev_root_pos, root_pos, prev_root_yaw, root_yaw,
-                    hidden_step, hidden, 0, delta.shape[0])
+                    hidden_step, hidden, *all_rows(delta.shape[0]))
 
 
 @njit(cache=True, parallel=True)

@@ -36,7 +36,7 @@ import math
 
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .foot_lock import _pole
 from .ik import legs_ik_rows
 from .spring import h_rotate, spring_follow
@@ -165,7 +165,7 @@ def stride_warp_into(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, ro
     IK carries them."""
     _warp_rows(rot_ls, pos_ls, rot_ws, pos_ws, stride, delta, root_pos, root_yaw, target,
                pole, foot_goal, foot_weight, reached, parents, legs, knee_axis, soften,
-               min_rest, 0, rot_ls.shape[0])
+               min_rest, *all_rows(rot_ls.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -206,7 +206,7 @@ def stride_feet_into(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toe
     lock reads them as the animation and its one IK solve per leg carries them (from the
     ankles back where FK has them: `foot_lock_into`'s stride_off). shift (N, L, 2): out, the
     feet's ground shifts (x, z), 0 where the stride is not shortened; toes (L,)."""
-    _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, 0, pos_ws.shape[0])
+    _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, *all_rows(pos_ws.shape[0]))
 
 
 @njit(cache=True, parallel=True)

@@ -20,7 +20,7 @@ import math
 
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 
 SLOWER = 0.75      # a stop is entered further on when the character's speed is under this
                    # share of the clip's at the entry time
@@ -85,7 +85,7 @@ def match_travel_into(slot_time, slot_travel, travel_clip, travel_time, slot_cli
     where a start runs on rather than freeze at once); rec (N,) the rows that switched."""
     _match_travel_rows(slot_time, slot_travel, travel_clip, travel_time, slot_clip, slot_rate,
                        weight, last_delta, root_off, root_pos, prev_root_pos, rec, matched,
-                       travel, clip_start, clip_frames, clip_dt, dt, 0, slot_time.shape[0])
+                       travel, clip_start, clip_frames, clip_dt, dt, *all_rows(slot_time.shape[0]))
 
 
 @njit(cache=True, parallel=True)

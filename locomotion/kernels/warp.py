@@ -9,7 +9,7 @@ to the placed posture before FK and foot locking: planted feet travel with the r
 """
 from numba import njit, prange
 
-from .chunks import chunk_rows, num_chunks
+from .chunks import all_rows, chunk_rows, num_chunks
 from .quat import q_axis_angle, q_mul, q_rotate
 from .spring import h_rotate, spring_follow
 
@@ -34,7 +34,7 @@ def warp_root_into(out_delta, warp, warp_vel, target, delta, halflife, dt):
     """Ease warp (N,) (rate warp_vel) toward target (N,) over dt; out_delta (N, 3) = the
     root steps delta (N, 3) (dx, dz in the character frame, dyaw) with (dx, dz) turned by
     the warp."""
-    _warp_root_rows(out_delta, warp, warp_vel, target, delta, halflife, dt, 0, warp.shape[0])
+    _warp_root_rows(out_delta, warp, warp_vel, target, delta, halflife, dt, *all_rows(warp.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -75,7 +75,7 @@ def _warp_pose_rows(local_rot, local_pos, root_pos, warp, chain, start, stop):
 def warp_pose_into(local_rot, local_pos, root_pos, warp, chain):
     """Warp the placed local postures (N, J, 4 / 3) of the rows with a warp (N,) != 0:
     chain (P,) the pelvis (joint 0) then the spine joints up to the chest."""
-    _warp_pose_rows(local_rot, local_pos, root_pos, warp, chain, 0, warp.shape[0])
+    _warp_pose_rows(local_rot, local_pos, root_pos, warp, chain, *all_rows(warp.shape[0]))
 
 
 @njit(cache=True, parallel=True)
