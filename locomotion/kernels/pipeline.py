@@ -88,7 +88,8 @@ def root_motion_into(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_
     """out_delta (N, 3) blended (dx, dz, dyaw) per character in its motion-root frame;
     out_time (N, 2) the slots' new times (may be slot_time itself)."""
     _root_motion_rows(out_delta, out_time, slot_time, slot_clip, slot_rate, slot_loop, weight,
-                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt, *all_rows(slot_clip.shape[0]))
+                      traj, clip_start, clip_frames, clip_dt, clip_wrap, dt,
+                      *all_rows(slot_clip.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -153,7 +154,8 @@ def _sample_slots_rows(out_rot, out_pos, blend_rot, blend_pos, rel_rot, rel_pos,
             if c < 0:
                 continue
             # slot 0 alone is the blend: written there, not copied there later
-            rot, pos = (blend_rot[n], blend_pos[n]) if slot_clip[n, 1] == -1 else (out_rot[n, s], out_pos[n, s])
+            rot, pos = ((blend_rot[n], blend_pos[n]) if slot_clip[n, 1] == -1
+                        else (out_rot[n, s], out_pos[n, s]))
             k, a = frame_and_alpha(slot_time[n, s], clip_dt[c], clip_frames[c], False)
             r0 = clip_start[c] + k
             r1 = clip_start[c] + min(k + 1, clip_frames[c] - 1)
@@ -219,7 +221,8 @@ def blend_slots_into(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight):
     (the motion-root relative root too) lerp. A character whose slot 1 is empty has its
     blend already (`sample_slots_into` put slot 0's clip there), or copies slot 0 (a blend
     source's posture, control/blend_state.py)."""
-    _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight, *all_rows(slot_clip.shape[0]))
+    _blend_slots_rows(out_rot, out_pos, slot_rot, slot_pos, slot_clip, weight,
+                      *all_rows(slot_clip.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -391,7 +394,8 @@ def connect_into(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw):
     """World-placed local posture: joint 0 (relative to the motion root) is mapped through the
     character's horizontal transform; only yaw and ground translation are applied, so the body
     keeps the clip's height and tilt. Other joints are copied."""
-    _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw, *all_rows(out_rot.shape[0]))
+    _connect_rows(out_rot, out_pos, rel_rot, rel_pos, root_pos, root_yaw,
+                  *all_rows(out_rot.shape[0]))
 
 
 @njit(cache=True, parallel=True)

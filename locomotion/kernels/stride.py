@@ -206,7 +206,8 @@ def stride_feet_into(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toe
     lock reads them as the animation and its one IK solve per leg carries them (from the
     ankles back where FK has them: `foot_lock_into`'s stride_off). shift (N, L, 2): out, the
     feet's ground shifts (x, z), 0 where the stride is not shortened; toes (L,)."""
-    _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes, *all_rows(pos_ws.shape[0]))
+    _feet_rows(pos_ws, shift, stride, delta, root_pos, root_yaw, legs, toes,
+               *all_rows(pos_ws.shape[0]))
 
 
 @njit(cache=True, parallel=True)

@@ -34,7 +34,8 @@ def warp_root_into(out_delta, warp, warp_vel, target, delta, halflife, dt):
     """Ease warp (N,) (rate warp_vel) toward target (N,) over dt; out_delta (N, 3) = the
     root steps delta (N, 3) (dx, dz in the character frame, dyaw) with (dx, dz) turned by
     the warp."""
-    _warp_root_rows(out_delta, warp, warp_vel, target, delta, halflife, dt, *all_rows(warp.shape[0]))
+    _warp_root_rows(out_delta, warp, warp_vel, target, delta, halflife, dt,
+                    *all_rows(warp.shape[0]))
 
 
 @njit(cache=True, parallel=True)
