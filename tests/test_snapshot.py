@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from locomotion import ClipLibrary, Controller, Crowd, Input
-from locomotion.control.machine import BLEND_PATH
+from locomotion.control.machine import BLEND_PATH, DEFAULT_PATH
 from locomotion.errors import LocomotionError
 
 from conftest import ASSETS, ROOT
@@ -119,7 +119,11 @@ def test_another_library_machine_rate_or_garbage_is_refused(library, tmp_path):
         if "strafe" not in f.name:
             shutil.copy(f, tmp_path / f.name)
     fewer = ClipLibrary.load(tmp_path)       # the same skeleton, other clips
+    spec = json.loads(DEFAULT_PATH.read_text())
+    spec["lean"]["gain"] *= 2.0                # the same states, another lean
+    (tmp_path / "leaner.json").write_text(json.dumps(spec))
     for other in (Controller(fewer), Controller(library, machine=BLEND_PATH),
+                  Controller(library, machine=tmp_path / "leaner.json"),
                   Controller(library, hz=30), Controller(library, footlock=False)):
         with pytest.raises(LocomotionError) as e:
             other.restore(data)

@@ -115,8 +115,12 @@ def _fingerprint(crowd, h):
               t.tr, t.tr_from, t.tr_min, t.state_clip, t.state_steer, t.steering, t.param,
               t.cmp, t.state_loop, crowd.src_f, crowd.src_seg, crowd.src_period):
         h.update(np.ascontiguousarray(a).tobytes())
+    for a in (crowd.layer_masks, crowd.layer_modes):
+        h.update(np.ascontiguousarray(a).tobytes())
+    # the lean's settings: a lean offset saved under one gain or halflife means another roll
     h.update(repr((crowd.skeleton.names, t.state_names, crowd.hz, crowd.footlock,
-                   [s.name for s in crowd.sources])).encode())
+                   [s.name for s in crowd.sources], crowd.layer_names,
+                   crowd.machine.lean)).encode())
     return h.digest()
 
 
