@@ -3,8 +3,9 @@ between the states the library can play, run on scripted input from several phas
 source state, measured, and ranked worst first.
 
 For each pair (from A, to B) and each phase: from a standstill the input that leads to A
-(walk forward first for the turns) is held until A has played SETTLE_S (TURN_SETTLE_S for a
-turn) plus the phase's share of A's cycle; then the input switches to B's, given in the
+(walk forward first for the turns; walk or run, then let go, for the stops) is held until A
+has played SETTLE_S (TURN_SETTLE_S for a turn) plus the phase's share of A's cycle (a start
+or stop: the phase's share of its clip); then the input switches to B's, given in the
 character's own frame at that moment (forward, 90 degrees left or right, back; strafes and
 walking back keep the facing), and HORIZON_S more are played. Measured, from the step the
 state becomes B (the window: WINDOW_S from two steps before it):
@@ -16,7 +17,8 @@ state becomes B (the window: WINDOW_S from two steps before it):
 - heading_settle_s: from the input's switch until the heading is within HEADING_TOL of the
   input (of the kept facing for strafes), HORIZON_S if never;
 - speed_settle_s: from the input's switch until the root's speed is within SPEED_TOL of B's
-  clip speed (SPEED_FLOOR m/s for a stop), HORIZON_S if never.
+  clip speed (SPEED_FLOOR m/s for a stop; a start's is the gait it leads to), HORIZON_S if
+  never.
 Each measure is the worst over the phases. `badness` is the largest measure as a share of
 its limit (LIMITS): a pair at 1 or more is flagged in `warnings`.
 """
@@ -60,7 +62,9 @@ def state_input(state, heading):
     f, left = _dirs(heading)
     role = _role(state)
     table = {"idle": ((0.0, 0.0), False, None), "walk": (f, False, None),
-             "run": (f, True, None), "turn_left": (left, False, None),
+             "run": (f, True, None), "start_walk": (f, False, None),
+             "start_run": (f, True, None), "stop_walk": ((0.0, 0.0), False, None),
+             "stop_run": ((0.0, 0.0), False, None), "turn_left": (left, False, None),
              "turn_right": (-left, False, None), "walk_back": (-f, False, heading),
              "strafe_left": (left, False, heading), "strafe_right": (-left, False, heading),
              "strafe_forward": (f, False, heading)}
@@ -70,9 +74,14 @@ def state_input(state, heading):
     inp = Input(tuple(float(v) for v in move), run, facing)
     if facing is not None:
         return inp, facing
-    if role == "idle":
+    if role in ("idle", "stop_walk", "stop_run"):
         return inp, heading
     return inp, math.atan2(move[0], move[1])
+
+
+# a stop is reached from the gait it ends; a one-shot's speed target is where it leads
+STOPPED_FROM = {"stop_walk": "walk", "stop_run": "run"}
+LEADS_TO = {"start_walk": "walk", "start_run": "run", "stop_walk": "idle", "stop_run": "idle"}
 
 
 def _role(state):
@@ -166,6 +175,12 @@ def _reach(run, machine, source):
         run.hold(walk, 1.0)
         if "walk" in machine.states and run.ctrl.state != "walk":   # a start still playing
             run.hold(walk, REACH_S, until=lambda: run.ctrl.state == "walk")
+    gait = STOPPED_FROM.get(_role(st))
+    if gait is not None:       # walk (run) first, then let go
+        lead = next((n for n, s in machine.states.items() if _role(s) == gait), None)
+        if lead is None or not _reach(run, machine, lead):
+            return False
+        run.hold(state_input(machine.states[lead], run.ctrl.heading)[0], SETTLE_S)
     inp = state_input(st, run.ctrl.heading)
     if inp is None:
         return False
@@ -195,10 +210,15 @@ def measure_pair(library, machine, source, target, phase, ctx):
     if not _reach(run, machine, source):
         return UNREACHABLE
     st_a, st_b = machine.states[source], machine.states[target]
-    hold = TURN_SETTLE_S if _role(st_a).startswith("turn") else SETTLE_S
+    if _role(st_a) in LEADS_TO:    # a start or stop: from a phase of the clip, not a cycle
+        names = _clips_of(library, st_a)
+        # two steps at least: the measures look two steps back from the input's switch
+        hold = max(phase * library.clips[names[0]].clip.duration, 2.0 / HZ)
+    else:
+        hold = (TURN_SETTLE_S if _role(st_a).startswith("turn") else SETTLE_S) \
+            + phase * _cycle_s(library, st_a)
     run.hold(state_input(st_a, run.ctrl.heading)[0] if st_a.steer == "move" or
-             st_a.role == "idle" else state_input(st_a, run.yaw[-1])[0],
-             hold + phase * _cycle_s(library, st_a))
+             st_a.role == "idle" else state_input(st_a, run.yaw[-1])[0], hold)
     if run.ctrl.state != source:
         return None
     got = state_input(st_b, run.ctrl.heading)
@@ -229,8 +249,9 @@ def measure_pair(library, machine, source, target, phase, ctx):
     err = np.abs(np.remainder(yaw[after] - want_yaw + np.pi, 2 * np.pi) - np.pi)
     k_head = _first(err <= HEADING_TOL)
     speed = _speed(root)[after]
-    lc_b = library.by_role("walk" if _role(st_b) == "strafe_forward" else _role(st_b))
-    target_speed = 0.0 if (_role(st_b) == "idle" or lc_b is None) else lc_b.ann.speed
+    role_b = LEADS_TO.get(_role(st_b), _role(st_b))
+    lc_b = library.by_role("walk" if role_b == "strafe_forward" else role_b)
+    target_speed = 0.0 if (role_b == "idle" or lc_b is None) else lc_b.ann.speed
     tol = max(SPEED_TOL * target_speed, SPEED_FLOOR)
     k_speed = _first(np.abs(speed - target_speed) <= tol)
     return {"peak_accel_ratio": peak / src_peak,

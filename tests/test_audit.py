@@ -40,6 +40,10 @@ def test_audit_of_the_built_in_clips(capsys, builtin_library):
     result = _audit_json(capsys, ASSETS)
     _check_every_pair(result, builtin_library)
     assert len(result["pairs"]) > 30
+    got = {(p["from"], p["to"]) for p in result["pairs"]}    # starts and stops too
+    assert {("idle", "start_walk"), ("start_walk", "walk"), ("start_run", "run"),
+            ("walk", "stop_walk"), ("stop_walk", "idle"), ("stop_walk", "walk"),
+            ("run", "stop_run"), ("stop_run", "idle")} <= got
     flagged = {w["message"].split(":")[0] for w in result["warnings"]
                if w["code"] == "bad_transition"}
     assert flagged == {f"{p['from']} -> {p['to']}" for p in result["pairs"] if p["badness"] >= 1}
