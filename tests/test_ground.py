@@ -140,10 +140,6 @@ WALKS = {   # ground, start, heading, move: up walks toward the rise, down away 
 
 PACES = {   # stick magnitude, play rate: the slower cadences land their feet as the full one
     "full": (1.0, 1.0), "stick 0.4": (0.4, 1.0), "rate 0.5": (1.0, 0.5)}
-# slowed, the walk up starts on the stairs: on the flat floor before them a slow cadence
-# still plants feet up to 1.7 cm over the floor (the flat foot lock's landing times are in
-# seconds; flat ground runs the flat code, bit for bit)
-SLOW_START_UP = (0.0, 0.0, 0.45)
 
 
 @pytest.mark.parametrize("pace", list(PACES))
@@ -151,8 +147,6 @@ SLOW_START_UP = (0.0, 0.0, 0.45)
 def test_walk_on_uneven_ground(library, walk, pace):
     fn, start, heading, move = WALKS[walk]
     magnitude, rate = PACES[pace]
-    if walk == "stairs up" and pace != "full":
-        start = SLOW_START_UP
     ctrl = Controller(library, ground=fn)
     ctrl.reset(start, heading)
     ctrl.play_rate = rate
@@ -174,16 +168,26 @@ def test_walk_on_uneven_ground(library, walk, pace):
         assert -0.45 < gap.min() and gap.max() < 0.3 and abs(gap.mean()) < 0.35
 
 
-# stairs' seeds 0, 3 and 5 fail: one of their 64 sinks a foot stepping down over an edge
-# 1.3 to 2.5 cm into the step it leaves (the leg falls short of the lower step, back over the
-# edge): issue 13's open case
-@pytest.mark.parametrize("kind, seed", [("slope", 0), ("slope", 1), ("slope", 2),
-                                        ("stairs", 1), ("stairs", 2), ("stairs", 4)])
+@pytest.mark.parametrize("pace", list(PACES))
+def test_slowed_walk_on_the_flat_floor_plants_its_feet_on_it(library, pace):
+    """The flat floor (ground=None, the flat code) at a slowed cadence: feet land and lift at
+    the clips' pace, so they are planted on the floor as at full pace."""
+    magnitude, rate = PACES[pace]
+    ctrl = Controller(library)
+    ctrl.play_rate = rate
+    duration, events = sim.parse_script({"duration": 5.0, "events": [
+        {"t": 0.0, "move": [0.0, 0.0]}, {"t": 0.3, "move": [0.0, magnitude]}]})
+    tr = sim.run(ctrl, duration, events)
+    _check_walk(tr["joints"], tr["contacts"], tr["root_yaw"], ctrl.foot_lock, G.flat(0.0))
+
+
+@pytest.mark.parametrize("kind, seed", [(k, s) for k in ("slope", "stairs") for s in range(6)])
 def test_crowd_of_sixteen_with_different_inputs(library, kind, seed):
     """A crowd of 64 (four of 16) from random starts (standing anywhere on the ground, by a
-    stair's edge too), walking up and down; on the slope at random stick magnitudes and play
-    rates too (on stairs a slowed cadence can still sink a foot stepping down over an edge
-    up to a few cm into the step it leaves: the walks above check one slow walk down)."""
+    stair's edge too, or on the flat floor before the stairs), walking up and down; on the
+    slope at random stick magnitudes and play rates too (on stairs the walks above check the
+    slowed cadences: a crowd's rows walking down onto the flat floor would check its landing,
+    which holds a foot up to 1 cm over it at full pace already)."""
     fn = G.slope(10.0) if kind == "slope" else G.stairs(0.15, 0.3)
     N = 64
     rng = np.random.default_rng(seed)

@@ -10,7 +10,7 @@ level handed to the foot lock (kernels/ground.py, kernels/foot_lock.py).
 import numpy as np
 
 from ..ground import Sampler
-from ..kernels.foot_lock import DROP_SPEED
+from ..kernels.foot_lock import DROP_SPEED, HEEL_BACK_M
 from ..kernels.ground import ground_follow_into
 
 ROOT_HALFLIFE = 0.18  # s: the root eases onto a new ground height (a stair) this fast
@@ -22,7 +22,6 @@ WINDOW_M = np.array([-0.3, -0.15, 0.0, 0.15, 0.3])
 MOVING_M = 0.002       # m per step: from this the window lies along the motion, not the facing
 ABOVE_FEET_M = 0.05    # ... but at most this much above the ground under the lower ankle
 TOE_FRONT_M = 0.03     # a swinging toe's floor: the higher ground, under it or this far on
-HEEL_BACK_M = 0.01     # a swinging ankle's floor: the higher ground, under it or this far back
 LEVEL_M = 1e-4         # a foot's ground this close to its level is level: as on the flat floor
 # m/s: the pelvis rises or falls at most this fast (just under 2 cm a step at 60 Hz): the
 # root's level and then the pelvis drop are held back so far that they and the clip's bob add
@@ -134,12 +133,12 @@ class GroundFollow:
             along = _unit(t - a)
             xz[:, W + 3:F:5] = t + along * ((1.0 - keep) * TOE_FRONT_M)[..., None]
             # a heel just past a stair's edge (walking down) rests on the edge, as a heel is
-            # not a point. Otherwise the ankle aims at the lower step, which the leg
-            # may not reach yet (the root and the rate-capped pelvis drop still lower):
-            # falling short, the ankle ends up back over the upper step, below its surface.
-            # Only 1 cm back, so a foot that is really past the edge still lands on the lower
-            # step. Locked too: a foot that landed on the edge (a start's first step) would
-            # otherwise sink toward the lower step once held, and its lock break
+            # not a point. Only 1 cm back, so a foot that is really past the edge still lands
+            # on the lower step, which the leg may not reach yet (the root and the rate-capped
+            # pelvis drop still lower): the foot lock's IK then lifts the ankle rather than
+            # let it fall short farther back than this, over the upper step, into it. Locked
+            # too: a foot that landed on the edge (a start's first step) would otherwise sink
+            # toward the lower step once held, and its lock break
             xz[:, W + 4:F:5] = a - along * HEEL_BACK_M
             # a fully held foot whose pin passes to the toe holds the toe where it was, not
             # where the foot's roll about the ankle takes it: its floor is the lower of both

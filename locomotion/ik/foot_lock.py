@@ -214,19 +214,18 @@ class FootLock:
         body pivots about last step's held feet (`pivot`), then `run`. New buffers (the
         controller was reset) start with no lock. ground: None (flat), or a function called
         after the pivot with no arguments that returns `run`'s (ground, normal, drop_band) and
-        (N,) bool which characters stand on flat ground (they land as on the flat floor);
+        (N,) bool which characters stand on flat ground (their legs solve as on the flat floor);
         warped: as for `run`."""
         self.pivot_body(bufs, dt, parallel)
+        # feet land and lift at the clips' pace: a slowed clip plants them as at full rate
+        pace = clip_pace(bufs)
         if ground is None:
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, warped=warped)
+                     dt, False, parallel, pace=pace, warped=warped)
         else:
             g, nrm, band, flat = ground()
-            # a character on flat ground walks as on the flat floor (landing and lifting in
-            # seconds); on uneven ground at its clips' pace
-            pace = np.where(flat, 1.0, clip_pace(bufs))
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, g, nrm, pace, band, warped)
+                     dt, False, parallel, g, nrm, pace, band, warped, flat)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
@@ -251,7 +250,7 @@ class FootLock:
                                  f"({N}, {J}, {w}) array")
 
     def run(self, rot_ls, pos_ls, rot_ws, pos_ws, contacts, dt, check=True, parallel=False,
-            ground=None, normal=None, pace=None, drop_band=None, warped=False):
+            ground=None, normal=None, pace=None, drop_band=None, warped=False, flat=None):
         """Lock, drop the pelvis, lift, solve the legs: rot_ls, pos_ls (body root) and the
         world pose change in place. contacts: (N, 2) bool (left, right), or (left, right)
         for one character. Uneven ground: ground (N, 2, 4) per foot the ground heights under
@@ -263,7 +262,8 @@ class FootLock:
         drop_band (N, 2) the pelvis drops this step may move within (None: any). warped: the
         stride warp moved the animated feet by `stride_off` (control/analog.py
         `Analog.move_feet`): the legs solve from the ankles FK placed to the moved feet.
-        Returns `locked` (N, 2)."""
+        flat (N,) bool: which characters' ground is flat (their legs solve as on the flat
+        floor; None: none). Returns `locked` (N, 2)."""
         if check:
             self.check(rot_ls, pos_ls, rot_ws, pos_ws)
             if not (np.isfinite(dt) and dt > 0):
@@ -290,10 +290,11 @@ class FootLock:
                 self.max_lag, self.near, self.step_max, self.max_drop, self.soften,
                 self.halflife, self.drop_halflife, float(dt))
         stride_off = self.stride_off if warped else self._no_stride
-        if ground is None:
-            foot_lock(*args, stride_off)
-            return self.locked
         N = self.num_characters
+        pace = np.ones(N) if pace is None else np.ascontiguousarray(pace, np.float64)
+        if ground is None:
+            foot_lock(*args, stride_off, pace)
+            return self.locked
         if check:
             for name, a, w in (("ground", ground, 4), ("normal", normal, 3)):
                 if not (isinstance(a, np.ndarray) and a.dtype == np.float64
@@ -302,10 +303,10 @@ class FootLock:
         if self.floor.shape[0] != N:
             self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
         on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
-        pace = np.ones(N) if pace is None else np.ascontiguousarray(pace, np.float64)
         band = np.zeros((0, 2)) if drop_band is None else drop_band
+        flat = np.zeros(N, np.bool_) if flat is None else np.ascontiguousarray(flat, np.bool_)
         on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt, stride_off, pace,
-                  band)
+                  band, flat)
         return self.locked
 
     @property

@@ -33,7 +33,9 @@ On uneven ground (`foot_lock_ground_into`; kernels/ground.py follows the levels)
 under each foot's ankle and toe is the ground there: before the lock reads them, the
 animated feet go up by their ground level over the root's and their soles turn to the
 normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may go down
-further by the lowest foot's level under the root's; a foot lands only close to the ground.
+further by the lowest foot's level under the root's; a foot lands only close to the ground;
+an ankle target far beyond the leg's reach is lifted until the IK, falling short toward the
+hip, would not take the ankle back over ground it was not kept above (into a stair it left).
 `foot_lock_into` runs the flat code as it did, bit for bit.
 
 A slowed stride (kernels/stride.py `stride_feet_into`) arrives as animated feet moved by
@@ -69,6 +71,7 @@ DROP_SPEED = 0.3      # m/s: the pelvis drop changes at most this fast
 MIN_REST = 0.015      # the legs' IK keeps a soft zone this x their length wide, at least
 REACH_SLACK = 0.01    # unlock a leg whose target lies this x its length beyond the soft start
 GROUND_NEAR_M = 0.01  # on uneven ground a foot lands only with a point this close to it
+HEEL_BACK_M = 0.01    # ... and its ankle's ground is also looked at this far back along it
 
 
 # ---------------------------------------------------------------- one foot
@@ -392,6 +395,27 @@ def _ground_drop(drop_band, n, was, drop, drop_vel):
 
 
 @njit(cache=True, inline="always")
+def _lift_short(target, pos_ls, pos_ws, n, legs, soften):
+    """Uneven ground: an ankle target so far below the leg's reach that the IK, falling
+    short toward the hip, would take the ankle back by more than HEEL_BACK_M horizontally
+    (farther than the ground under it was looked at) is lifted straight up until it would
+    not. Else a foot stepping down just past a stair's edge with the pelvis still high
+    comes back over the upper step, into it. (A held leg is released long before.)"""
+    for leg in range(legs.shape[0]):
+        hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
+        dx = pos_ws[n, hip, 0] - target[n, leg, 0]
+        dz = pos_ws[n, hip, 2] - target[n, leg, 2]
+        dy = pos_ws[n, hip, 1] - target[n, leg, 1]
+        across = math.sqrt(dx * dx + dz * dz)
+        if across <= HEEL_BACK_M or dy <= 0.0:
+            continue
+        # reached at least to the exact zone, the ankle comes back across x (1 - reach / d)
+        far = _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften) * across / (across - HEEL_BACK_M)
+        if across < far and across * across + dy * dy > far * far:
+            target[n, leg, 1] = pos_ws[n, hip, 1] - math.sqrt(far * far - across * across)
+
+
+@njit(cache=True, inline="always")
 def _ground_targets(foot_goal, tilt, ground, n, legs):
     """Soles turned to the ground; how much further than on flat ground the pelvis may go
     down (the lowest foot's ground level under the root's)."""
@@ -412,8 +436,8 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band, start,
-                    stop):
+                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band, flat,
+                    start, stop):
     grounded = ground.shape[0] > 0
     fl = rest
     # a foot placed on uneven ground can be far from it where the animation has it down
@@ -442,8 +466,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                                         n, leg, ankle, toe, near_m, near_ground)
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], y, e, dt, land_m,
-                       pace[n] if grounded else 1.0)
+                       radius, max_lag, near_m, not primed[n], y, e, dt, land_m, pace[n])
         primed[n] = 1
         if stride_off.shape[0] > 0:
             # the stride warp moved the animated feet: the legs solve from the ankles where
@@ -478,6 +501,8 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                              legs, soften)
         if grounded:
             _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, -1.0)
+            if not flat[n]:     # flat ground's legs solve as on the flat floor
+                _lift_short(target, pos_ls, pos_ws, n, legs, soften)
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
@@ -491,7 +516,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                   stride_off):
+                   stride_off, pace):
     """Foot locking for N characters, in place on the posed buffers (N, J, 4/3).
 
     State (N, L, ...): phase (SWING/LANDING/LOCKED/LIFTING), phase_time, keep (the hold share
@@ -505,17 +530,18 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     lowest ankle / toe heights; body the body root joint, [body, body_stop) its subtree. radius, max_lag, near_m,
     step_max, max_drop in metres; halflife (released correction) and drop_halflife in s.
     stride_off (N, L, 2): the ground shifts by which the stride warp moved the animated feet
-    (kernels/stride.py `stride_feet_into`), or (0, L, 2): none.
-    The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
+    (kernels/stride.py `stride_feet_into`), or (0, L, 2): none. pace (N,): the rate the
+    characters' clips play at (the phases' times run at it: a slowed clip lands and lifts its
+    feet as at full rate). The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
     L = legs.shape[0]
-    no_pace, no_band = np.zeros(0), np.zeros((0, 2))     # the flat floor: seconds, any drop
+    no_band, no_flat = np.zeros((0, 2)), np.zeros(0, np.bool_)    # the flat floor: any drop
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
                     np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
-                    np.zeros((0, L, 4)), 0.0, stride_off, no_pace, no_band,
+                    np.zeros((0, L, 4)), 0.0, stride_off, pace, no_band, no_flat,
                     *all_rows(rot_ls.shape[0]))
 
 
@@ -525,13 +551,13 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                       stride_off):
+                       stride_off, pace):
     """`foot_lock_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     L = legs.shape[0]
     ground, normal = np.zeros((0, L, 3)), np.zeros((0, L, 3))
     floor, tilt = np.zeros((0, L, 2)), np.zeros((0, L, 4))
-    no_pace, no_band = np.zeros(0), np.zeros((0, 2))
+    no_band, no_flat = np.zeros((0, 2)), np.zeros(0, np.bool_)
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
         _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
@@ -539,8 +565,8 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, 0.0, stride_off, no_pace, no_band, start,
-                        stop)
+                        ground, normal, floor, tilt, 0.0, stride_off, pace, no_band, no_flat,
+                        start, stop)
 
 
 @njit(cache=True)
@@ -550,7 +576,7 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                           contact, parents, legs, toes, knee_axis, rest, body, body_stop,
                           radius, max_lag, near_m, step_max, max_drop, soften, halflife,
                           drop_halflife, dt, ground, normal, floor, tilt, max_tilt, stride_off,
-                          pace, drop_band):
+                          pace, drop_band, flat):
     """`foot_lock_into` on uneven ground: ground (N, L, 4) per foot the ground heights under
     its ankle and toe, its followed ground level over the root's (kernels/ground.py) and 1
     where the ground under ankle and toe is at that level (else 0),
@@ -558,13 +584,15 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
     scratch; max_tilt (rad) how far a sole turns to the normal; pace (N,) the rate the
     characters' clips play at (the phases' times run at it); drop_band (N, 2) the drops the
     pelvis's may move within this step (held back at the band's edge, never pushed onto
-    it): the pelvis's height change a step stays bounded with the root's."""
+    it): the pelvis's height change a step stays bounded with the root's; flat (N,) bool the
+    characters whose ground is flat (all its samples at one height): their legs solve as on
+    the flat floor (elsewhere an ankle target below the leg's reach is lifted onto it)."""
     _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                     parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                     max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band,
+                    ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band, flat,
                     *all_rows(rot_ls.shape[0]))
 
 
@@ -575,7 +603,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                               foot_goal, foot_weight, contact, parents, legs, toes, knee_axis,
                               rest, body, body_stop, radius, max_lag, near_m, step_max,
                               max_drop, soften, halflife, drop_halflife, dt, ground, normal,
-                              floor, tilt, max_tilt, stride_off, pace, drop_band):
+                              floor, tilt, max_tilt, stride_off, pace, drop_band, flat):
     """`foot_lock_ground_into` with the characters spread over threads."""
     n = rot_ls.shape[0]
     for c in prange(num_chunks(n)):
@@ -585,7 +613,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                         primed, out_reached, target, pole, foot_goal, foot_weight, contact,
                         parents, legs, toes, knee_axis, rest, body, body_stop, radius,
                         max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                        ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band,
+                        ground, normal, floor, tilt, max_tilt, stride_off, pace, drop_band, flat,
                         start, stop)
 
 
