@@ -10,6 +10,7 @@ import pytest
 from locomotion import ClipLibrary, Controller, Crowd, Input
 from locomotion import ground as G
 from locomotion.analysis import motion_quality as MQ
+from locomotion.analysis import skate as SK
 from locomotion.control import simulate as sim
 from locomotion.errors import LocomotionError
 
@@ -166,6 +167,28 @@ def test_walk_on_uneven_ground(library, walk, pace):
         # (its descent held back so that the pelvis falls at most 2 cm a step)
         gap = (root[:, 1] - fn(root[:, 0], root[:, 2])[0])[-120:]
         assert -0.45 < gap.min() and gap.max() < 0.3 and abs(gap.mean()) < 0.35
+
+
+@pytest.mark.parametrize("walk", list(WALKS))
+def test_play_rate_half_on_uneven_ground(library, walk):
+    """At play rate 0.5 the root travels at half the speed up (down) the slope and the stairs,
+    and the feet the controller reports in contact slide no more than at full rate (their
+    mean horizontal speed, m/s, with the flat floor's tolerance: test_game_character)."""
+    fn, start, heading, move = WALKS[walk]
+    speed, slide = {}, {}
+    for rate in (1.0, 0.5):
+        ctrl = Controller(library, ground=fn)
+        ctrl.reset(start, heading)
+        ctrl.play_rate = rate
+        duration, events = sim.parse_script({"duration": 5.0, "events": [
+            {"t": 0.0, "move": [0.0, 0.0]}, {"t": 0.3, "move": list(move)}]})
+        tr = sim.run(ctrl, duration, events)
+        frames = np.arange(len(tr["joints"])) >= 120      # walking steadily
+        root = tr["root_pos"][frames][:, ::2]
+        speed[rate] = np.linalg.norm(root[-1] - root[0]) / ((len(root) - 1) * ctrl.dt)
+        slide[rate] = SK.trace_contact_speed(tr, frames, horizontal=True).mean
+    assert speed[0.5] / speed[1.0] == pytest.approx(0.5, abs=0.03)
+    assert slide[0.5] <= slide[1.0] + 0.002
 
 
 @pytest.mark.parametrize("pace", list(PACES))
