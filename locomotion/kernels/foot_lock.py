@@ -36,7 +36,7 @@ normal (at most max_tilt), so the lock holds the foot as placed; the pelvis may 
 further by the lowest foot's level under the root's; a foot lands only close to the ground;
 an ankle target far beyond the leg's reach is lifted until the IK, falling short toward the
 hip, would not take the ankle back over ground it was not kept above (into a stair it left).
-`foot_lock_into` runs the flat code as it did, bit for bit.
+`foot_lock_into` runs the flat code as it did, bit for bit (at pace 1: full-rate clips).
 
 A slowed stride (kernels/stride.py `stride_feet_into`) arrives as animated feet moved by
 their shifts (stride_off): the lock reads the moved feet as the animation, and the legs
