@@ -106,7 +106,16 @@ class SourceRows:
             setattr(sub, name, getattr(self.state, name)[rows])
         return sub
 
+    def view(self, rows):
+        """The rows' BlendState to step in place and `put` back: the state itself when rows
+        are every row (sorted, as np.flatnonzero gives them), else `take`'s copy."""
+        if len(rows) == self.state.phase.shape[0]:
+            return self.state
+        return self.take(rows)
+
     def put(self, rows, sub, names=None):
+        if sub is self.state:
+            return
         for name in names or _STATE_FIELDS:
             getattr(self.state, name)[rows] = getattr(sub, name)
 
@@ -361,8 +370,9 @@ class BlendSource:
     def step(self, sr, rows, w, dt):
         """Advance the rows one step; their root steps (dx, dz, dyaw) in the character frame
         land in sr.delta. (Held rows, end-pose blending, are not passed: they keep their
-        phase and last root step.)"""
-        sub = sr.take(rows)
+        phase and last root step.) Stepped in place, the state's root is left at the step,
+        which `pose` zeroes again, as it is in a copy's rows."""
+        sub = sr.view(rows)
         sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
         self.set.advance_checked(sub, w, dt)
         sr.delta[rows] = np.column_stack([sub.root_pos[:, 0], sub.root_pos[:, 2], sub.root_yaw])
@@ -370,7 +380,7 @@ class BlendSource:
 
     def pose(self, sr, rows, w):
         """The motion-root relative postures at the current phases into sr.state.rot / pos."""
-        sub = sr.take(rows)
+        sub = sr.view(rows)
         self._pose(sub, w)
         sr.put(rows, sub, ("rot", "pos", "contacts", "clip_rot", "clip_pos"))
 

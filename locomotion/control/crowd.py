@@ -84,6 +84,7 @@ FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footst
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 WARP_HALFLIFE = 0.1        # s: the orientation warp's easing
 MAX_WARP_DEG = 45.0        # the most the lower body turns away from the chest
+_WARP_LIMIT = np.radians(MAX_WARP_DEG)
 
 
 class WorldPose:
@@ -163,7 +164,7 @@ class Crowd:
                                   f"{self.machine.initial!r}")
         self._source_tables()
         self._P = self.tables.param.shape[0]
-        self._triggers = self.tables.triggers
+        self._triggers = _columns(self.tables.triggers)
         self._footlock = boolean(footlock, "footlock")
         # rows are independent, so the parallel twins give the same bits for any thread count
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
@@ -189,6 +190,7 @@ class Crowd:
         self._listening = False    # someone listens at all
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
+        self._alphas = np.zeros(self.n)     # render_pose's interpolation, per character
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
         self._switching = None     # _record's buffers (_switch_buffers)
         self._plays = [_NOT_PLAYING] * len(self.sources)
@@ -608,8 +610,9 @@ class Crowd:
         s = self.s
         rot, pos = np.empty_like(s.world_rot), np.empty_like(s.world_pos)
         a = _alpha(alpha)
+        self._alphas.fill(a)
         blend_into(rot, pos, s.prev_world_rot, s.prev_world_pos, s.world_rot, s.world_pos,
-                   np.full(self.n, a))
+                   self._alphas)
         return WorldPose(pos, rot, *self.render_root(a))
 
     def render_root(self, alpha):
@@ -617,11 +620,14 @@ class Crowd:
         interpolated as `render_pose` is (positions lerped, headings the short way round),
         headings wrapped to (-pi, pi]."""
         s, a = self.s, _alpha(alpha)
-        pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
         if self.n == 1:     # the same arithmetic on floats: a tenth of the numpy calls' cost
+            b = 1.0 - a
+            pos = np.array([[b * p + a * r for p, r in zip(s.prev_root_pos[0].tolist(),
+                                                           s.root_pos[0].tolist())]])
             was = float(s.prev_root_yaw[0])
             turn = placement.wrap_yaw(float(s.root_yaw[0]) - was)
             return pos, np.array([placement.wrap_yaw(was + a * turn)])
+        pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
         turn = placement.wrap_heading(s.root_yaw - s.prev_root_yaw)
         return pos, placement.wrap_heading(s.prev_root_yaw + a * turn)
 
@@ -818,7 +824,7 @@ class Crowd:
                        self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
                        s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
                        s.turn_scale, dt)
-        if self._triggers.size:     # a trigger no transition took this step is dropped
+        if self._triggers is not None:     # a trigger no transition took this step is dropped
             s.params[:, self._triggers] = 0.0
         if self.sources:
             self._prepare_sources()
@@ -831,7 +837,7 @@ class Crowd:
             if switched:      # only a switch enters a source
                 self._enter_sources()
             self._find_playing()
-        hidden = bool(s.hidden_step.any())
+        hidden = np.count_nonzero(s.hidden_step) != 0
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
             if hidden:         # a teleport's rows: from where the last step started, moved
@@ -1069,6 +1075,8 @@ class Crowd:
 
     def _prepare_sources(self):
         s = self.s
+        if not np.count_nonzero(s.prep + 1):     # prep is -1 where nothing enters
+            return
         for k, src in enumerate(self.sources):
             rows = np.flatnonzero(s.prep == k)
             if rows.size:
@@ -1165,7 +1173,7 @@ class Crowd:
         steps turned by it (a scratch array: last_delta keeps the clips' own)."""
         s, target = self.s, self._warp_target
         target[:] = 0.0
-        limit = np.radians(MAX_WARP_DEG)
+        limit = _WARP_LIMIT
         for k in self._direction_sources:
             rows, held_slot = self._playing(k)
             if not rows.size:
@@ -1250,6 +1258,16 @@ def _share(held_slot, single, weight):
     w0 = np.where(single, 1.0, 1.0 - weight)
     w1 = np.where(single, 1.0, weight)
     return np.where(held_slot[:, 0], w0, 0.0) + np.where(held_slot[:, 1], w1, 0.0)
+
+
+def _columns(cols):
+    """Index columns (sorted) as a slice when they run consecutively (basic indexing: no
+    fancy-index overhead per step), None when there are none."""
+    if not cols.size:
+        return None
+    if (np.diff(cols) == 1).all():
+        return slice(int(cols[0]), int(cols[-1]) + 1)
+    return cols
 
 
 def _alpha(alpha):
