@@ -43,7 +43,7 @@ from ..blend.cycles import phase_of
 from ..blend.interp import BlendSet
 from ..errors import LocomotionError
 from ..kernels import playback as KP
-from .placement import wrap_heading
+from . import _dev_sources as KS
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
 MAX_DIRECTION_GAP = np.radians(100.0)   # a direction blend needs a member at least this often
@@ -293,7 +293,8 @@ class BlendSource:
         move directions (R,) relative to the facing, and solve the weights w (R, K)."""
         if self.space is None:
             sr.direction[rows], sr.direction_rate[rows] = direction, 0.0
-            self._direction_weights(w, direction)
+            KS.direction_weights_into(w, np.ascontiguousarray(direction, np.float64),
+                                      self.around, self.around_dir)
             return
         v = np.clip(speed, self.low, self.high)
         lo, hi = self.turn_band(v)
@@ -315,16 +316,9 @@ class BlendSource:
         """Follow the desired speeds and turn rates (a direction blend: the move directions
         relative to the facing, NaN for none: hold) over the step and solve this step's
         weights w (R, K) at the springs' mid-step values."""
-        if self.space is None:
-            d, dd = sr.direction[rows], sr.direction_rate[rows]
-            # the short way round; the spring's angle is kept in (-pi, pi]
-            target = d + np.where(np.isnan(direction), 0.0,
-                                  wrap_heading(np.nan_to_num(direction) - d))
-            mid = d.copy()
-            KP.follow_into(mid, dd.copy(), target, self.spec.halflife, 0.5 * dt)
-            KP.follow_into(d, dd, target, self.spec.halflife, dt)
-            sr.direction[rows], sr.direction_rate[rows] = wrap_heading(d), dd
-            self._direction_weights(w, wrap_heading(mid))
+        if self.space is None:     # the short way round, the spring kept in (-pi, pi]
+            KS.direction_drive_into(w, sr.direction, sr.direction_rate, rows, direction,
+                                    float(self.spec.halflife), dt, self.around, self.around_dir)
             return
         target = np.clip(magnitude * np.where(run, self.run_speed, self.walk_speed), self.low,
                          self.high)
@@ -341,20 +335,6 @@ class BlendSource:
         KP.follow_into(u, du, turn_rate, h, dt)
         sr.speed[rows], sr.speed_rate[rows], sr.turn[rows], sr.turn_rate[rows] = v, dv, u, du
         self._solve(w, mid_v, mid_u)
-
-    def _direction_weights(self, w, direction):
-        """Weights (R, K) for directions (R,): the two members either side of each direction
-        around the circle, linearly by angle."""
-        d, K = self.around_dir, len(self.around)
-        x = np.asarray(direction, np.float64)
-        hi = np.searchsorted(d, x, side="right") % K      # the member at or after x
-        lo = (hi - 1) % K
-        gap = np.mod(d[hi] - d[lo], 2.0 * np.pi)
-        f = np.clip(np.mod(x - d[lo], 2.0 * np.pi) / np.where(gap > 0.0, gap, 1.0), 0.0, 1.0)
-        w[:] = 0.0
-        r = np.arange(len(x))
-        w[r, self.around[lo]] = 1.0 - f
-        w[r, self.around[hi]] += f
 
     def travel(self, w):
         """(R,) directions relative to the facing the blends at weights w (R, K) travel."""

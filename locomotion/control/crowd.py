@@ -57,6 +57,7 @@ from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
+from . import _dev_sources as KS
 from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
@@ -193,7 +194,7 @@ class Crowd:
         self._alphas = np.zeros(self.n)     # render_pose's interpolation, per character
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
         self._switching = None     # _record's buffers (_switch_buffers)
-        self._plays = [_NOT_PLAYING] * len(self.sources)
+        self._source_buffers()
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
         # layer stage once it finds none): an idle stage costs one attribute test
@@ -282,6 +283,18 @@ class Crowd:
                 path == self.body.chest)[0] + 1])
             self._warp_target = np.zeros(self.n)
             self._warp_delta = np.zeros((self.n, 3))
+
+    def _source_buffers(self):
+        """Which rows play each blend source this step (`_find_playing`): KS.playing_into's
+        outputs, read as the leading part of each source's row."""
+        S, N = len(self.sources), self.n
+        self._play_rows, self._go_rows, self._go_first = (
+            np.zeros((max(S, 1), N), np.int64) for _ in range(3))
+        self._play_held = np.zeros((max(S, 1), N, 2), np.bool_)
+        self._play_counts = np.zeros((S, 2), np.int64)
+        self._nobody = [_NOT_PLAYING] * S
+        self._plays = self._goes = self._nobody
+        self._deadzone = float(self.tables.steering[KP.ST_DEADZONE])
 
     def _lean_tables(self):
         """The lean's chain (the root .. the pelvis .. the chest) and each joint's share of
@@ -1117,16 +1130,17 @@ class Crowd:
 
     def _find_playing(self):
         """The rows playing each source, once the step's switches are made (the slots' clips
-        hold until the step is published): one test when no row plays any."""
-        clip = self.s.slot_clip
-        if clip.min() > -2:
-            self._plays = [_NOT_PLAYING] * len(self.sources)
+        and rates hold until the step is published), and those of them not held."""
+        s = self.s
+        if not KS.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
+                               self._play_counts, s.slot_clip, s.slot_rate):
+            self._plays = self._goes = self._nobody
             return
-        self._plays = []
-        for src in self.sources:
-            held = clip == src.code
-            rows = np.flatnonzero(held[:, 0] | held[:, 1])
-            self._plays.append((rows, held[rows]))
+        counts = self._play_counts.tolist()
+        self._plays = [(self._play_rows[k, :c], self._play_held[k, :c])
+                       for k, (c, _) in enumerate(counts)]
+        self._goes = [(self._go_rows[k, :g], self._go_first[k, :g])
+                      for k, (_, g) in enumerate(counts)]
 
     def _playing(self, k):
         """Rows playing source k, and whether each has it in slot 0 / slot 1."""
@@ -1140,32 +1154,28 @@ class Crowd:
             rows, held_slot = self._playing(k)
             if not rows.size:
                 continue
-            first = np.argmax(held_slot, 1)
-            held = s.slot_rate[rows, first] == 0.0
-            go = rows[~held]
+            go, first = self._goes[k]
+            sr = self.rows[k]
             if go.size:
                 w = self._weights(k, go)
-                mag = np.hypot(s.move[go, 0], s.move[go, 1])
-                src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt,
-                          self._move_direction(go))
+                if src.space is None:      # a direction blend follows the direction alone
+                    mag = run = turn = None
+                else:
+                    mag, run = np.hypot(s.move[go, 0], s.move[go, 1]), s.run[go]
+                    turn = s.heading_rate[go]
+                src.drive(sr, go, w, mag, run, turn, dt, self._move_direction(go))
                 s.src_w[go, k, :w.shape[1]] = w
-                for part, rate in self._by_rate(go, first[~held]):
-                    src.step(self.rows[k], go[part], w[part], rate * dt)
-            phase = self.rows[k].state.phase[rows]
-            for slot in (0, 1):
-                m = held_slot[:, slot]
-                s.slot_time[rows[m], slot] = phase[m]
-            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
-            s.delta[rows] += share[:, None] * self.rows[k].delta[rows]
+                for part, rate in self._by_rate(go, first):
+                    src.step(sr, go[part], w[part], rate * dt)
+            KS.source_slots_into(s.slot_time, s.delta, rows, held_slot, s.slot_clip,
+                                 s.weight_mid, sr.state.phase, sr.delta)
 
     def _move_direction(self, rows):
         """(R,) the rows' move directions relative to their held facing (else heading), NaN
         without input: what a direction blend follows."""
-        s = self.s
-        mx, mz = s.move[rows, 0], s.move[rows, 1]
-        f = s.facing[rows]
-        d = placement.wrap_heading(np.arctan2(mx, mz) - np.where(np.isnan(f), s.root_yaw[rows], f))
-        return np.where(np.hypot(mx, mz) > self.tables.steering[KP.ST_DEADZONE], d, np.nan)
+        s, out = self.s, np.empty(len(rows))
+        KS.move_direction_into(out, rows, s.move, s.facing, s.root_yaw, self._deadzone)
+        return out
 
     def _warp_root(self):
         """The warp's target per character: what the direction blends playing (their share
@@ -1173,18 +1183,15 @@ class Crowd:
         steps turned by it (a scratch array: last_delta keeps the clips' own)."""
         s, target = self.s, self._warp_target
         target[:] = 0.0
-        limit = _WARP_LIMIT
         for k in self._direction_sources:
             rows, held_slot = self._playing(k)
             if not rows.size:
                 continue
-            locked = ~np.isnan(s.facing[rows])
             # the input's direction (the blend follows it more slowly), else the blend's
-            want = self._move_direction(rows)
-            want = np.where(np.isnan(want), self.rows[k].direction[rows], want)
-            miss = placement.wrap_heading(want - self.sources[k].travel(self._weights(k, rows)))
-            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
-            target[rows] += np.where(locked, share * np.clip(miss, -limit, limit), 0.0)
+            travel = self.sources[k].travel(self._weights(k, rows))
+            KS.warp_target_into(target, rows, held_slot, s.slot_clip, s.weight_mid, s.move,
+                                s.facing, s.root_yaw, self._deadzone, self.rows[k].direction,
+                                travel, _WARP_LIMIT)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
                          self.dt)
         return self._warp_delta
@@ -1198,10 +1205,8 @@ class Crowd:
                 continue
             src.pose(self.rows[k], rows, self._weights(k, rows))
             st = self.rows[k].state
-            s.src_contacts[rows, k] = st.contacts[rows]
-            for slot in (0, 1):
-                r = rows[held_slot[:, slot]]
-                s.slot_rot[r, slot], s.slot_pos[r, slot] = st.rot[r], st.pos[r]
+            KS.source_pose_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held_slot,
+                                st.rot, st.pos, st.contacts)
 
 
 def rows_of(v, shape, where, bound, broadcast=True, nan=False):
