@@ -43,7 +43,7 @@ from ..blend.cycles import phase_of
 from ..blend.interp import BlendSet
 from ..errors import LocomotionError
 from ..kernels import playback as KP
-from . import _dev_sources as KS
+from ..kernels import sources as KSrc
 
 MIN_SPAN = {"speed": 0.1, "turn_rate": 0.1}   # m/s, rad/s across the members, or the param goes
 MAX_DIRECTION_GAP = np.radians(100.0)   # a direction blend needs a member at least this often
@@ -293,8 +293,8 @@ class BlendSource:
         move directions (R,) relative to the facing, and solve the weights w (R, K)."""
         if self.space is None:
             sr.direction[rows], sr.direction_rate[rows] = direction, 0.0
-            KS.direction_weights_into(w, np.ascontiguousarray(direction, np.float64),
-                                      self.around, self.around_dir)
+            KSrc.direction_weights_into(w, np.ascontiguousarray(direction, np.float64),
+                                        self.around, self.around_dir)
             return
         v = np.clip(speed, self.low, self.high)
         lo, hi = self.turn_band(v)
@@ -317,8 +317,8 @@ class BlendSource:
         relative to the facing, NaN for none: hold) over the step and solve this step's
         weights w (R, K) at the springs' mid-step values."""
         if self.space is None:     # the short way round, the spring kept in (-pi, pi]
-            KS.direction_drive_into(w, sr.direction, sr.direction_rate, rows, direction,
-                                    float(self.spec.halflife), dt, self.around, self.around_dir)
+            KSrc.direction_drive_into(w, sr.direction, sr.direction_rate, rows, direction,
+                                      float(self.spec.halflife), dt, self.around, self.around_dir)
             return
         target = np.clip(magnitude * np.where(run, self.run_speed, self.walk_speed), self.low,
                          self.high)

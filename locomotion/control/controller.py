@@ -98,6 +98,7 @@ class Controller:
         self.library, self.store, self.skeleton = library, c.store, c.skeleton
         self.machine, self.hz, self.dt = c.machine, c.hz, c.dt
         self.foot_lock = c.foot_lock
+        c.keeps_footsteps = False      # footsteps are events here (`on("footstep", cb)`)
         self._move, self._run, self._facing = np.zeros((1, 2)), np.zeros(1, bool), np.zeros(1)
         self.reset()
 
@@ -193,7 +194,6 @@ class Controller:
         self.crowd.advance(self._move, self._run, self._facing)
         self.steps += 1
         self.time = self.steps * self.dt
-        self.crowd.footsteps()     # drained every step: nothing piles up
 
     def render_pose(self, alpha):
         """The pose between the last two steps (alpha 0: the previous one), with its motion

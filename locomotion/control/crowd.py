@@ -57,7 +57,7 @@ from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
-from . import _dev_sources as KS
+from ..kernels import sources as KSrc
 from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
@@ -165,7 +165,8 @@ class Crowd:
                                   f"{self.machine.initial!r}")
         self._source_tables()
         self._P = self.tables.param.shape[0]
-        self._triggers = _columns(self.tables.triggers)
+        self._trigger_cols = self.tables.triggers
+        self._triggers = _columns(self._trigger_cols)
         self._footlock = boolean(footlock, "footlock")
         # rows are independent, so the parallel twins give the same bits for any thread count
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
@@ -205,6 +206,7 @@ class Crowd:
         self._walled = False       # some character was pushed back by a correction
         self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
+        self.keeps_footsteps = True    # False: footsteps() stays empty (a Controller's events)
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
         self._warm_up()
@@ -285,7 +287,7 @@ class Crowd:
             self._warp_delta = np.zeros((self.n, 3))
 
     def _source_buffers(self):
-        """Which rows play each blend source this step (`_find_playing`): KS.playing_into's
+        """Which rows play each blend source this step (`_find_playing`): KSrc.playing_into's
         outputs, read as the leading part of each source's row."""
         S, N = len(self.sources), self.n
         self._play_rows, self._go_rows, self._go_first = (
@@ -828,24 +830,32 @@ class Crowd:
                                   if bad.any() else "must be finite yaws or NaN (none)")
         if self._walled:
             self._walled = placement.slide_along_walls(s)
-        k.decide(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
-                       s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
-                       s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time,
-                       s.slot_loop, s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing,
-                       store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
-                       t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
-                       self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
-                       s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
-                       s.turn_scale, dt)
-        if self._triggers is not None:     # a trigger no transition took this step is dropped
-            s.params[:, self._triggers] = 0.0
-        if self.sources:
+        decide = (s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
+                  s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
+                  s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time, s.slot_loop,
+                  s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing, store.table,
+                  store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min, t.state_clip,
+                  t.state_steer, t.steering, self.src_f, s.src_w, self.src_seg,
+                  self.src_period, s.params, t.param, t.cmp, t.state_loop, s.latch, s.cut,
+                  s.cancel, s.contacts, s.last_delta, store.clip_turn, s.turn_scale, dt)
+        if k.decide_switch is not None:    # serial: decide, triggers and switch in one call
+            switched = k.decide_switch(*decide, self._trigger_cols, s.rec, s.enter_src,
+                                       s.changed, s.prev_state, s.fade_curve, s.slot_rate,
+                                       t.loop_settings, s.play_fade)
+            preps = switched < 0
+        else:
+            preps, switched = k.decide(*decide), -1
+            if self._triggers is not None:     # a trigger no transition took is dropped
+                s.params[:, self._triggers] = 0.0
+        if preps:     # some character prepares a blend source before the switches
             self._prepare_sources()
-        switched = k.switch(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late,
-                            s.go_entry, s.state, s.time_in_state, s.pend, s.fade, s.fade_curve,
-                            s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate, s.weight,
-                            s.last_times, store.table, t.settings, self.src_f, s.src_w,
-                            self.src_seg, self.src_period, t.loop_settings, s.play_fade)
+        if switched < 0:
+            switched = k.switch(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late,
+                                s.go_entry, s.state, s.time_in_state, s.pend, s.fade,
+                                s.fade_curve, s.slot_clip, s.slot_time, s.slot_loop,
+                                s.slot_rate, s.weight, s.last_times, store.table, t.settings,
+                                self.src_f, s.src_w, self.src_seg, self.src_period,
+                                t.loop_settings, s.play_fade)
         if self.sources:
             if switched:      # only a switch enters a source
                 self._enter_sources()
@@ -905,7 +915,7 @@ class Crowd:
                       s.blend_rot, s.blend_pos, s.halflife, dt)
         t4 = clock()
         k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
-        if self._warp_chain is not None:
+        if self._warp_chain is not None and np.count_nonzero(s.warp):   # rows at 0 stay as they are
             k.warp_pose(s.local_rot, s.local_pos, s.root_pos, s.warp, self._warp_chain)
         t5 = clock()
         s.swap_world()
@@ -977,7 +987,7 @@ class Crowd:
                                  self.foot_lock.locked if locking else s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
-        if planted:
+        if planted and self.keeps_footsteps:
             who, foot = np.nonzero(s.planted)
             feet = np.asarray(self.store.feet)[foot]
             self._footsteps.append((who, foot, s.world_pos[who, feet]))
@@ -1088,8 +1098,6 @@ class Crowd:
 
     def _prepare_sources(self):
         s = self.s
-        if not np.count_nonzero(s.prep + 1):     # prep is -1 where nothing enters
-            return
         for k, src in enumerate(self.sources):
             rows = np.flatnonzero(s.prep == k)
             if rows.size:
@@ -1132,8 +1140,8 @@ class Crowd:
         """The rows playing each source, once the step's switches are made (the slots' clips
         and rates hold until the step is published), and those of them not held."""
         s = self.s
-        if not KS.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
-                               self._play_counts, s.slot_clip, s.slot_rate):
+        if not KSrc.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
+                                 self._play_counts, s.slot_clip, s.slot_rate):
             self._plays = self._goes = self._nobody
             return
         counts = self._play_counts.tolist()
@@ -1167,31 +1175,33 @@ class Crowd:
                 s.src_w[go, k, :w.shape[1]] = w
                 for part, rate in self._by_rate(go, first):
                     src.step(sr, go[part], w[part], rate * dt)
-            KS.source_slots_into(s.slot_time, s.delta, rows, held_slot, s.slot_clip,
-                                 s.weight_mid, sr.state.phase, sr.delta)
+            KSrc.source_slots_into(s.slot_time, s.delta, rows, held_slot, s.slot_clip,
+                                   s.weight_mid, sr.state.phase, sr.delta)
 
     def _move_direction(self, rows):
         """(R,) the rows' move directions relative to their held facing (else heading), NaN
         without input: what a direction blend follows."""
         s, out = self.s, np.empty(len(rows))
-        KS.move_direction_into(out, rows, s.move, s.facing, s.root_yaw, self._deadzone)
+        KSrc.move_direction_into(out, rows, s.move, s.facing, s.root_yaw, self._deadzone)
         return out
 
     def _warp_root(self):
         """The warp's target per character: what the direction blends playing (their share
         of the crossfade) still miss of their direction; the warp eased toward it; the root
         steps turned by it (a scratch array: last_delta keeps the clips' own)."""
-        s, target = self.s, self._warp_target
+        s = self.s
+        plays = [k for k in self._direction_sources if self._playing(k)[0].size]
+        if not plays and not (np.count_nonzero(s.warp) or np.count_nonzero(s.warp_vel)):
+            return s.delta     # no warp and none wanted: the kernel would copy delta as it is
+        target = self._warp_target
         target[:] = 0.0
-        for k in self._direction_sources:
+        for k in plays:
             rows, held_slot = self._playing(k)
-            if not rows.size:
-                continue
             # the input's direction (the blend follows it more slowly), else the blend's
             travel = self.sources[k].travel(self._weights(k, rows))
-            KS.warp_target_into(target, rows, held_slot, s.slot_clip, s.weight_mid, s.move,
-                                s.facing, s.root_yaw, self._deadzone, self.rows[k].direction,
-                                travel, _WARP_LIMIT)
+            KSrc.warp_target_into(target, rows, held_slot, s.slot_clip, s.weight_mid, s.move,
+                                  s.facing, s.root_yaw, self._deadzone, self.rows[k].direction,
+                                  travel, _WARP_LIMIT)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
                          self.dt)
         return self._warp_delta
@@ -1205,8 +1215,8 @@ class Crowd:
                 continue
             src.pose(self.rows[k], rows, self._weights(k, rows))
             st = self.rows[k].state
-            KS.source_pose_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held_slot,
-                                st.rot, st.pos, st.contacts)
+            KSrc.source_pose_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held_slot,
+                                  st.rot, st.pos, st.contacts)
 
 
 def rows_of(v, shape, where, bound, broadcast=True, nan=False):
@@ -1251,7 +1261,8 @@ def _kernels(parallel):
         warp_pose=pick(KW, "warp_pose_into"), inputs=pick(KP, "inputs_into"),
         switch=pick(KP, "switch_into"), match_travel=pick(KT, "match_travel_into"),
         advance_fade=pick(KP, "advance_fade_into"), root_step=pick(KP, "root_step_into"),
-        contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"))
+        contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"),
+        decide_switch=None if parallel else KP.decide_switch_into)
 
 
 _NOT_PLAYING = (np.zeros(0, np.int64), np.zeros((0, 2), np.bool_))

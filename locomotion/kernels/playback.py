@@ -433,8 +433,9 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, start, stop):
-    """Characters [start, stop) of `decide_into`."""
+    """Characters [start, stop) of `decide_into`; how many of them prepare a blend source."""
     queue_state = state_clip.shape[0]
+    preps = 0
     for n in range(start, stop):
         go[n], prep[n] = GO_NONE, -1
         c0 = slot_clip[n, 0]
@@ -480,9 +481,11 @@ def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend
                 c = pend[n, 2]
                 if c <= -2 and slot_clip[n, 0] != c and slot_clip[n, 1] != c:
                     prep[n] = -2 - c
+                    preps += 1
                 continue
         _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times,
                   ct, st, tr.shape[0])
+    return preps
 
 
 @njit(cache=True)
@@ -504,8 +507,9 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
     right) last step, which pick the side of a turn for an input straight back; last_delta
     (N, 3) the last root step, whose turn a state steered by its clip hands to the steering;
     clip_turn (C,) each clip's whole turn; turn_scale (N,) set when a state steered by its
-    clip is asked for: the share of its clip's turn that makes the turn the input's."""
-    _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
+    clip is asked for: the share of its clip's turn that makes the turn the input's.
+    Returns how many characters prepare a blend source (prep >= 0)."""
+    return _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                  queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                  slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
                  facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
@@ -522,9 +526,10 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                 cancel, contacts, last_delta, clip_turn, turn_scale, dt):
     """`decide_into` over characters in parallel (rows are independent)."""
     n = go.shape[0]
+    preps = 0
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
-        _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
+        preps += _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                      pend_armed, queue, queue_head, queue_len, conds_out,
                      heading_step_out, heading_rate, fade, slot_clip, slot_time,
                      slot_loop, weight, last_times, root_yaw, move, run, facing, ct,
@@ -532,6 +537,40 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
                      src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch,
                      cut, cancel, contacts, last_delta, clip_turn, turn_scale, dt, start,
                      stop)
+    return preps
+
+
+@njit(cache=True)
+def decide_switch_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
+                       pend_armed, queue, queue_head, queue_len, conds_out, heading_step_out,
+                       heading_rate, fade, slot_clip, slot_time, slot_loop, weight, last_times,
+                       root_yaw, move, run, facing, ct, downs, st, tr, tr_from, tr_min,
+                       state_clip, state_steer, steering, src_f, src_w, src_seg, src_period,
+                       params, param, cmp, state_loop, latch, cut, cancel, contacts, last_delta,
+                       clip_turn, turn_scale, dt, triggers, rec, enter_src, changed, prev_state,
+                       fade_curve, slot_rate, loop_set, play_fade):
+    """`decide_into`, then the trigger columns (triggers (G,)) no transition took dropped,
+    then `switch_into` unless some character prepares a blend source first (the crowd
+    prepares it, then switches): how many characters switch, or -1 for that. For a crowd
+    stepped serially (a Controller): numba checks and unboxes each array once, not twice."""
+    n = go.shape[0]
+    start, stop = all_rows(n)
+    preps = _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
+                         pend_armed, queue, queue_head, queue_len, conds_out, heading_step_out,
+                         heading_rate, fade, slot_clip, slot_time, slot_loop, weight,
+                         last_times, root_yaw, move, run, facing, ct, downs, st, tr, tr_from,
+                         tr_min, state_clip, state_steer, steering, src_f, src_w, src_seg,
+                         src_period, params, param, cmp, state_loop, latch, cut, cancel,
+                         contacts, last_delta, clip_turn, turn_scale, dt, start, stop)
+    for r in range(n):
+        for c in triggers:
+            params[r, c] = 0.0
+    if preps:
+        return -1
+    return _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
+                        time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                        slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg,
+                        src_period, loop_set, play_fade, start, stop)
 
 
 @njit(cache=True, inline="always")

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels.spring import spring_follow
+from .spring import spring_follow
 
 TAU = 2.0 * math.pi
 
