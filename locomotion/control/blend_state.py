@@ -336,11 +336,6 @@ class BlendSource:
         sr.speed[rows], sr.speed_rate[rows], sr.turn[rows], sr.turn_rate[rows] = v, dv, u, du
         self._solve(w, mid_v, mid_u)
 
-    def travel(self, w):
-        """(R,) directions relative to the facing the blends at weights w (R, K) travel."""
-        v = (w[:, :, None] * self.displacement).sum(1)   # per row: no BLAS blocking by R
-        return np.arctan2(v[:, 0], v[:, 1])
-
     def _solve(self, w, speed, turn_rate):
         """Weights for (speed, turn rate) rows inside the band (the caller clamps)."""
         t = np.ascontiguousarray(np.column_stack(
@@ -355,7 +350,7 @@ class BlendSource:
         sub = sr.view(rows)
         sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
         self.set.advance_checked(sub, w, dt)
-        sr.delta[rows] = np.column_stack([sub.root_pos[:, 0], sub.root_pos[:, 2], sub.root_yaw])
+        KSrc.step_delta_into(sr.delta, rows, sub.root_pos, sub.root_yaw)
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
     def pose(self, sr, rows, w):

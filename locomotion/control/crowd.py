@@ -1198,10 +1198,9 @@ class Crowd:
         for k in plays:
             rows, held_slot = self._playing(k)
             # the input's direction (the blend follows it more slowly), else the blend's
-            travel = self.sources[k].travel(self._weights(k, rows))
             KSrc.warp_target_into(target, rows, held_slot, s.slot_clip, s.weight_mid, s.move,
                                   s.facing, s.root_yaw, self._deadzone, self.rows[k].direction,
-                                  travel, _WARP_LIMIT)
+                                  s.src_w, k, self.sources[k].displacement, _WARP_LIMIT)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
                          self.dt)
         return self._warp_delta

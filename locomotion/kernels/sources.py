@@ -155,18 +155,33 @@ def source_pose_into(slot_rot, slot_pos, src_contacts, k, rows, held, rot, pos, 
 
 @njit(cache=True)
 def warp_target_into(target, rows, held, slot_clip, weight_mid, move, facing, root_yaw,
-                     deadzone, spring, travel, limit):
-    """The warp's target (N,) gains, for the rows playing a direction blend with a facing
+                     deadzone, spring, src_w, k, displacement, limit):
+    """The warp's target (N,) gains, for the rows playing direction blend k with a facing
     held, the blend's share of what it misses of the input's direction (else its spring's),
-    given where it travels (R,), within +-limit."""
+    within +-limit. Where the blend travels: its members' cycle displacements (K, 2) (left,
+    forward) weighted by src_w (N, S, K), summed from 0 in member order as numpy's sum over
+    the members does."""
     for r in range(rows.shape[0]):
         n = rows[r]
         want = move_direction(move[n, 0], move[n, 1], facing[n], root_yaw[n], deadzone)
         if math.isnan(want):
             want = spring[n]
-        miss = wrap_heading(want - travel[r])
+        left = forward = 0.0
+        for j in range(displacement.shape[0]):
+            left += src_w[n, k, j] * displacement[j, 0]
+            forward += src_w[n, k, j] * displacement[j, 1]
+        miss = wrap_heading(want - math.atan2(left, forward))
         f = share(held[r, 0], held[r, 1], slot_clip[n, 1] == -1, weight_mid[n])
         target[n] += 0.0 if math.isnan(facing[n]) else f * clip(miss, -limit, limit)
+
+
+@njit(cache=True)
+def step_delta_into(delta, rows, root_pos, root_yaw):
+    """The rows' root steps (dx, dz, dyaw) into delta (N, 3) from a stepped BlendState's root
+    (R, 3) and yaw (R,) (its row r is character rows[r])."""
+    for r in range(rows.shape[0]):
+        n = rows[r]
+        delta[n, 0], delta[n, 1], delta[n, 2] = root_pos[r, 0], root_pos[r, 2], root_yaw[r]
 
 
 @njit(cache=True)
