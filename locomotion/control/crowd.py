@@ -58,10 +58,10 @@ from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
 from ..kernels import sources as KSrc
+from ..kernels.sample import render_into
 from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
-from ..kernels.sample import blend_into
 from ..library import ClipLibrary
 from . import events, placement, snapshot
 from .analog import Analog
@@ -192,7 +192,6 @@ class Crowd:
         self._listening = False    # someone listens at all
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
-        self._alphas = np.zeros(self.n)     # render_pose's interpolation, per character
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
         self._switching = None     # _record's buffers (_switch_buffers)
         self._source_buffers()
@@ -624,11 +623,11 @@ class Crowd:
         with its motion root (`render_root`)."""
         s = self.s
         rot, pos = np.empty_like(s.world_rot), np.empty_like(s.world_pos)
-        a = _alpha(alpha)
-        self._alphas.fill(a)
-        blend_into(rot, pos, s.prev_world_rot, s.prev_world_pos, s.world_rot, s.world_pos,
-                   self._alphas)
-        return WorldPose(pos, rot, *self.render_root(a))
+        root, heading = np.empty((self.n, 3)), np.empty(self.n)
+        render_into(rot, pos, root, heading, s.prev_world_rot, s.prev_world_pos, s.world_rot,
+                    s.world_pos, s.prev_root_pos, s.root_pos, s.prev_root_yaw, s.root_yaw,
+                    _alpha(alpha))
+        return WorldPose(pos, rot, root, heading)
 
     def render_root(self, alpha):
         """(positions (N, 3), headings (N,)) of the motion roots between the last two steps,

@@ -80,6 +80,27 @@ def blend_into(out_rot, out_pos, a_rot, a_pos, b_rot, b_pos, weights):
 
 
 @njit(cache=True)
+def render_into(rot, pos, root, heading, prev_rot, prev_pos, now_rot, now_pos, prev_root,
+                now_root, prev_yaw, now_yaw, a):
+    """The render pose a of the way (0..1) from the previous step's world pose (N, J, 4 / 3)
+    to this one's (slerp, lerp: sample.blend_into at weight a) and its motion root: root
+    (N, 3) lerped, heading (N,) the short way round, wrapped to (-pi, pi] as
+    placement.wrap_heading."""
+    b = 1.0 - a
+    for n in range(rot.shape[0]):
+        for j in range(rot.shape[1]):
+            rot[n, j, 0], rot[n, j, 1], rot[n, j, 2], rot[n, j, 3] = q_slerp(
+                prev_rot[n, j, 0], prev_rot[n, j, 1], prev_rot[n, j, 2], prev_rot[n, j, 3],
+                now_rot[n, j, 0], now_rot[n, j, 1], now_rot[n, j, 2], now_rot[n, j, 3], a)
+            for c in range(3):
+                pos[n, j, c] = b * prev_pos[n, j, c] + a * now_pos[n, j, c]
+        for c in range(3):
+            root[n, c] = b * prev_root[n, c] + a * now_root[n, c]
+        turn = -((math.pi - (now_yaw[n] - prev_yaw[n])) % (2.0 * math.pi) - math.pi)
+        heading[n] = -((math.pi - (prev_yaw[n] + a * turn)) % (2.0 * math.pi) - math.pi)
+
+
+@njit(cache=True)
 def frame_arcs_into(out, rot, clip_start, clip_frames):
     """out (P, J, 4): q_arc of every bank row (a clip's frame k) to its next frame, per joint;
     a clip's last frame to itself. Sampling between frames k and k+1 (q_slerp_arc) then
