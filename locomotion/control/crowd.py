@@ -57,10 +57,11 @@ from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
+from ..kernels import sources as KSrc
+from ..kernels.sample import render_into
 from ..kernels import travel as KT
 from ..kernels import fk as fk_module
 from ..kernels.fk import fk_into
-from ..kernels.sample import blend_into
 from ..library import ClipLibrary
 from . import events, placement, snapshot
 from .analog import Analog
@@ -84,6 +85,7 @@ FOOTSTEP_STEPS = 600       # footsteps() keeps at most this many steps of footst
 MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 WARP_HALFLIFE = 0.1        # s: the orientation warp's easing
 MAX_WARP_DEG = 45.0        # the most the lower body turns away from the chest
+_WARP_LIMIT = np.radians(MAX_WARP_DEG)
 
 
 class WorldPose:
@@ -163,7 +165,8 @@ class Crowd:
                                   f"{self.machine.initial!r}")
         self._source_tables()
         self._P = self.tables.param.shape[0]
-        self._triggers = self.tables.triggers
+        self._trigger_cols = self.tables.triggers
+        self._triggers = _columns(self._trigger_cols)
         self._footlock = boolean(footlock, "footlock")
         # rows are independent, so the parallel twins give the same bits for any thread count
         self.parallel = self.n >= PARALLEL_MIN and threads != 1
@@ -191,7 +194,7 @@ class Crowd:
         self._no_facing = np.full(self.n, np.nan)
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
         self._switching = None     # _record's buffers (_switch_buffers)
-        self._plays = [_NOT_PLAYING] * len(self.sources)
+        self._source_buffers()
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
         # layer stage once it finds none): an idle stage costs one attribute test
@@ -202,6 +205,7 @@ class Crowd:
         self._walled = False       # some character was pushed back by a correction
         self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
+        self.keeps_footsteps = True    # False: footsteps() stays empty (a Controller's events)
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
         self._warm_up()
@@ -280,6 +284,18 @@ class Crowd:
                 path == self.body.chest)[0] + 1])
             self._warp_target = np.zeros(self.n)
             self._warp_delta = np.zeros((self.n, 3))
+
+    def _source_buffers(self):
+        """Which rows play each blend source this step (`_find_playing`): KSrc.playing_into's
+        outputs, read as the leading part of each source's row."""
+        S, N = len(self.sources), self.n
+        self._play_rows, self._go_rows, self._go_first = (
+            np.zeros((max(S, 1), N), np.int64) for _ in range(3))
+        self._play_held = np.zeros((max(S, 1), N, 2), np.bool_)
+        self._play_counts = np.zeros((S, 2), np.int64)
+        self._nobody = [_NOT_PLAYING] * S
+        self._plays = self._goes = self._nobody
+        self._deadzone = float(self.tables.steering[KP.ST_DEADZONE])
 
     def _lean_tables(self):
         """The lean's chain (the root .. the pelvis .. the chest) and each joint's share of
@@ -607,21 +623,25 @@ class Crowd:
         with its motion root (`render_root`)."""
         s = self.s
         rot, pos = np.empty_like(s.world_rot), np.empty_like(s.world_pos)
-        a = _alpha(alpha)
-        blend_into(rot, pos, s.prev_world_rot, s.prev_world_pos, s.world_rot, s.world_pos,
-                   np.full(self.n, a))
-        return WorldPose(pos, rot, *self.render_root(a))
+        root, heading = np.empty((self.n, 3)), np.empty(self.n)
+        render_into(rot, pos, root, heading, s.prev_world_rot, s.prev_world_pos, s.world_rot,
+                    s.world_pos, s.prev_root_pos, s.root_pos, s.prev_root_yaw, s.root_yaw,
+                    _alpha(alpha))
+        return WorldPose(pos, rot, root, heading)
 
     def render_root(self, alpha):
         """(positions (N, 3), headings (N,)) of the motion roots between the last two steps,
         interpolated as `render_pose` is (positions lerped, headings the short way round),
         headings wrapped to (-pi, pi]."""
         s, a = self.s, _alpha(alpha)
-        pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
         if self.n == 1:     # the same arithmetic on floats: a tenth of the numpy calls' cost
+            b = 1.0 - a
+            pos = np.array([[b * p + a * r for p, r in zip(s.prev_root_pos[0].tolist(),
+                                                           s.root_pos[0].tolist())]])
             was = float(s.prev_root_yaw[0])
             turn = placement.wrap_yaw(float(s.root_yaw[0]) - was)
             return pos, np.array([placement.wrap_yaw(was + a * turn)])
+        pos = (1.0 - a) * s.prev_root_pos + a * s.root_pos
         turn = placement.wrap_heading(s.root_yaw - s.prev_root_yaw)
         return pos, placement.wrap_heading(s.prev_root_yaw + a * turn)
 
@@ -809,29 +829,37 @@ class Crowd:
                                   if bad.any() else "must be finite yaws or NaN (none)")
         if self._walled:
             self._walled = placement.slide_along_walls(s)
-        k.decide(s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
-                       s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
-                       s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time,
-                       s.slot_loop, s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing,
-                       store.table, store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min,
-                       t.state_clip, t.state_steer, t.steering, self.src_f, s.src_w,
-                       self.src_seg, self.src_period, s.params, t.param, t.cmp, t.state_loop,
-                       s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
-                       s.turn_scale, dt)
-        if self._triggers.size:     # a trigger no transition took this step is dropped
-            s.params[:, self._triggers] = 0.0
-        if self.sources:
+        decide = (s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
+                  s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
+                  s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time, s.slot_loop,
+                  s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing, store.table,
+                  store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min, t.state_clip,
+                  t.state_steer, t.steering, self.src_f, s.src_w, self.src_seg,
+                  self.src_period, s.params, t.param, t.cmp, t.state_loop, s.latch, s.cut,
+                  s.cancel, s.contacts, s.last_delta, store.clip_turn, s.turn_scale, dt)
+        if k.decide_switch is not None:    # serial: decide, triggers and switch in one call
+            switched = k.decide_switch(*decide, self._trigger_cols, s.rec, s.enter_src,
+                                       s.changed, s.prev_state, s.fade_curve, s.slot_rate,
+                                       t.loop_settings, s.play_fade)
+            preps = switched < 0
+        else:
+            preps, switched = k.decide(*decide), -1
+            if self._triggers is not None:     # a trigger no transition took is dropped
+                s.params[:, self._triggers] = 0.0
+        if preps:     # some character prepares a blend source before the switches
             self._prepare_sources()
-        switched = k.switch(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late,
-                            s.go_entry, s.state, s.time_in_state, s.pend, s.fade, s.fade_curve,
-                            s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate, s.weight,
-                            s.last_times, store.table, t.settings, self.src_f, s.src_w,
-                            self.src_seg, self.src_period, t.loop_settings, s.play_fade)
+        if switched < 0:
+            switched = k.switch(s.rec, s.enter_src, s.changed, s.prev_state, s.go, s.go_late,
+                                s.go_entry, s.state, s.time_in_state, s.pend, s.fade,
+                                s.fade_curve, s.slot_clip, s.slot_time, s.slot_loop,
+                                s.slot_rate, s.weight, s.last_times, store.table, t.settings,
+                                self.src_f, s.src_w, self.src_seg, self.src_period,
+                                t.loop_settings, s.play_fade)
         if self.sources:
             if switched:      # only a switch enters a source
                 self._enter_sources()
             self._find_playing()
-        hidden = bool(s.hidden_step.any())
+        hidden = np.count_nonzero(s.hidden_step) != 0
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
             if hidden:         # a teleport's rows: from where the last step started, moved
@@ -886,7 +914,7 @@ class Crowd:
                       s.blend_rot, s.blend_pos, s.halflife, dt)
         t4 = clock()
         k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
-        if self._warp_chain is not None:
+        if self._warp_chain is not None and np.count_nonzero(s.warp):   # rows at 0 stay as they are
             k.warp_pose(s.local_rot, s.local_pos, s.root_pos, s.warp, self._warp_chain)
         t5 = clock()
         s.swap_world()
@@ -958,7 +986,7 @@ class Crowd:
                                  self.foot_lock.locked if locking else s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
-        if planted:
+        if planted and self.keeps_footsteps:
             who, foot = np.nonzero(s.planted)
             feet = np.asarray(self.store.feet)[foot]
             self._footsteps.append((who, foot, s.world_pos[who, feet]))
@@ -1109,16 +1137,17 @@ class Crowd:
 
     def _find_playing(self):
         """The rows playing each source, once the step's switches are made (the slots' clips
-        hold until the step is published): one test when no row plays any."""
-        clip = self.s.slot_clip
-        if clip.min() > -2:
-            self._plays = [_NOT_PLAYING] * len(self.sources)
+        and rates hold until the step is published), and those of them not held."""
+        s = self.s
+        if not KSrc.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
+                                 self._play_counts, s.slot_clip, s.slot_rate):
+            self._plays = self._goes = self._nobody
             return
-        self._plays = []
-        for src in self.sources:
-            held = clip == src.code
-            rows = np.flatnonzero(held[:, 0] | held[:, 1])
-            self._plays.append((rows, held[rows]))
+        counts = self._play_counts.tolist()
+        self._plays = [(self._play_rows[k, :c], self._play_held[k, :c])
+                       for k, (c, _) in enumerate(counts)]
+        self._goes = [(self._go_rows[k, :g], self._go_first[k, :g])
+                      for k, (_, g) in enumerate(counts)]
 
     def _playing(self, k):
         """Rows playing source k, and whether each has it in slot 0 / slot 1."""
@@ -1132,51 +1161,45 @@ class Crowd:
             rows, held_slot = self._playing(k)
             if not rows.size:
                 continue
-            first = np.argmax(held_slot, 1)
-            held = s.slot_rate[rows, first] == 0.0
-            go = rows[~held]
+            go, first = self._goes[k]
+            sr = self.rows[k]
             if go.size:
                 w = self._weights(k, go)
-                mag = np.hypot(s.move[go, 0], s.move[go, 1])
-                src.drive(self.rows[k], go, w, mag, s.run[go], s.heading_rate[go], dt,
-                          self._move_direction(go))
+                if src.space is None:      # a direction blend follows the direction alone
+                    mag = run = turn = None
+                else:
+                    mag, run = np.hypot(s.move[go, 0], s.move[go, 1]), s.run[go]
+                    turn = s.heading_rate[go]
+                src.drive(sr, go, w, mag, run, turn, dt, self._move_direction(go))
                 s.src_w[go, k, :w.shape[1]] = w
-                for part, rate in self._by_rate(go, first[~held]):
-                    src.step(self.rows[k], go[part], w[part], rate * dt)
-            phase = self.rows[k].state.phase[rows]
-            for slot in (0, 1):
-                m = held_slot[:, slot]
-                s.slot_time[rows[m], slot] = phase[m]
-            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
-            s.delta[rows] += share[:, None] * self.rows[k].delta[rows]
+                for part, rate in self._by_rate(go, first):
+                    src.step(sr, go[part], w[part], rate * dt)
+            KSrc.source_slots_into(s.slot_time, s.delta, rows, held_slot, s.slot_clip,
+                                   s.weight_mid, sr.state.phase, sr.delta)
 
     def _move_direction(self, rows):
         """(R,) the rows' move directions relative to their held facing (else heading), NaN
         without input: what a direction blend follows."""
-        s = self.s
-        mx, mz = s.move[rows, 0], s.move[rows, 1]
-        f = s.facing[rows]
-        d = placement.wrap_heading(np.arctan2(mx, mz) - np.where(np.isnan(f), s.root_yaw[rows], f))
-        return np.where(np.hypot(mx, mz) > self.tables.steering[KP.ST_DEADZONE], d, np.nan)
+        s, out = self.s, np.empty(len(rows))
+        KSrc.move_direction_into(out, rows, s.move, s.facing, s.root_yaw, self._deadzone)
+        return out
 
     def _warp_root(self):
         """The warp's target per character: what the direction blends playing (their share
         of the crossfade) still miss of their direction; the warp eased toward it; the root
         steps turned by it (a scratch array: last_delta keeps the clips' own)."""
-        s, target = self.s, self._warp_target
+        s = self.s
+        plays = [k for k in self._direction_sources if self._playing(k)[0].size]
+        if not plays and not (np.count_nonzero(s.warp) or np.count_nonzero(s.warp_vel)):
+            return s.delta     # no warp and none wanted: the kernel would copy delta as it is
+        target = self._warp_target
         target[:] = 0.0
-        limit = np.radians(MAX_WARP_DEG)
-        for k in self._direction_sources:
+        for k in plays:
             rows, held_slot = self._playing(k)
-            if not rows.size:
-                continue
-            locked = ~np.isnan(s.facing[rows])
             # the input's direction (the blend follows it more slowly), else the blend's
-            want = self._move_direction(rows)
-            want = np.where(np.isnan(want), self.rows[k].direction[rows], want)
-            miss = placement.wrap_heading(want - self.sources[k].travel(self._weights(k, rows)))
-            share = _share(held_slot, s.slot_clip[rows, 1] == -1, s.weight_mid[rows])
-            target[rows] += np.where(locked, share * np.clip(miss, -limit, limit), 0.0)
+            KSrc.warp_target_into(target, rows, held_slot, s.slot_clip, s.weight_mid, s.move,
+                                  s.facing, s.root_yaw, self._deadzone, self.rows[k].direction,
+                                  s.src_w, k, self.sources[k].displacement, _WARP_LIMIT)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
                          self.dt)
         return self._warp_delta
@@ -1190,10 +1213,8 @@ class Crowd:
                 continue
             src.pose(self.rows[k], rows, self._weights(k, rows))
             st = self.rows[k].state
-            s.src_contacts[rows, k] = st.contacts[rows]
-            for slot in (0, 1):
-                r = rows[held_slot[:, slot]]
-                s.slot_rot[r, slot], s.slot_pos[r, slot] = st.rot[r], st.pos[r]
+            KSrc.source_pose_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held_slot,
+                                  st.rot, st.pos, st.contacts)
 
 
 def rows_of(v, shape, where, bound, broadcast=True, nan=False):
@@ -1238,7 +1259,8 @@ def _kernels(parallel):
         warp_pose=pick(KW, "warp_pose_into"), inputs=pick(KP, "inputs_into"),
         switch=pick(KP, "switch_into"), match_travel=pick(KT, "match_travel_into"),
         advance_fade=pick(KP, "advance_fade_into"), root_step=pick(KP, "root_step_into"),
-        contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"))
+        contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"),
+        decide_switch=None if parallel else KP.decide_switch_into)
 
 
 _NOT_PLAYING = (np.zeros(0, np.int64), np.zeros((0, 2), np.bool_))
@@ -1250,6 +1272,16 @@ def _share(held_slot, single, weight):
     w0 = np.where(single, 1.0, 1.0 - weight)
     w1 = np.where(single, 1.0, weight)
     return np.where(held_slot[:, 0], w0, 0.0) + np.where(held_slot[:, 1], w1, 0.0)
+
+
+def _columns(cols):
+    """Index columns (sorted) as a slice when they run consecutively (basic indexing: no
+    fancy-index overhead per step), None when there are none."""
+    if not cols.size:
+        return None
+    if (np.diff(cols) == 1).all():
+        return slice(int(cols[0]), int(cols[-1]) + 1)
+    return cols
 
 
 def _alpha(alpha):
