@@ -52,6 +52,7 @@ from .chunks import all_rows, chunk_rows, num_chunks
 from .ik import legs_ik_rows
 from .spring import damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by
 from .quat import q_mul, q_rotate
+from .refs import last_use
 
 SWING, LOCKED, LIFTING, LANDING = 0, 1, 2, 3
 ANKLE, TOE = 0, 1
@@ -78,7 +79,9 @@ def _pin_choice(pin_point, pos_ws, rest, n, leg, ankle, toe):
     the heel while it alone is down (hysteresis, so a flat foot does not flicker)."""
     ha = pos_ws[n, ankle, 1] - rest[leg, 0]
     ht = pos_ws[n, toe, 1] - rest[leg, 1]
-    if pin_point[n, leg] == ANKLE:
+    at_ankle = pin_point[n, leg] == ANKLE
+    last_use(pin_point, pos_ws, rest)
+    if at_ankle:
         return TOE if ht < ha + TOE_DOWN_M else ANKLE
     return ANKLE if ha < ht - HEEL_DOWN_M else TOE
 
@@ -124,6 +127,7 @@ def _advance(phase, phase_time, keep_from, keep, lag, corr, n, leg, contact, fre
             lag[n, leg] = 0.0
     elif p == LIFTING and (phase_time[n, leg] >= LIFT_S - 1e-9 or keep[n, leg] <= 0.0):
         _enter(phase, phase_time, keep_from, keep, n, leg, SWING)
+    last_use(phase, phase_time, keep_from, keep, lag, corr)
 
 
 @njit(cache=True, inline="always")
@@ -183,6 +187,8 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     for c in range(3):
         prev_anim[n, leg, 0, c] = pos_ws[n, ankle, c]
         prev_anim[n, leg, 1, c] = pos_ws[n, toe, c]
+    last_use(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel, prev_anim,
+             fresh, pos_ws, rest)
 
 
 # ---------------------------------------------------------------- legs and pelvis
@@ -217,11 +223,12 @@ def _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, stop, parents, drop):
     p = parents[body]
     if p < 0:
         pos_ls[n, body, 1] -= drop
-        return
-    d = q_rotate(rot_ws[n, p, 0], -rot_ws[n, p, 1], -rot_ws[n, p, 2], -rot_ws[n, p, 3],
-                 0.0, -drop, 0.0)
-    for c in range(3):
-        pos_ls[n, body, c] += d[c]
+    else:
+        d = q_rotate(rot_ws[n, p, 0], -rot_ws[n, p, 1], -rot_ws[n, p, 2], -rot_ws[n, p, 3],
+                     0.0, -drop, 0.0)
+        for c in range(3):
+            pos_ls[n, body, c] += d[c]
+    last_use(rot_ws, pos_ls, pos_ws, parents)
 
 
 @njit(cache=True, inline="always")
@@ -261,6 +268,8 @@ def _targets(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls,
         if keep[n, leg] > 0.0:
             reach = _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften)
             goal = max(goal, keep[n, leg] * _leg_need(pos_ws, target, n, leg, hip, reach))
+    last_use(keep, corr, target, foot_goal, foot_weight, rot_ws, pos_ws, pos_ls, legs,
+             stride_off)
     return goal
 
 
@@ -289,17 +298,16 @@ def _ground(keep, target, pos_ws, n, legs, toes, rest, drop):
 
 
 @njit(cache=True, inline="always")
-def _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n, legs,
-                         soften):
+def _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n, leg,
+                         hip, knee, ankle, soften):
     """A locked leg that, with the pelvis down, cannot reach its pin within the IK's exact
-    zone lets go (smoothly: it starts lifting)."""
-    for leg in range(legs.shape[0]):
-        if phase[n, leg] != LOCKED:
-            continue
-        hip, knee, ankle = legs[leg, 0], legs[leg, 1], legs[leg, 2]
+    zone lets go (smoothly: it starts lifting). One leg: a loop over the legs in here kept
+    its reference counts in the caller's loop (refs.py)."""
+    if phase[n, leg] == LOCKED:
         reach = (1.0 + REACH_SLACK) * _reach(pos_ls, pos_ws, n, hip, knee, ankle, soften)
         if _leg_need(pos_ws, target, n, leg, hip, reach) > 0.0:
             _enter(phase, phase_time, keep_from, keep, n, leg, LIFTING)
+    last_use(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws)
 
 
 @njit(cache=True, inline="always")
@@ -333,6 +341,7 @@ def _tilt_to(normal, n, leg, max_tilt):
     """The rotation turning +Y towards the ground normal under a foot, by at most max_tilt
     radians (about the horizontal axis up x normal)."""
     nx, ny, nz = normal[n, leg, 0], normal[n, leg, 1], normal[n, leg, 2]
+    last_use(normal)
     s = math.sqrt(nx * nx + nz * nz)
     if s < 1e-9:
         return 1.0, 0.0, 0.0, 0.0
@@ -342,18 +351,16 @@ def _tilt_to(normal, n, leg, max_tilt):
 
 
 @njit(cache=True, inline="always")
-def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, up):
-    """Uneven ground, one character. With up = 1, before the lock reads the animated feet:
-    each foot goes up by its ground level over the root's and its toe turns with the sole's
-    tilt to the normal about the ankle, so locks hold the foot as it will be placed and it
-    lands on the ground; floor[n] (ground + rest under ankle and toe) is the floor the flat
-    code reads `rest` as. With up = -1, before the IK solves from the animated leg: the
-    ankle goes back down (the toe is posed again by the IK)."""
-    for leg in range(legs.shape[0]):
-        ankle, toe = legs[leg, 2], toes[leg]
-        pos_ws[n, ankle, 1] += up * ground[n, leg, 2]
-        if up < 0.0:
-            continue
+def _ground_foot(floor, tilt, ground, normal, pos_ws, rest, n, leg, ankle, toe, max_tilt, up):
+    """Uneven ground, one foot of one character. With up = 1, before the lock reads the
+    animated feet: the foot goes up by its ground level over the root's and its toe turns
+    with the sole's tilt to the normal about the ankle, so locks hold the foot as it will be
+    placed and it lands on the ground; floor[n] (ground + rest under ankle and toe) is the
+    floor the flat code reads `rest` as. With up = -1, before the IK solves from the
+    animated leg: the ankle goes back down (the toe is posed again by the IK). One foot: a
+    loop over the feet in here kept its reference counts in the caller's loop (refs.py)."""
+    pos_ws[n, ankle, 1] += up * ground[n, leg, 2]
+    if not up < 0.0:
         q = _tilt_to(normal, n, leg, max_tilt)
         for c in range(4):
             tilt[n, leg, c] = q[c]
@@ -364,6 +371,7 @@ def _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_t
             pos_ws[n, toe, c] = pos_ws[n, ankle, c] + t[c]
         floor[n, leg, 0] = rest[leg, 0] + ground[n, leg, 0]
         floor[n, leg, 1] = rest[leg, 1] + ground[n, leg, 1]
+    last_use(floor, tilt, ground, normal, pos_ws, rest)
 
 
 @njit(cache=True, inline="always")
@@ -378,7 +386,8 @@ def _ground_land_m(phase, pin_point, corr, prev_anim, pos_ws, floor, ground, n, 
     if phase[n, leg] == LOCKED or phase[n, leg] == LANDING:
         k = _pin_choice(pin_point, pos_ws, floor, n, leg, ankle, toe)
         if prev_anim[n, leg, k, 1] + corr[n, leg, 1] - floor[leg, k] > land_m:
-            return -1.0
+            land_m = -1.0
+    last_use(phase, pin_point, corr, prev_anim, pos_ws, floor, ground)
     return land_m
 
 
@@ -406,7 +415,7 @@ def _ground_targets(foot_goal, tilt, ground, n, legs):
     return -low
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                     pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                     primed, out_reached, target, pole, foot_goal, foot_weight, contact,
@@ -425,7 +434,9 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
     for n in range(start, stop):
         first = not primed[n]
         if grounded:
-            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, 1.0)
+            for leg in range(legs.shape[0]):
+                _ground_foot(floor, tilt, ground, normal, pos_ws, rest, n, leg, legs[leg, 2],
+                             toes[leg], max_tilt, 1.0)
             fl = floor[n]
         for leg in range(legs.shape[0]):
             ankle, toe = legs[leg, 2], toes[leg]
@@ -440,10 +451,10 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
             if grounded:
                 land_m = _ground_land_m(phase, pin_point, corr, prev_anim, pos_ws, fl, ground,
                                         n, leg, ankle, toe, near_m, near_ground)
+            rate = pace[n] if grounded else 1.0   # (not a branch among a helper's arguments)
             _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_vel,
                        prev_anim, fresh, pos_ws, fl, n, leg, ankle, toe, contact[n, leg],
-                       radius, max_lag, near_m, not primed[n], y, e, dt, land_m,
-                       pace[n] if grounded else 1.0)
+                       radius, max_lag, near_m, not primed[n], y, e, dt, land_m, rate)
         primed[n] = 1
         if stride_off.shape[0] > 0:
             # the stride warp moved the animated feet: the legs solve from the ankles where
@@ -474,10 +485,13 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         if drop[n] > 0.0:
             _drop_pelvis(rot_ws, pos_ls, pos_ws, n, body, body_stop, parents, drop[n])
         _ground(keep, target, pos_ws, n, legs, toes, fl, drop[n])
-        _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n,
-                             legs, soften)
+        for leg in range(legs.shape[0]):
+            _release_unreachable(phase, phase_time, keep_from, keep, target, pos_ls, pos_ws, n,
+                                 leg, legs[leg, 0], legs[leg, 1], legs[leg, 2], soften)
         if grounded:
-            _ground_feet(floor, tilt, ground, normal, pos_ws, rest, n, legs, toes, max_tilt, -1.0)
+            for leg in range(legs.shape[0]):
+                _ground_foot(floor, tilt, ground, normal, pos_ws, rest, n, leg, legs[leg, 2],
+                             toes[leg], max_tilt, -1.0)
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
@@ -485,7 +499,7 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
                  foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST, start, stop)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
@@ -519,7 +533,7 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
                     *all_rows(rot_ls.shape[0]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
@@ -543,7 +557,7 @@ def foot_lock_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, 
                         stop)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from,
                           lag, pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop,
                           drop_vel, primed, out_reached, target, pole, foot_goal, foot_weight,
@@ -568,7 +582,7 @@ def foot_lock_ground_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, kee
                     *all_rows(rot_ls.shape[0]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep,
                               keep_from, lag, pin_point, corr, corr_vel, prev_anim, was_contact,
                               fresh, drop, drop_vel, primed, out_reached, target, pole,
@@ -589,7 +603,7 @@ def foot_lock_ground_into_par(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time,
                         start, stop)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
                      delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt,
                      start, stop):
@@ -624,7 +638,7 @@ def _pivot_body_rows(local_pos, world_pos, body_off, body_off_vel, root_pos, hea
             world_pos[n, j, 2] += oz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
                     delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
     """Let the steering's root-yaw correction turn the body about the feet it holds rather
@@ -641,7 +655,7 @@ def pivot_body_into(local_pos, world_pos, body_off, body_off_vel, root_pos, head
                      0, root_pos.shape[0])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def pivot_body_into_par(local_pos, world_pos, body_off, body_off_vel, root_pos, heading_step,
                         delta, prev_world_pos, keep, pin_point, legs, toes, share, halflife, dt):
     """`pivot_body_into` with the characters spread over threads."""
