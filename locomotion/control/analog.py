@@ -42,14 +42,14 @@ class Analog:
             a.flags.writeable = False
         self.deadzone = crowd.machine.steering.deadzone
         self.dt = crowd.dt
+        self._analog = KS.analog_into_par if crowd.parallel else KS.analog_into
 
     def scales(self, s):
         """This step's slot cadences (s.cadence) and stride factors (s.stride) from the
         input; whether any character is slowed."""
-        return KS.analog_into(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
-                              s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
-                              self.deadzone,
-                              KS.HALFLIFE, self.dt)
+        return self._analog(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
+                            s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
+                            self.deadzone, KS.HALFLIFE, self.dt)
 
     @staticmethod
     def move_feet(s, lock, parallel):

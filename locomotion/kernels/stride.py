@@ -34,11 +34,13 @@ rows with k = 1 are left untouched by the warp.
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .chunks import all_rows, chunk_rows, num_chunks
 from .foot_lock import _pole
 from .ik import legs_ik_rows
+from .refs import last_use
 from .spring import h_rotate, spring_follow
 
 HALFLIFE = 0.2        # s: the magnitude and the run button's springs
@@ -53,21 +55,19 @@ A_COLUMNS = 5
 @njit(cache=True, inline="always")
 def _scaled(c, loop, clip_floor, src_ratio):
     """Whether a slot playing c (a clip, or blend source -2 - c) is slowed by the magnitude."""
-    return src_ratio[-2 - c] > 0.0 if c < -1 else c >= 0 and loop != 0 and clip_floor[c] > 0.0
+    if c < -1:
+        slowed = src_ratio[-2 - c] > 0.0
+    else:
+        slowed = c >= 0 and loop != 0 and clip_floor[c] > 0.0
+    last_use(clip_floor, src_ratio)      # (not per branch: refs.py)
+    return slowed
 
 
 @njit(cache=True)
-def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
-                clip_floor, src_ratio, deadzone, halflife, dt):
-    """Per character the slots' rate factors cadence (N, 2) (cadence x play rate) and the
-    stride factor (N,), the springs in analog (N, A_COLUMNS) advanced. clip_floor (C,) the
-    sigma floor with run held of each clip, 0 for a clip that is not scaled; src_ratio (S,)
-    per blend source the walk's speed over its slowest member's (0: not scaled), whose
-    cadence is rounded to 1 / CADENCE_STEPS (a source steps its rows by groups of one
-    rate) and its stride makes up the rest. weight (N,) slot 1's weight. Returns whether
-    any character's sigma differs from 1."""
+def _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
+                 clip_floor, src_ratio, deadzone, halflife, dt, start, stop):
     scaled = False
-    for n in range(cadence.shape[0]):
+    for n in range(start, stop):
         single = slot_clip[n, 1] == -1
         share = 0.0
         for s in range(2):
@@ -109,6 +109,35 @@ def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight
             short += w * (1.0 - sigma / pace)
         stride[n] = 1.0 - short
     return scaled
+
+
+@njit(cache=True)
+def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
+                clip_floor, src_ratio, deadzone, halflife, dt):
+    """Per character the slots' rate factors cadence (N, 2) (cadence x play rate) and the
+    stride factor (N,), the springs in analog (N, A_COLUMNS) advanced. clip_floor (C,) the
+    sigma floor with run held of each clip, 0 for a clip that is not scaled; src_ratio (S,)
+    per blend source the walk's speed over its slowest member's (0: not scaled), whose
+    cadence is rounded to 1 / CADENCE_STEPS (a source steps its rows by groups of one
+    rate) and its stride makes up the rest. weight (N,) slot 1's weight. Returns whether
+    any character's sigma differs from 1."""
+    return _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop, weight,
+                        play_rate, clip_floor, src_ratio, deadzone, halflife, dt,
+                        *all_rows(cadence.shape[0]))
+
+
+@njit(cache=True, parallel=True)
+def analog_into_par(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
+                    clip_floor, src_ratio, deadzone, halflife, dt):
+    """`analog_into` with the characters spread over threads."""
+    n = cadence.shape[0]
+    chunk_scaled = np.zeros(num_chunks(n), np.bool_)
+    for c in prange(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        chunk_scaled[c] = _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop,
+                                       weight, play_rate, clip_floor, src_ratio, deadzone,
+                                       halflife, dt, start, stop)
+    return chunk_scaled.any()
 
 
 @njit(cache=True, inline="always")
