@@ -5,7 +5,7 @@ import math
 from numba import njit
 
 from .quat import q_arc, q_slerp
-from .spring import h_compose, h_inverse
+from .spring import h_compose, h_inverse, wrap_heading
 
 
 @njit(cache=True, inline="always")
@@ -84,8 +84,7 @@ def render_into(rot, pos, root, heading, prev_rot, prev_pos, now_rot, now_pos, p
                 now_root, prev_yaw, now_yaw, a):
     """The render pose a of the way (0..1) from the previous step's world pose (N, J, 4 / 3)
     to this one's (slerp, lerp: sample.blend_into at weight a) and its motion root: root
-    (N, 3) lerped, heading (N,) the short way round, wrapped to (-pi, pi] as
-    placement.wrap_heading."""
+    (N, 3) lerped, heading (N,) the short way round, wrapped to (-pi, pi]."""
     b = 1.0 - a
     for n in range(rot.shape[0]):
         for j in range(rot.shape[1]):
@@ -96,8 +95,7 @@ def render_into(rot, pos, root, heading, prev_rot, prev_pos, now_rot, now_pos, p
                 pos[n, j, c] = b * prev_pos[n, j, c] + a * now_pos[n, j, c]
         for c in range(3):
             root[n, c] = b * prev_root[n, c] + a * now_root[n, c]
-        turn = -((math.pi - (now_yaw[n] - prev_yaw[n])) % (2.0 * math.pi) - math.pi)
-        heading[n] = -((math.pi - (prev_yaw[n] + a * turn)) % (2.0 * math.pi) - math.pi)
+        heading[n] = wrap_heading(prev_yaw[n] + a * wrap_heading(now_yaw[n] - prev_yaw[n]))
 
 
 @njit(cache=True)

@@ -3,22 +3,16 @@ each source, a direction blend's spring and weights, the source's phase and root
 the slots, its posture into the slots and the orientation warp's target. Each replaces a
 chain of small numpy calls over the rows playing a source (a step of one character paid ~2 us
 for each); the arithmetic is numpy's, operation for operation, so the bits are the same:
-wrap_heading as control/placement.wrap_heading, `clip` as np.clip (NaN kept, ties to the
+spring.wrap_heading as control/placement.wrap_heading, `clip` as np.clip (NaN kept, ties to the
 bound), searchsorted's count of the directions at or below."""
 import math
 
 import numpy as np
 from numba import njit
 
-from .spring import spring_follow
+from .spring import spring_follow, wrap_heading
 
 TAU = 2.0 * math.pi
-
-
-@njit(cache=True, inline="always")
-def wrap_heading(yaw):
-    """A yaw wrapped into (-pi, pi], as placement.wrap_heading."""
-    return -((math.pi - yaw) % TAU - math.pi)
 
 
 @njit(cache=True, inline="always")

@@ -98,6 +98,13 @@ def wrap_angle(a):
 
 
 @njit(cache=True, inline="always")
+def wrap_heading(yaw):
+    """A yaw wrapped into (-pi, pi], bit for bit as control/placement.wrap_heading (the
+    heading's range; wrap_angle's [-pi, pi) is the kernels' own)."""
+    return -((math.pi - yaw) % (2.0 * math.pi) - math.pi)
+
+
+@njit(cache=True, inline="always")
 def h_rotate(yaw, x, z):
     """Rotate a ground vector by yaw about +Y (yaw 0 maps +Z to +Z, yaw pi/2 maps +Z to +X)."""
     c, s = math.cos(yaw), math.sin(yaw)
