@@ -510,11 +510,12 @@ def decide_into(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
     clip is asked for: the share of its clip's turn that makes the turn the input's.
     Returns how many characters prepare a blend source (prep >= 0)."""
     return _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
-                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
-                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
-                 facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
-                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, *all_rows(go.shape[0]))
+                        queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate,
+                        fade, slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move,
+                        run, facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer,
+                        steering, src_f, src_w, src_seg, src_period, params, param, cmp, state_loop,
+                        latch, cut, cancel, contacts, last_delta, clip_turn, turn_scale, dt,
+                        *all_rows(go.shape[0]))
 
 
 @njit(cache=True, parallel=True)
@@ -530,13 +531,12 @@ def decide_into_par(go, go_late, go_entry, prep, state, time_in_state, resume, p
     for c in prange(num_chunks(n)):
         start, stop = chunk_rows(n, c)
         preps += _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
-                     pend_armed, queue, queue_head, queue_len, conds_out,
-                     heading_step_out, heading_rate, fade, slot_clip, slot_time,
-                     slot_loop, weight, last_times, root_yaw, move, run, facing, ct,
-                     downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
-                     src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch,
-                     cut, cancel, contacts, last_delta, clip_turn, turn_scale, dt, start,
-                     stop)
+                              pend_armed, queue, queue_head, queue_len, conds_out, heading_step_out,
+                              heading_rate, fade, slot_clip, slot_time, slot_loop, weight,
+                              last_times, root_yaw, move, run, facing, ct, downs, st, tr, tr_from,
+                              tr_min, state_clip, state_steer, steering, src_f, src_w, src_seg,
+                              src_period, params, param, cmp, state_loop, latch, cut, cancel,
+                              contacts, last_delta, clip_turn, turn_scale, dt, start, stop)
     return preps
 
 
