@@ -42,14 +42,16 @@ class Analog:
             a.flags.writeable = False
         self.deadzone = crowd.machine.steering.deadzone
         self.dt = crowd.dt
-        self._analog = KS.analog_into_par if crowd.parallel else KS.analog_into
+        self.parallel = crowd.parallel
 
     def scales(self, s):
         """This step's slot cadences (s.cadence) and stride factors (s.stride) from the
         input; whether any character is slowed."""
-        return self._analog(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
-                            s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
-                            self.deadzone, KS.HALFLIFE, self.dt)
+        # looked up per call (not held): the profiler times the kernels it finds in modules
+        analog_into = KS.analog_into_par if self.parallel else KS.analog_into
+        return analog_into(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
+                           s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
+                           self.deadzone, KS.HALFLIFE, self.dt)
 
     @staticmethod
     def move_feet(s, lock, parallel):
