@@ -146,23 +146,28 @@ def _random_script(seed, minutes):
 
 
 def test_soak_ten_minutes_of_random_input(library):
-    """10 simulated minutes at 30 Hz (18,000 steps): no error, no NaN, memory flat."""
+    """10 simulated minutes at 30 Hz (18,000 steps): no error, no NaN, memory flat. Memory is
+    traced over the last two minutes only: tracing makes a step about 6x slower, and a leak per
+    step shows there as it would over all ten."""
     duration, events = sim.parse_script(_random_script(7, 10))
+    steps = int(duration * 30)
+    trace_from, mark_from = steps - 2 * 60 * 30, steps - 90 * 30
     ctrl = Controller(library, hz=30)
     k_event, inp = 0, Input()
-    tracemalloc.start()
     marks = {}
-    for k in range(int(duration * 30)):
+    for k in range(steps):
+        if k == trace_from:
+            tracemalloc.start()
         while k_event < len(events) and events[k_event][0] <= k / 30:
             inp = events[k_event][1]
             k_event += 1
         pose = ctrl.update(1 / 30, inp)
         if not np.isfinite(pose.positions).all():
             raise AssertionError(f"NaN at step {k}")
-        if k in (int(60 * 30), int(duration * 30) - 1):
+        if k in (mark_from, steps - 1):
             marks[k] = tracemalloc.get_traced_memory()[0]
     tracemalloc.stop()
     grown = marks[max(marks)] - marks[min(marks)]
-    assert grown < 64 * 1024, f"memory grew by {grown} bytes over 9 minutes"
+    assert grown < 16 * 1024, f"memory grew by {grown} bytes over the last 90 s"
     assert abs(ctrl.steps - int(duration * 30)) <= 1
     assert ctrl.queued == []
