@@ -65,6 +65,9 @@ class Layout:
         self.whole_bytes, self.n = self.nbytes(crowd.n), crowd.n
         self.buffer = self._rehome(crowd.n)
         self.home = {attr: getattr(crowd.s, attr) for pair in ST.SWAPPED for attr in pair}
+        # (bit, name, its home array) of each pair's first array, read by swapped() at
+        # every save and restore (a rollback per frame)
+        self._firsts = tuple((1 << k, a, self.home[a]) for k, (a, _) in enumerate(ST.SWAPPED))
 
     def _add(self, prefix, owner, named, scratch):
         for attr, a in named:
@@ -92,8 +95,11 @@ class Layout:
 
     def swapped(self):
         """Bit k: the state's k-th SWAPPED pair is the other way round from its home."""
-        return sum(1 << k for k, (a, _) in enumerate(ST.SWAPPED)
-                   if getattr(self.state, a) is not self.home[a])
+        s, bits = self.state, 0
+        for bit, a, home in self._firsts:
+            if getattr(s, a) is not home:
+                bits |= bit
+        return bits
 
     def turn(self, bits):
         """Swap the pairs whose way round differs from `bits` (after a whole restore)."""
