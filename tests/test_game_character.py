@@ -2,15 +2,17 @@
 readouts, render_root, play rate; for a Controller and for a Crowd of 16 characters with
 different inputs."""
 import math
+import shutil
 
 import numpy as np
 import pytest
 
-from locomotion import Controller, Crowd, Input
+from locomotion import ClipLibrary, Controller, Crowd, Input
 from locomotion.analysis import skate as SK
 from locomotion.errors import LocomotionError
 from locomotion.kernels.fk import fk_into
 
+from conftest import ASSETS
 from control_metrics import accelerations, source_acceleration
 from test_crowd import random_inputs
 
@@ -346,6 +348,56 @@ def test_play_rate_per_character_in_a_crowd(library):
     for _ in range(360):
         c2.step(np.tile([0.0, 1.0], (3, 1)), np.zeros(3, bool))
     assert np.array_equal(c2.positions[1], one.pose.positions)
+
+
+@pytest.fixture(scope="module")
+def walkless_library(tmp_path_factory):
+    """The built-in clips less the walk: no walk speed to scale from, so no analog stage
+    (control/analog.py): its slots' rates are the play rate alone."""
+    d = tmp_path_factory.mktemp("walkless")
+    for f in [*ASSETS.glob("*.bvh"), *ASSETS.glob("*.clip.json")]:
+        if not f.name.startswith("walk."):
+            shutil.copy(f, d / f.name)
+    return ClipLibrary.load(d)
+
+
+def _run(lib, rate, steps=600):
+    """A controller running ahead at `rate`: (controller, joints, roots, contacts (T, 2))."""
+    c = Controller(lib)
+    c.play_rate = rate
+    joints, where, contacts = [], [], []
+    for _ in range(steps):
+        c.step(Input((0.0, 1.0), True))
+        joints.append(c.pose.positions)
+        where.append(c.root_position)
+        contacts.append(c.contacts)
+    return c, np.array(joints), np.array(where), np.array(contacts)
+
+
+def test_play_rate_half_without_the_analog_stage(walkless_library, builtin_library):
+    """Without the analog stage the play rate still reaches the foot lock: feet land and lift
+    at the clips' pace (in contact the same share of the time as with the analog stage at
+    that rate; at pace 1 a slowed clip's feet stayed locked 0.27 of the time, not 0.20); the
+    root at half the speed, the skate not above the full rate's."""
+    lib = walkless_library
+    c1, j1, w1, k1 = _run(lib, 1.0)
+    c2, j2, w2, k2 = _run(lib, 0.5)
+    assert c1.crowd.analog is None and c1.state == c2.state == "run"
+    frames = np.zeros(len(j1), bool)
+    frames[120:] = True
+    v1 = np.linalg.norm(w1[-1] - w1[120]) / (len(w1) - 121) / DT
+    v2 = np.linalg.norm(w2[-1] - w2[120]) / (len(w2) - 121) / DT
+    assert v2 / v1 == pytest.approx(0.5, abs=0.03)
+    assert skate(c2, j2, frames, lib).mean <= skate(c1, j1, frames, lib).mean + 0.002
+    c3, _, _, k3 = _run(builtin_library, 0.5)
+    assert c3.crowd.analog is not None
+    assert abs(k2[120:].mean() - k3[120:].mean()) < 0.01
+    # a crowd row at rate 0.5 is the controller
+    crowd = Crowd(lib, 2)
+    crowd.set_play_rate(1, 0.5)
+    for _ in range(len(j2)):
+        crowd.step(np.tile([0.0, 1.0], (2, 1)), np.ones(2, bool))
+    assert np.array_equal(crowd.positions[1], j2[-1]) and np.array_equal(crowd.positions[0], j1[-1])
 
 
 @pytest.mark.parametrize("bad", [0.2, 2.5, float("nan"), "fast", True, None])

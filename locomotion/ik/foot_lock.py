@@ -48,15 +48,22 @@ PIVOT = 1.0            # share of the steering's yaw correction turned about the
 PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 # per-character arrays each step overwrites before reading: no part of a snapshot
-SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight", "stride_off")
+SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight", "stride_off",
+           "pace", "single")
 MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
-def clip_pace(s):
-    """The rate (N,) crowd state `s`'s characters' clips play at this step: its slots' rates
-    (analog cadence x play rate) by their blend weights."""
-    c = s.cadence
-    return np.where(s.slot_clip[:, 1] == -1, c[:, 0], c[:, 0] + s.weight * (c[:, 1] - c[:, 0]))
+def clip_pace(s, out, single):
+    """Into `out` (N,): the rate crowd state `s`'s characters' clips play at this step while
+    the analog stage slows some (s.cadence: its cadence x the play rate per slot), its slots'
+    rates by their blend weights; `single` (N,) bool scratch."""
+    c0, c1 = s.cadence[:, 0], s.cadence[:, 1]
+    np.subtract(c1, c0, out=out)
+    np.multiply(s.weight, out, out=out)
+    np.add(c0, out, out=out)
+    np.equal(s.slot_clip[:, 1], -1, out=single)
+    np.copyto(out, c0, where=single)
+    return out
 
 
 class FootLock:
@@ -142,6 +149,7 @@ class FootLock:
         self.foot_weight = np.zeros((N, 2))
         self.stride_off = np.zeros((N, 2, 2))   # the stride warp's feet shifts (kernels/stride.py)
         self._no_stride = np.zeros((0, 2, 2))
+        self.pace, self.single = np.ones(N), np.zeros(N, np.bool_)   # clip_pace's
         # uneven ground's scratch, allocated on first use
         self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
 
@@ -217,8 +225,10 @@ class FootLock:
         (N,) bool which characters stand on flat ground (their legs solve as on the flat floor);
         warped: as for `run`."""
         self.pivot_body(bufs, dt, parallel)
-        # feet land and lift at the clips' pace: a slowed clip plants them as at full rate
-        pace = clip_pace(bufs)
+        # feet land and lift at the clips' pace: a slowed clip plants them as at full rate.
+        # Unless the analog stage slowed some row (`warped`), every slot plays at the play rate
+        # (s.cadence holds it only while the stage runs: a library without a walk has none)
+        pace = clip_pace(bufs, self.pace, self.single) if warped else bufs.play_rate
         if ground is None:
             self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
                      dt, False, parallel, pace=pace, warped=warped)
