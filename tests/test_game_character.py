@@ -252,6 +252,41 @@ def test_readouts_velocity_delta_heading_skeleton_local_pose(library):
     assert np.array_equal(p.root_position, where) and p.heading == heading
 
 
+def test_readouts_through_a_crowd_of_16(library):
+    """root_delta, root_velocity, heading, local_pose and skeleton of 16 characters with
+    different inputs (stops, turns, runs, strafes), every step."""
+    steps = 420
+    move, run, facing, queued = random_inputs(N, steps, DT, seed=11)
+    c = Crowd(library, N, hz=HZ)
+    yaw0 = np.linspace(-math.pi, math.pi, N, endpoint=False)
+    c.reset(slice(None), np.zeros(3), yaw0)
+    sk = c.skeleton
+    assert len(sk.names) == len(sk.parents) == len(sk.offsets) == c.positions.shape[1]
+    parents = np.ascontiguousarray(sk.parents)
+    was, yaws = c.root_position.copy(), [yaw0]
+    for k in range(steps):
+        for (kk, i), clip in queued.items():
+            if kk == k:
+                c.queue(i, clip)
+        c.step(move[k], run[k], facing[k])
+        now, d = c.root_position.copy(), c.root_delta
+        assert np.allclose(d[:, :2], (now - was)[:, [0, 2]], rtol=0, atol=1e-12)
+        assert np.allclose(c.root_velocity, (now - was) / c.dt, rtol=0, atol=1e-9)
+        assert ((-math.pi < c.heading) & (c.heading <= math.pi)).all()
+        yaws.append(c.s.root_yaw.copy())
+        assert np.allclose(d[:, 2], yaws[-1] - yaws[-2], rtol=0, atol=1e-12)
+        wrapped = [math.remainder(y, 2 * math.pi) for y in yaws[-1]]
+        assert np.allclose(c.heading, wrapped, rtol=0, atol=1e-12)
+        if k % 60 == 59:
+            rot, pos = c.local_pose()
+            wr, wp = np.empty_like(rot), np.empty_like(pos)
+            fk_into(wr, wp, rot, pos, parents)
+            assert np.abs(wp - c.positions).max() < 1e-9, k    # foot locking included
+        was = now
+    assert np.ptp(np.array(yaws), axis=0).max() > 2 * math.pi    # some turned round and on
+    assert (np.abs(c.root_velocity).max(axis=1) > 0).sum() > N // 4
+
+
 def test_render_root_at_144_hz_moves_smoothly(library):
     c = Controller(library, hz=HZ)
     for _ in range(120):
@@ -348,6 +383,35 @@ def test_play_rate_per_character_in_a_crowd(library):
     for _ in range(360):
         c2.step(np.tile([0.0, 1.0], (3, 1)), np.zeros(3, bool))
     assert np.array_equal(c2.positions[1], one.pose.positions)
+
+
+def test_play_rate_half_through_a_crowd_of_16(library):
+    """Eight pairs of characters, each pair on its own input (heading, stick magnitude, walk
+    or run), one of the pair at play rate 1 and one at 0.5: the slowed one travels at half
+    the speed, its feet skate no more."""
+    P = N // 2
+    rng = np.random.default_rng(7)
+    yaw = rng.uniform(-math.pi, math.pi, P)
+    mag = np.where(np.arange(P) % 3 == 1, rng.uniform(0.5, 0.9, P), 1.0)
+    run = np.arange(P) % 4 == 3
+    c = Crowd(library, N, hz=HZ)
+    c.reset(slice(None), np.zeros(3), np.tile(yaw, 2))
+    c.set_play_rate(slice(P, N), 0.5)
+    move = np.tile(np.column_stack([np.sin(yaw), np.cos(yaw)]) * mag[:, None], (2, 1))
+    joints, where = [], []
+    for _ in range(480):
+        c.step(move, np.tile(run, 2))
+        joints.append(c.positions.copy())
+        where.append(c.root_position.copy())
+    joints, where = np.array(joints), np.array(where)
+    frames = np.arange(len(joints)) >= 150
+    ctrl = Controller(library)
+    speed = np.linalg.norm(where[-1] - where[150], axis=1)
+    for i in range(P):
+        assert speed[P + i] / speed[i] == pytest.approx(0.5, abs=0.03), i
+        s1 = skate(ctrl, joints[:, i], frames, library).mean
+        s2 = skate(ctrl, joints[:, P + i], frames, library).mean
+        assert s2 <= s1 + 0.002, (i, s1, s2)
 
 
 @pytest.fixture(scope="module")

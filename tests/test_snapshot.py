@@ -112,6 +112,44 @@ def test_a_snapshot_crosses_processes(library, tmp_path):
     assert np.array_equal(np.array([o[0] for o in _continue(plain, 0, 500)])[300:], ours)
 
 
+CROWD_CHILD = r"""
+import sys, numpy as np
+sys.path.insert(0, "tests")
+from test_snapshot import N, _crowd_run
+from test_crowd import random_inputs
+from locomotion import ClipLibrary, Crowd
+crowd = Crowd(ClipLibrary.builtin(), N)
+crowd.set_play_rate(slice(0, N, 4), 0.6)
+inputs = random_inputs(N, 500, 1 / 60, seed=13)
+mode, path = sys.argv[1], sys.argv[2]
+if mode == "save":
+    _crowd_run(crowd, inputs, 0, 300)
+    open(path, "wb").write(crowd.save())
+else:
+    crowd.restore(open(path, "rb").read())
+    np.save(sys.argv[3], _crowd_run(crowd, inputs, 300, 500))
+"""
+
+
+def test_a_crowd_snapshot_crosses_processes(library, tmp_path):
+    """A Crowd of 16 with different inputs (and play rates) saved in one process continues
+    bit for bit in another, and here, as the run that was never saved."""
+    snap, joints = tmp_path / "s.bin", tmp_path / "j.npy"
+    for args in (["save", str(snap)], ["load", str(snap), str(joints)]):
+        r = subprocess.run([sys.executable, "-c", CROWD_CHILD, *args], cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    inputs = random_inputs(N, 500, 1 / 60, seed=13)
+    here = Crowd(library, N)
+    here.restore(snap.read_bytes())
+    assert here.play_rate[0] == 0.6 and here.play_rate[1] == 1.0
+    ours = _crowd_run(here, inputs, 300, 500)
+    assert np.array_equal(ours, np.load(joints))
+    plain = Crowd(library, N)
+    plain.set_play_rate(slice(0, N, 4), 0.6)
+    assert np.array_equal(_crowd_run(plain, inputs, 0, 500)[300:], ours)
+
+
 def test_another_library_machine_rate_or_garbage_is_refused(library, tmp_path):
     ctrl = Controller(library)
     data = ctrl.save()
