@@ -196,7 +196,8 @@ def test_walking_into_a_wall_stands_pressed_to_it_without_skate_or_pop(wall_libr
         assert accelerations(joints[:, i], DT).max() <= 1.5 * limit, i
 
 
-def test_small_corrections_keep_planted_feet_large_ones_step_over(library):
+@pytest.mark.parametrize("small, large", [(0.03, 0.25), (0.048, 0.052)])   # either side of 5 cm
+def test_small_corrections_keep_planted_feet_large_ones_step_over(library, small, large):
     c = Controller(library)
     for _ in range(100):
         c.step(Input((0.0, 1.0)))
@@ -211,16 +212,16 @@ def test_small_corrections_keep_planted_feet_large_ones_step_over(library):
     ankle = c.store.feet[side]
     planted = c.pose.positions[ankle].copy()
     x0 = c.root_position[0]
-    c.correct(c.root_position + [0.03, 0.0, 0.0])     # small: a graze
-    assert c.root_delta[0] == pytest.approx(0.03, abs=0.002)   # the last step, corrected
+    c.correct(c.root_position + [small, 0.0, 0.0])    # small: a graze
+    assert c.root_delta[0] == pytest.approx(small, abs=0.002)  # the last step, corrected
     c.step()
     assert c.contacts[side]
     assert np.linalg.norm(c.pose.positions[ankle] - planted) < 0.005
-    assert c.root_position[0] - x0 > 0.025      # the body went on from the corrected place
+    assert c.root_position[0] - x0 > small - 0.005    # on from the corrected place
     while not any(c.contacts):
         c.step()
     side = c.contacts.index(True)
-    c.correct(c.root_position + [0.25, 0.0, 0.0])     # large: the feet step over
+    c.correct(c.root_position + [large, 0.0, 0.0])    # large: the feet step over
     c.step()
     assert not c.contacts[side]
 
