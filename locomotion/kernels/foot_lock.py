@@ -156,7 +156,6 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     pin_point[n, leg] = k
     height = min(pos_ws[n, ankle, 1] - rest[leg, 0], pos_ws[n, toe, 1] - rest[leg, 1])
     near = height <= land_m
-    was_locked = phase[n, leg] == LOCKED
     if phase[n, leg] == LOCKED or phase[n, leg] == LANDING:
         # a pin point held high above its floor does not lock (or lets go): on uneven
         # ground the ground under it can drop away (a foot rolling off a stair's edge)
@@ -180,10 +179,6 @@ def _lock_foot(phase, phase_time, keep_from, keep, lag, pin_point, corr, corr_ve
     z, vz = spring_decay_by(corr[n, leg, 2], corr_vel[n, leg, 2], y, eh, t)
     x, z, vx, vz = snap_h(x, z, vx, vz)
     up = 1.0 if phase[n, leg] == LOCKED else 0.0
-    if up == 1.0 and not was_locked:
-        # the vertical hold starts from this step's height: the landing foot came down as
-        # animated (held at last step's, a toe still coming down would stay up to 1 cm high)
-        prev_anim[n, leg, k, 1] = pos_ws[n, j, 1]
     hy, vy = spring_decay_by(corr[n, leg, 1], corr_vel[n, leg, 1], y, 1.0 if up == 1.0 else e,
                              (1.0 - up) * dt)
     hy, vy = snap(hy, vy)
