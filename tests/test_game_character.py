@@ -2,15 +2,17 @@
 readouts, render_root, play rate; for a Controller and for a Crowd of 16 characters with
 different inputs."""
 import math
+import shutil
 
 import numpy as np
 import pytest
 
-from locomotion import Controller, Crowd, Input
+from locomotion import ClipLibrary, Controller, Crowd, Input
 from locomotion.analysis import skate as SK
 from locomotion.errors import LocomotionError
 from locomotion.kernels.fk import fk_into
 
+from conftest import ASSETS
 from control_metrics import accelerations, source_acceleration
 from test_crowd import random_inputs
 
@@ -194,7 +196,8 @@ def test_walking_into_a_wall_stands_pressed_to_it_without_skate_or_pop(wall_libr
         assert accelerations(joints[:, i], DT).max() <= 1.5 * limit, i
 
 
-def test_small_corrections_keep_planted_feet_large_ones_step_over(library):
+@pytest.mark.parametrize("small, large", [(0.03, 0.25), (0.048, 0.052)])   # either side of 5 cm
+def test_small_corrections_keep_planted_feet_large_ones_step_over(library, small, large):
     c = Controller(library)
     for _ in range(100):
         c.step(Input((0.0, 1.0)))
@@ -209,16 +212,16 @@ def test_small_corrections_keep_planted_feet_large_ones_step_over(library):
     ankle = c.store.feet[side]
     planted = c.pose.positions[ankle].copy()
     x0 = c.root_position[0]
-    c.correct(c.root_position + [0.03, 0.0, 0.0])     # small: a graze
-    assert c.root_delta[0] == pytest.approx(0.03, abs=0.002)   # the last step, corrected
+    c.correct(c.root_position + [small, 0.0, 0.0])    # small: a graze
+    assert c.root_delta[0] == pytest.approx(small, abs=0.002)  # the last step, corrected
     c.step()
     assert c.contacts[side]
     assert np.linalg.norm(c.pose.positions[ankle] - planted) < 0.005
-    assert c.root_position[0] - x0 > 0.025      # the body went on from the corrected place
+    assert c.root_position[0] - x0 > small - 0.005    # on from the corrected place
     while not any(c.contacts):
         c.step()
     side = c.contacts.index(True)
-    c.correct(c.root_position + [0.25, 0.0, 0.0])     # large: the feet step over
+    c.correct(c.root_position + [large, 0.0, 0.0])    # large: the feet step over
     c.step()
     assert not c.contacts[side]
 
@@ -248,6 +251,41 @@ def test_readouts_velocity_delta_heading_skeleton_local_pose(library):
     p = c.update(0.5 * c.dt)
     where, heading = c.render_root(c.clock.alpha)
     assert np.array_equal(p.root_position, where) and p.heading == heading
+
+
+def test_readouts_through_a_crowd_of_16(library):
+    """root_delta, root_velocity, heading, local_pose and skeleton of 16 characters with
+    different inputs (stops, turns, runs, strafes), every step."""
+    steps = 420
+    move, run, facing, queued = random_inputs(N, steps, DT, seed=11)
+    c = Crowd(library, N, hz=HZ)
+    yaw0 = np.linspace(-math.pi, math.pi, N, endpoint=False)
+    c.reset(slice(None), np.zeros(3), yaw0)
+    sk = c.skeleton
+    assert len(sk.names) == len(sk.parents) == len(sk.offsets) == c.positions.shape[1]
+    parents = np.ascontiguousarray(sk.parents)
+    was, yaws = c.root_position.copy(), [yaw0]
+    for k in range(steps):
+        for (kk, i), clip in queued.items():
+            if kk == k:
+                c.queue(i, clip)
+        c.step(move[k], run[k], facing[k])
+        now, d = c.root_position.copy(), c.root_delta
+        assert np.allclose(d[:, :2], (now - was)[:, [0, 2]], rtol=0, atol=1e-12)
+        assert np.allclose(c.root_velocity, (now - was) / c.dt, rtol=0, atol=1e-9)
+        assert ((-math.pi < c.heading) & (c.heading <= math.pi)).all()
+        yaws.append(c.s.root_yaw.copy())
+        assert np.allclose(d[:, 2], yaws[-1] - yaws[-2], rtol=0, atol=1e-12)
+        wrapped = [math.remainder(y, 2 * math.pi) for y in yaws[-1]]
+        assert np.allclose(c.heading, wrapped, rtol=0, atol=1e-12)
+        if k % 60 == 59:
+            rot, pos = c.local_pose()
+            wr, wp = np.empty_like(rot), np.empty_like(pos)
+            fk_into(wr, wp, rot, pos, parents)
+            assert np.abs(wp - c.positions).max() < 1e-9, k    # foot locking included
+        was = now
+    assert np.ptp(np.array(yaws), axis=0).max() > 2 * math.pi    # some turned round and on
+    assert (np.abs(c.root_velocity).max(axis=1) > 0).sum() > N // 4
 
 
 def test_render_root_at_144_hz_moves_smoothly(library):
@@ -346,6 +384,85 @@ def test_play_rate_per_character_in_a_crowd(library):
     for _ in range(360):
         c2.step(np.tile([0.0, 1.0], (3, 1)), np.zeros(3, bool))
     assert np.array_equal(c2.positions[1], one.pose.positions)
+
+
+def test_play_rate_half_through_a_crowd_of_16(library):
+    """Eight pairs of characters, each pair on its own input (heading, stick magnitude, walk
+    or run), one of the pair at play rate 1 and one at 0.5: the slowed one travels at half
+    the speed, its feet skate no more."""
+    P = N // 2
+    rng = np.random.default_rng(7)
+    yaw = rng.uniform(-math.pi, math.pi, P)
+    mag = np.where(np.arange(P) % 3 == 1, rng.uniform(0.5, 0.9, P), 1.0)
+    run = np.arange(P) % 4 == 3
+    c = Crowd(library, N, hz=HZ)
+    c.reset(slice(None), np.zeros(3), np.tile(yaw, 2))
+    c.set_play_rate(slice(P, N), 0.5)
+    move = np.tile(np.column_stack([np.sin(yaw), np.cos(yaw)]) * mag[:, None], (2, 1))
+    joints, where = [], []
+    for _ in range(480):
+        c.step(move, np.tile(run, 2))
+        joints.append(c.positions.copy())
+        where.append(c.root_position.copy())
+    joints, where = np.array(joints), np.array(where)
+    frames = np.arange(len(joints)) >= 150
+    ctrl = Controller(library)
+    speed = np.linalg.norm(where[-1] - where[150], axis=1)
+    for i in range(P):
+        assert speed[P + i] / speed[i] == pytest.approx(0.5, abs=0.03), i
+        s1 = skate(ctrl, joints[:, i], frames, library).mean
+        s2 = skate(ctrl, joints[:, P + i], frames, library).mean
+        assert s2 <= s1 + 0.002, (i, s1, s2)
+
+
+@pytest.fixture(scope="module")
+def walkless_library(tmp_path_factory):
+    """The built-in clips less the walk: no walk speed to scale from, so no analog stage
+    (control/analog.py): its slots' rates are the play rate alone."""
+    d = tmp_path_factory.mktemp("walkless")
+    for f in [*ASSETS.glob("*.bvh"), *ASSETS.glob("*.clip.json")]:
+        if not f.name.startswith("walk."):
+            shutil.copy(f, d / f.name)
+    return ClipLibrary.load(d)
+
+
+def _run(lib, rate, steps=600):
+    """A controller running ahead at `rate`: (controller, joints, roots, contacts (T, 2))."""
+    c = Controller(lib)
+    c.play_rate = rate
+    joints, where, contacts = [], [], []
+    for _ in range(steps):
+        c.step(Input((0.0, 1.0), True))
+        joints.append(c.pose.positions)
+        where.append(c.root_position)
+        contacts.append(c.contacts)
+    return c, np.array(joints), np.array(where), np.array(contacts)
+
+
+def test_play_rate_half_without_the_analog_stage(walkless_library, builtin_library):
+    """Without the analog stage the play rate still reaches the foot lock: feet land and lift
+    at the clips' pace (in contact the same share of the time as with the analog stage at
+    that rate; at pace 1 a slowed clip's feet stayed locked 0.27 of the time, not 0.20); the
+    root at half the speed, the skate not above the full rate's."""
+    lib = walkless_library
+    c1, j1, w1, k1 = _run(lib, 1.0)
+    c2, j2, w2, k2 = _run(lib, 0.5)
+    assert c1.crowd.analog is None and c1.state == c2.state == "run"
+    frames = np.zeros(len(j1), bool)
+    frames[120:] = True
+    v1 = np.linalg.norm(w1[-1] - w1[120]) / (len(w1) - 121) / DT
+    v2 = np.linalg.norm(w2[-1] - w2[120]) / (len(w2) - 121) / DT
+    assert v2 / v1 == pytest.approx(0.5, abs=0.03)
+    assert skate(c2, j2, frames, lib).mean <= skate(c1, j1, frames, lib).mean + 0.002
+    c3, _, _, k3 = _run(builtin_library, 0.5)
+    assert c3.crowd.analog is not None
+    assert abs(k2[120:].mean() - k3[120:].mean()) < 0.01
+    # a crowd row at rate 0.5 is the controller
+    crowd = Crowd(lib, 2)
+    crowd.set_play_rate(1, 0.5)
+    for _ in range(len(j2)):
+        crowd.step(np.tile([0.0, 1.0], (2, 1)), np.ones(2, bool))
+    assert np.array_equal(crowd.positions[1], j2[-1]) and np.array_equal(crowd.positions[0], j1[-1])
 
 
 @pytest.mark.parametrize("bad", [0.2, 2.5, float("nan"), "fast", True, None])
