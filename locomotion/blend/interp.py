@@ -18,8 +18,7 @@ import numpy as np
 
 from ..errors import LocomotionError
 from ..io.bvh import body_root
-from ..kernels.blend import (advance_phase_into, clip_times_into, contacts_into, nway_into,
-                             place_root_into, root_motion_into, sample_packed_into)
+from ..kernels.blend import advance_into, clip_times_into, pose_into
 from ..model import frozen
 from .blend_space import BlendSpace
 from .cycles import (close_seam, free_cycle, key_cycle, relative_frames, stance_phases, stride_row,
@@ -195,25 +194,22 @@ class BlendSet:
         s = self.new_state(1)
         self.step(s, np.ones(len(self.names)), 1.0 / 60.0)
 
-    def advance_checked(self, state, w, dt):
+    def advance_checked(self, state, w, dt, from_zero=False):
         """`advance` with weights already checked: (n, K) contiguous float64, finite, >= 0
-        (what `check_weights` returns); for callers that step every frame."""
-        state.prev_times[:] = state.times
-        advance_phase_into(state.phase, w, self.knot_u, self.knot_t, self.synced, dt)
-        clip_times_into(state.times, state.wrap, state.phase, self.knot_u, self.knot_t,
-                        self.synced, self.span_begin, self.span_end, dt)
-        root_motion_into(state.root_pos, state.root_yaw, self.traj, self.first, self.count,
-                         self.t0, self.frame_time, self.span_begin, self.span_end,
-                         state.prev_times, state.times, state.wrap, w)
+        (what `check_weights` returns); for callers that step every frame. from_zero: the
+        root starts at the origin (root_pos / root_yaw then hold the step alone)."""
+        advance_into(state.phase, state.times, state.prev_times, state.wrap, state.root_pos,
+                     state.root_yaw, w, self.knot_u, self.knot_t, self.synced, self.span_begin,
+                     self.span_end, self.traj, self.first, self.count, self.t0, self.frame_time,
+                     dt, from_zero)
 
-    def pose_checked(self, s, w):
-        """`pose` with weights already checked (see `advance_checked`)."""
-        sample_packed_into(s.clip_rot, s.clip_pos, self.frames_rot, self.frames_pos, self.first,
-                           self.count, self.t0, self.frame_time, s.times, w)
-        nway_into(s.rot, s.pos, s.clip_rot, s.clip_pos, w)
-        place_root_into(s.rot, s.pos, s.root_pos, s.root_yaw, self.body_root)
-        contacts_into(s.contacts, s.phase, self.knot_u, self.stance, self.labels, self.first,
-                      self.count, self.t0, self.frame_time, s.times, w)
+    def pose_checked(self, s, w, from_zero=False):
+        """`pose` with weights already checked (see `advance_checked`); from_zero: placed on
+        the origin (root_pos / root_yaw zeroed first), motion-root relative."""
+        pose_into(s.rot, s.pos, s.clip_rot, s.clip_pos, s.contacts, s.root_pos, s.root_yaw,
+                  s.phase, s.times, w, self.frames_rot, self.frames_pos, self.first, self.count,
+                  self.t0, self.frame_time, self.body_root, self.knot_u, self.stance,
+                  self.labels, from_zero)
 
     # ------------------------------------------------------------ what a blend produces
     def knot_times(self, weights):

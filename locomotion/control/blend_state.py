@@ -348,8 +348,7 @@ class BlendSource:
         phase and last root step.) Stepped in place, the state's root is left at the step,
         which `pose` zeroes again, as it is in a copy's rows."""
         sub = sr.view(rows)
-        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set.advance_checked(sub, w, dt)
+        self.set.advance_checked(sub, w, dt, from_zero=True)
         KSrc.step_delta_into(sr.delta, rows, sub.root_pos, sub.root_yaw)
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
@@ -369,17 +368,14 @@ class BlendSource:
             part = _Rows()
             for name in _STATE_FIELDS:
                 setattr(part, name, getattr(sub, name)[go])
-            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
-            self.set.advance_checked(part, w[go], dt)
+            self.set.advance_checked(part, w[go], dt, from_zero=True)
             delta[go] = np.column_stack([part.root_pos[:, 0], part.root_pos[:, 2], part.root_yaw])
-            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
             self._pose(part, w[go])
             sub.rot[go], sub.pos[go] = part.rot, part.pos
         return sub.rot, sub.pos, delta
 
     def _pose(self, sub, w):
-        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set.pose_checked(sub, w)
+        self.set.pose_checked(sub, w, from_zero=True)
 
     # ---------------------------------------------------------------- what readers show
     def label(self, w):

@@ -187,8 +187,8 @@ class Controller:
                 raise LocomotionError("input", f"must be an Input or (move, run[, facing]), "
                                       f"got {shown(inp)}")
             self.input = inp if isinstance(inp, Input) else Input(*inp)
-        i = self.input
-        self._move[0] = i.move
+        i, move = self.input, self._move
+        move[0, 0], move[0, 1] = i.move     # floats, not a tuple row: a tenth of the cost
         self._run[0] = i.run
         self._facing[0] = math.nan if i.facing is None else i.facing
         self.crowd.advance(self._move, self._run, self._facing)

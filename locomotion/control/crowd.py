@@ -43,6 +43,7 @@ the readouts (`root_velocity`, `root_delta`, `render_root`, `local_pose`), `save
 (control/snapshot.py: the per-character arrays live in one buffer) and events (`on`, `off`,
 control/events.py: detected on the step's arrays while someone listens).
 """
+import math
 import time
 from types import SimpleNamespace
 
@@ -58,6 +59,7 @@ from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
 from ..kernels import sources as KSrc
+from ..kernels import switch as KSw
 from ..kernels.sample import render_into
 from ..kernels import travel as KT
 from ..kernels import fk as fk_module
@@ -112,7 +114,9 @@ class FixedStep:
 
     def steps(self, frame_dt):
         """How many steps this frame runs."""
-        self.accumulator += number(frame_dt, "dt", 0.0, what="a time in seconds")
+        ok = frame_dt.__class__ is float and 0.0 <= frame_dt < math.inf   # (the usual case)
+        self.accumulator += frame_dt if ok else number(frame_dt, "dt", 0.0,
+                                                       what="a time in seconds")
         n = 0
         while self.accumulator >= self.dt and n < MAX_STEPS_PER_UPDATE:
             self.accumulator -= self.dt
@@ -187,6 +191,9 @@ class Crowd:
         self.s = CrowdState(self.n, J, len(self.sources), self._K, self._P, len(self.layer_names))
         self.rows = [SourceRows(src, self.n) for src in self.sources]
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
+        self._weight_views = [_contiguous(self.s.src_w[:, k, :len(src.set.names)])
+                              for k, src in enumerate(self.sources)]
+        self._bind_decide()
         self.listeners, self.watch = events.Listeners(), events.Watch()
         self._watching = False     # someone listens to clip_end or notify
         self._listening = False    # someone listens at all
@@ -295,6 +302,7 @@ class Crowd:
         self._play_counts = np.zeros((S, 2), np.int64)
         self._nobody = [_NOT_PLAYING] * S
         self._plays = self._goes = self._nobody
+        self._sourcing = False      # some row plays a source this step (`_find_playing`)
         self._deadzone = float(self.tables.steering[KP.ST_DEADZONE])
 
     def _lean_tables(self):
@@ -316,6 +324,24 @@ class Crowd:
         for a in (self.lean_chain, self.lean_shares):
             a.flags.writeable = False
 
+    def _bind_decide(self):
+        """decide's arguments (and decide_switch's): arrays that stay put once the layout
+        has re-homed them (only the SWAPPED pairs trade names, and none is here), so the
+        step does not look up some sixty attributes for them."""
+        s, t, store = self.s, self.tables, self.store
+        self._decide_args = (
+            s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume, s.pend,
+            s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds, s.heading_step,
+            s.heading_rate, s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.weight,
+            s.last_times, s.root_yaw, s.move, s.run, s.facing, store.table, store.downs_packed,
+            t.settings, t.tr, t.tr_from, t.tr_min, t.state_clip, t.state_steer, t.steering,
+            self.src_f, s.src_w, self.src_seg, self.src_period, s.params, t.param, t.cmp,
+            t.state_loop, s.latch, s.cut, s.cancel, s.contacts, s.last_delta, store.clip_turn,
+            s.turn_scale, self.dt)
+        self._decide_switch_args = self._decide_args + (
+            self._trigger_cols, s.rec, s.enter_src, s.changed, s.prev_state, s.fade_curve,
+            s.slot_rate, t.loop_settings, s.play_fade)
+
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
         no JIT compile (or cache load) lands mid-frame; `reset` then starts over."""
@@ -325,6 +351,11 @@ class Crowd:
         for k in range(3):
             self._step(go, np.full(self.n, k == 2), np.full(self.n, np.nan))
         self._step(0.5 * go, np.full(self.n, False), np.full(self.n, np.nan))   # a slow stride
+        if self.sources:    # facing held while moving sideways: a direction blend's kernels
+            side = np.zeros((self.n, 2))
+            side[:, 0] = 1.0
+            for k in range(2):
+                self._step(side, np.full(self.n, False), np.zeros(self.n))
         if self.layer_names or self.body is not None:    # compile the layer stage's kernels
             s = self.s
             s.look_goal[0] = 1.0
@@ -379,7 +410,7 @@ class Crowd:
             w = self._weights(k, rows)
             self.sources[k].prepare(self.rows[k], rows, w, np.zeros(R), np.zeros(R),
                                     np.zeros(R))
-            s.src_w[rows, k, :w.shape[1]] = w
+            self._keep_weights(k, rows, w)
             begin = self._source_begin(k, rows)
             self.sources[k].enter(self.rows[k], rows, w, begin)
         else:
@@ -829,21 +860,11 @@ class Crowd:
                                   if bad.any() else "must be finite yaws or NaN (none)")
         if self._walled:
             self._walled = placement.slide_along_walls(s)
-        decide = (s.go, s.go_late, s.go_entry, s.prep, s.state, s.time_in_state, s.resume,
-                  s.pend, s.pend_armed, s.queue, s.queue_head, s.queue_len, s.conds,
-                  s.heading_step, s.heading_rate, s.fade, s.slot_clip, s.slot_time, s.slot_loop,
-                  s.weight, s.last_times, s.root_yaw, s.move, s.run, s.facing, store.table,
-                  store.downs_packed, t.settings, t.tr, t.tr_from, t.tr_min, t.state_clip,
-                  t.state_steer, t.steering, self.src_f, s.src_w, self.src_seg,
-                  self.src_period, s.params, t.param, t.cmp, t.state_loop, s.latch, s.cut,
-                  s.cancel, s.contacts, s.last_delta, store.clip_turn, s.turn_scale, dt)
         if k.decide_switch is not None:    # serial: decide, triggers and switch in one call
-            switched = k.decide_switch(*decide, self._trigger_cols, s.rec, s.enter_src,
-                                       s.changed, s.prev_state, s.fade_curve, s.slot_rate,
-                                       t.loop_settings, s.play_fade)
+            switched = k.decide_switch(*self._decide_switch_args)
             preps = switched < 0
         else:
-            preps, switched = k.decide(*decide), -1
+            preps, switched = k.decide(*self._decide_args), -1
             if self._triggers is not None:     # a trigger no transition took is dropped
                 s.params[:, self._triggers] = 0.0
         if preps:     # some character prepares a blend source before the switches
@@ -888,7 +909,7 @@ class Crowd:
             KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self._matching:
             np.copyto(s.travel_time, s.slot_time)
-        if self.sources:
+        if self._sourcing:
             self._advance_sources()
         if self._watching:
             events.watch(self)
@@ -904,7 +925,7 @@ class Crowd:
         k.sample(s.slot_rot, s.slot_pos, s.blend_rot, s.blend_pos, store.rel_rot, store.rel_pos,
                  store.rel_arc, store.clip_start, store.clip_frames, store.clip_dt, s.slot_clip,
                  s.slot_time)
-        if self.sources:
+        if self._sourcing:
             self._pose_sources()
         t2 = clock()
         k.blend(s.blend_rot, s.blend_pos, s.slot_rot, s.slot_pos, s.slot_clip, s.weight)
@@ -998,66 +1019,58 @@ class Crowd:
         """Inertialize the rows that switched this step: offset = what was shown - the new
         motion, for the posture and its velocity (the new motion taken one step on: a clip
         entered at its first frame has no past), and the root's ground velocity."""
-        s, store, dt = self.s, self.store, self.dt
-        clip, times = s.slot_clip[rows], s.slot_time[rows]
-        rate, loop, w = s.slot_rate[rows], s.slot_loop[rows], s.weight[rows]
-        R = len(rows)
-        now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos = (
-            self._switch_buffers(R))
-        kn = self.k      # the parallel twins in a large crowd (a spike of switches)
+        s, store, dt, kn = self.s, self.store, self.dt, self.k
+        (now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos,
+         clip, times, rate, scaled, loop, w, ahead_delta, ahead_time) = self._switch_buffers(
+            len(rows))
         # the new motion for the switching rows only (R, ...): never scattered into (N, ...)
-        kn.sample(now_rot, now_pos, dst_rot, dst_pos, store.rel_rot, store.rel_pos,
-                  store.rel_arc, store.clip_start, store.clip_frames, store.clip_dt, clip, times)
-        ahead_delta, ahead_time = np.zeros((R, 3)), np.zeros((R, 2))
-        kn.root_motion(ahead_delta, ahead_time, times, clip,
-                       rate * s.cadence[rows] if self._analog else
-                       rate * s.play_rate[rows, None] if self._rated else rate, loop, w,
-                       store.traj, store.clip_start, store.clip_frames, store.clip_dt,
-                       store.clip_wrap, dt)
-        kn.sample(next_rot, next_pos, next_dst_rot, next_dst_pos, store.rel_rot, store.rel_pos,
-                  store.rel_arc, store.clip_start, store.clip_frames, store.clip_dt, clip,
-                  ahead_time)
-        for k, src in enumerate(self.sources):
-            held_slot = clip == src.code
-            sel = np.flatnonzero(held_slot[:, 0] | held_slot[:, 1])
-            if not sel.size:
-                continue
-            first = np.argmax(held_slot[sel], 1)
-            r = rows[sel]
-            rot, pos, delta = self._peek(k, r, rate[sel, first] == 0.0, first)
-            ahead_delta[sel] += _share(held_slot[sel], clip[sel, 1] == -1, w[sel])[:, None] * delta
-            st = self.rows[k].state
-            for slot in (0, 1):
-                m = held_slot[sel, slot]
-                now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
-                next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
-        kn.blend(dst_rot, dst_pos, now_rot, now_pos, clip, w)
-        kn.blend(next_dst_rot, next_dst_pos, next_rot, next_pos, clip, w)
-        kn.record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot, s.rel_pos,
-                  s.prev_rel_rot, s.prev_rel_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos,
-                  rows, dt)
-        if self._analog:
-            ahead_delta[:, :2] *= s.stride[rows, None]
-        # shown ground velocity (clips + the offset still decaying) minus the new motion's
-        s.root_off[rows] = (s.last_delta[rows, :2] - ahead_delta[:, :2]) / dt + s.root_off[rows]
-        s.root_off_vel[rows] = 0.0
-        s.halflife[rows] = self.tables.settings[s.rec[rows] - 1, KP.S_HALFLIFE]
+        kn.switch_motion(now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot,
+                         next_dst_pos, clip, times, rate, scaled, loop, w, ahead_delta,
+                         ahead_time, rows, s.slot_clip, s.slot_time, s.slot_rate, s.slot_loop,
+                         s.weight, s.cadence, s.play_rate,
+                         KSw.RATE_CADENCE if self._analog else
+                         KSw.RATE_PLAY if self._rated else KSw.RATE_AS_IS,
+                         store.rel_rot, store.rel_pos, store.rel_arc, store.traj,
+                         store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap, dt)
+        if self.sources and np.count_nonzero(clip < -1):
+            for k, src in enumerate(self.sources):
+                held_slot = clip == src.code
+                sel = np.flatnonzero(held_slot[:, 0] | held_slot[:, 1])
+                if not sel.size:
+                    continue
+                first = np.argmax(held_slot[sel], 1)
+                r = rows[sel]
+                rot, pos, delta = self._peek(k, r, rate[sel, first] == 0.0, first)
+                ahead_delta[sel] += _share(held_slot[sel], clip[sel, 1] == -1,
+                                           w[sel])[:, None] * delta
+                st = self.rows[k].state
+                for slot in (0, 1):
+                    m = held_slot[sel, slot]
+                    now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
+                    next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
+        kn.switch_record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot,
+                         s.rel_pos, s.prev_rel_rot, s.prev_rel_pos, now_rot, now_pos, next_rot,
+                         next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos, clip, w,
+                         ahead_delta, rows, s.stride, self._analog, s.last_delta, s.root_off,
+                         s.root_off_vel, s.halflife, self.tables.settings, KP.S_HALFLIFE,
+                         s.rec, dt)
 
     def _switch_buffers(self, R):
-        """`_record`'s buffers for R switching rows: the slots' postures now and one step on
-        (identity and zero, as the empty slots stay), the new motion's (written whole).
-        Kept between steps, grown to the most rows a step switched: a step where thousands
-        switch at once then costs no fresh pages (milliseconds at 10,000 characters)."""
+        """`_record`'s buffers for R switching rows (switch_motion_into writes them): the
+        slots' postures now and one step on, the new motion's, the rows' slots gathered and
+        the root step ahead. Kept between steps, grown to the most rows a step switched: a
+        step where thousands switch at once then costs no fresh pages (milliseconds at
+        10,000 characters)."""
         if self._switching is None or self._switching[0].shape[0] < R:
             J = self.skeleton.num_joints
-            self._switching = tuple(np.empty((R,) + shape) for shape in (
-                (2, J, 4), (2, J, 3), (2, J, 4), (2, J, 3), (J, 4), (J, 3), (J, 4), (J, 3)))
-        out = [a[:R] for a in self._switching]
-        for slots in out[:4]:
-            slots.fill(0.0)
-        out[0][..., 0] = 1.0
-        out[2][..., 0] = 1.0
-        return out
+            self._switching = tuple(np.empty((R,) + shape, dtype) for shape, dtype in (
+                ((2, J, 4), float), ((2, J, 3), float), ((2, J, 4), float), ((2, J, 3), float),
+                ((J, 4), float), ((J, 3), float), ((J, 4), float), ((J, 3), float),
+                ((2,), np.int64), ((2,), float), ((2,), float), ((2,), float),
+                ((2,), np.uint8), ((), float), ((3,), float), ((2,), float)))
+        if self._switching[0].shape[0] == R:
+            return self._switching
+        return [a[:R] for a in self._switching]
 
     def _pose_rows(self, rows):
         """The rows' posture now (no time passes), as the previous one too: after a reset."""
@@ -1093,7 +1106,17 @@ class Crowd:
 
     # ---------------------------------------------------------------- blend sources
     def _weights(self, k, rows):
+        """(R, K_k) source k's weights of the rows: every row's (in order) as a view of
+        src_w where that is contiguous (written in place, `_keep_weights` then has nothing
+        to do), else a copy."""
+        if len(rows) == self.n and self._weight_views[k] is not None:
+            return self._weight_views[k]
         return np.ascontiguousarray(self.s.src_w[rows, k, :len(self.sources[k].set.names)])
+
+    def _keep_weights(self, k, rows, w):
+        """Store the rows' weights w of source k (from `_weights`)."""
+        if w is not self._weight_views[k]:
+            self.s.src_w[rows, k, :w.shape[1]] = w
 
     def _prepare_sources(self):
         s = self.s
@@ -1104,7 +1127,7 @@ class Crowd:
                 speed = np.hypot(s.last_delta[rows, 0], s.last_delta[rows, 1]) / self.dt
                 src.prepare(self.rows[k], rows, w, speed, s.heading_rate[rows],
                             np.nan_to_num(self._move_direction(rows)))
-                s.src_w[rows, k, :w.shape[1]] = w
+                self._keep_weights(k, rows, w)
 
     def _enter_sources(self):
         s = self.s
@@ -1142,7 +1165,9 @@ class Crowd:
         if not KSrc.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
                                  self._play_counts, s.slot_clip, s.slot_rate):
             self._plays = self._goes = self._nobody
+            self._sourcing = False
             return
+        self._sourcing = True
         counts = self._play_counts.tolist()
         self._plays = [(self._play_rows[k, :c], self._play_held[k, :c])
                        for k, (c, _) in enumerate(counts)]
@@ -1171,7 +1196,7 @@ class Crowd:
                     mag, run = np.hypot(s.move[go, 0], s.move[go, 1]), s.run[go]
                     turn = s.heading_rate[go]
                 src.drive(sr, go, w, mag, run, turn, dt, self._move_direction(go))
-                s.src_w[go, k, :w.shape[1]] = w
+                self._keep_weights(k, go, w)
                 for part, rate in self._by_rate(go, first):
                     src.step(sr, go[part], w[part], rate * dt)
             KSrc.source_slots_into(s.slot_time, s.delta, rows, held_slot, s.slot_clip,
@@ -1189,7 +1214,8 @@ class Crowd:
         of the crossfade) still miss of their direction; the warp eased toward it; the root
         steps turned by it (a scratch array: last_delta keeps the clips' own)."""
         s = self.s
-        plays = [k for k in self._direction_sources if self._playing(k)[0].size]
+        plays = [k for k in self._direction_sources
+                 if self._playing(k)[0].size] if self._sourcing else ()
         if not plays and not (np.count_nonzero(s.warp) or np.count_nonzero(s.warp_vel)):
             return s.delta     # no warp and none wanted: the kernel would copy delta as it is
         target = self._warp_target
@@ -1255,7 +1281,8 @@ def _kernels(parallel):
         connect=pick(P, "connect_into"), fk=pick(fk_module, "fk_into"),
         layers=pick(KL, "layers_into"), look=pick(KL, "look_into"),
         lean=pick(KLean, "lean_into"),
-        record=pick(P, "inertialize_record_into"), warp_root=pick(KW, "warp_root_into"),
+        switch_motion=pick(KSw, "switch_motion_into"),
+        switch_record=pick(KSw, "switch_record_into"), warp_root=pick(KW, "warp_root_into"),
         warp_pose=pick(KW, "warp_pose_into"), inputs=pick(KP, "inputs_into"),
         switch=pick(KP, "switch_into"), match_travel=pick(KT, "match_travel_into"),
         advance_fade=pick(KP, "advance_fade_into"), root_step=pick(KP, "root_step_into"),
@@ -1282,6 +1309,11 @@ def _columns(cols):
     if (np.diff(cols) == 1).all():
         return slice(int(cols[0]), int(cols[-1]) + 1)
     return cols
+
+
+def _contiguous(view):
+    """The view itself when C-contiguous (the kernels take it as it is), else None."""
+    return view if view.flags.c_contiguous else None
 
 
 def _alpha(alpha):

@@ -282,6 +282,41 @@ def place_root_into(rot, pos, root_pos, root_yaw, body_root):
             fw, 0.0, fy, 0.0, rot[n, 0, 0], rot[n, 0, 1], rot[n, 0, 2], rot[n, 0, 3])
 
 
+# ---------------------------------------------------------------- a step and a pose in one call
+@njit(cache=True)
+def advance_into(phase, times, prev_times, wrap, root_pos, root_yaw, weights, knot_u, knot_t,
+                 synced, span_begin, span_end, traj, first, count, t0, frame_time, dt,
+                 from_zero):
+    """BlendSet.advance's kernels in one call (each array unboxed once, not up to three
+    times): prev_times <- times, the phase, the clip times, the root (from the origin when
+    `from_zero`: the step's root step alone)."""
+    if from_zero:
+        root_pos[:] = 0.0
+        root_yaw[:] = 0.0
+    prev_times[:] = times
+    advance_phase_into(phase, weights, knot_u, knot_t, synced, dt)
+    clip_times_into(times, wrap, phase, knot_u, knot_t, synced, span_begin, span_end, dt)
+    root_motion_into(root_pos, root_yaw, traj, first, count, t0, frame_time, span_begin,
+                     span_end, prev_times, times, wrap, weights)
+
+
+@njit(cache=True)
+def pose_into(rot, pos, clip_rot, clip_pos, contacts, root_pos, root_yaw, phase, times, weights,
+              frames_rot, frames_pos, first, count, t0, frame_time, body_root, knot_u, stance,
+              labels, from_zero):
+    """BlendSet.pose's kernels in one call: the clips sampled, blended, placed on the root
+    (at the origin when `from_zero`: motion-root relative), the contacts."""
+    if from_zero:
+        root_pos[:] = 0.0
+        root_yaw[:] = 0.0
+    sample_packed_into(clip_rot, clip_pos, frames_rot, frames_pos, first, count, t0,
+                       frame_time, times, weights)
+    nway_into(rot, pos, clip_rot, clip_pos, weights)
+    place_root_into(rot, pos, root_pos, root_yaw, body_root)
+    contacts_into(contacts, phase, knot_u, stance, labels, first, count, t0, frame_time, times,
+                  weights)
+
+
 # ---------------------------------------------------------------- dynamic time warping
 @njit(cache=True)
 def dtw_accumulate_into(acc, step, origin, cost, open_begin):
