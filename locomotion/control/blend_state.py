@@ -306,8 +306,8 @@ class BlendSource:
     def enter(self, sr, rows, w, phase):
         """Start playing at phases: clip times from them and the posture. (The root step
         comes with the first step: a source is only held, end-pose, after it has played.)"""
-        sub = sr.take(rows)
-        sub.phase = np.ascontiguousarray(phase, np.float64)
+        sub = sr.view(rows)
+        sub.phase[:] = phase
         self.set.advance_checked(sub, w, 0.0)             # clip times at the phase, nothing moves
         self._pose(sub, w)
         sr.put(rows, sub)

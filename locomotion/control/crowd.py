@@ -207,6 +207,7 @@ class Crowd:
         # layer stage once it finds none): an idle stage costs one attribute test
         self._layering = True
         self._rated = False        # some play rate is not 1
+        self._warping = False      # some warp or its rate may be non-zero (set by restore)
         self.analog = Analog.of(self)   # None: no walk to scale speeds from
         self._analog = False       # some character is slowed by its input's magnitude
         self._walled = False       # some character was pushed back by a correction
@@ -706,7 +707,7 @@ class Crowd:
         rows = None if i is None else self._rows(i)
         flags, clock = snapshot.restore(self, data, rows)
         self.watch.forget(self.s, slice(None) if rows is None else rows)
-        self._layering = True
+        self._layering = self._warping = True
         if rows is None:
             self.steps, self.time, self.clock.accumulator = clock
             self._footsteps.clear()
@@ -935,7 +936,8 @@ class Crowd:
                       s.blend_rot, s.blend_pos, s.halflife, dt)
         t4 = clock()
         k.connect(s.local_rot, s.local_pos, s.rel_rot, s.rel_pos, s.root_pos, s.root_yaw)
-        if self._warp_chain is not None and np.count_nonzero(s.warp):   # rows at 0 stay as they are
+        # (rows at 0 stay as they are)
+        if self._warp_chain is not None and self._warping and np.count_nonzero(s.warp):
             k.warp_pose(s.local_rot, s.local_pos, s.root_pos, s.warp, self._warp_chain)
         t5 = clock()
         s.swap_world()
@@ -1216,7 +1218,7 @@ class Crowd:
         s = self.s
         plays = [k for k in self._direction_sources
                  if self._playing(k)[0].size] if self._sourcing else ()
-        if not plays and not (np.count_nonzero(s.warp) or np.count_nonzero(s.warp_vel)):
+        if not plays and not self._warping:
             return s.delta     # no warp and none wanted: the kernel would copy delta as it is
         target = self._warp_target
         target[:] = 0.0
@@ -1228,6 +1230,8 @@ class Crowd:
                                   s.src_w, k, self.sources[k].displacement, _WARP_LIMIT)
         self.k.warp_root(self._warp_delta, s.warp, s.warp_vel, target, s.delta, WARP_HALFLIFE,
                          self.dt)
+        self._warping = bool(plays) or bool(np.count_nonzero(s.warp) or
+                                            np.count_nonzero(s.warp_vel))
         return self._warp_delta
 
     def _pose_sources(self):
