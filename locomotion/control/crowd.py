@@ -304,6 +304,8 @@ class Crowd:
         self._nobody = [_NOT_PLAYING] * S
         self._plays = self._goes = self._nobody
         self._sourcing = False      # some row plays a source this step (`_find_playing`)
+        self._directions = np.zeros(N)    # a direction blend's move directions (scratch)
+        self._whole = True    # a source every row plays goes in one call (warm-up: both ways)
         self._deadzone = float(self.tables.steering[KP.ST_DEADZONE])
 
     def _lean_tables(self):
@@ -355,7 +357,8 @@ class Crowd:
         if self.sources:    # facing held while moving sideways: a direction blend's kernels
             side = np.zeros((self.n, 2))
             side[:, 0] = 1.0
-            for k in range(2):
+            for k in range(3):    # the calls for some rows, then those for every row
+                self._whole = k == 2
                 self._step(side, np.full(self.n, False), np.zeros(self.n))
         if self.layer_names or self.body is not None:    # compile the layer stage's kernels
             s = self.s
@@ -1190,6 +1193,11 @@ class Crowd:
                 continue
             go, first = self._goes[k]
             sr = self.rows[k]
+            if (go.size == self.n and src.space is None and not (self._rated or self._analog)
+                    and self._whole and self._weight_views[k] is not None):   # in one call
+                src.step_every_row(sr, rows, self._weight_views[k], dt, s, held_slot,
+                                   self._deadzone, self._directions)
+                continue
             if go.size:
                 w = self._weights(k, go)
                 if src.space is None:      # a direction blend follows the direction alone
@@ -1240,6 +1248,9 @@ class Crowd:
         for k, src in enumerate(self.sources):
             rows, held_slot = self._playing(k)
             if not rows.size:
+                continue
+            if rows.size == self.n and self._whole and self._weight_views[k] is not None:
+                src.pose_every_row(self.rows[k], rows, self._weight_views[k], s, k, held_slot)
                 continue
             src.pose(self.rows[k], rows, self._weights(k, rows))
             st = self.rows[k].state

@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .blend import advance_into, pose_into
 from .spring import spring_follow, wrap_heading
 
 TAU = 2.0 * math.pi
@@ -185,3 +186,36 @@ def move_direction_into(out, rows, move, facing, root_yaw, deadzone):
     for r in range(rows.shape[0]):
         n = rows[r]
         out[r] = move_direction(move[n, 0], move[n, 1], facing[n], root_yaw[n], deadzone)
+
+
+# ---------------------------------------------------------------- every row plays the source
+@njit(cache=True)
+def direction_step_into(direction, w, spring, spring_rate, halflife, around, around_dir, phase,
+                        times, prev_times, wrap, root_pos, root_yaw, knot_u, knot_t, synced,
+                        span_begin, span_end, traj, first, count, t0, frame_time, step, rows,
+                        held, move, facing, heading, deadzone, slot_time, delta, slot_clip,
+                        weight_mid, dt):
+    """A direction blend that every row plays (rows (N,) in order, none held, all at one
+    rate) stepped in one call: the move directions (into `direction`), the spring and the
+    weights w (`direction_drive_into`), the BlendState's step from the origin (blend.
+    advance_into), its root step (`step_delta_into`), then phase and step into the slots
+    (`source_slots_into`): the calls the stages make one by one otherwise, in their order."""
+    move_direction_into(direction, rows, move, facing, heading, deadzone)
+    direction_drive_into(w, spring, spring_rate, rows, direction, halflife, dt, around,
+                         around_dir)
+    advance_into(phase, times, prev_times, wrap, root_pos, root_yaw, w, knot_u, knot_t, synced,
+                 span_begin, span_end, traj, first, count, t0, frame_time, dt, True)
+    step_delta_into(step, rows, root_pos, root_yaw)
+    source_slots_into(slot_time, delta, rows, held, slot_clip, weight_mid, phase, step)
+
+
+@njit(cache=True)
+def posed_into(slot_rot, slot_pos, src_contacts, k, rows, held, rot, pos, clip_rot, clip_pos,
+               contacts, root_pos, root_yaw, phase, times, w, frames_rot, frames_pos, first,
+               count, t0, frame_time, body_root, knot_u, stance, labels):
+    """A source that every row plays posed (blend.pose_into, motion-root relative) and put
+    into the slots holding it (`source_pose_into`) in one call."""
+    pose_into(rot, pos, clip_rot, clip_pos, contacts, root_pos, root_yaw, phase, times, w,
+              frames_rot, frames_pos, first, count, t0, frame_time, body_root, knot_u, stance,
+              labels, True)
+    source_pose_into(slot_rot, slot_pos, src_contacts, k, rows, held, rot, pos, contacts)
