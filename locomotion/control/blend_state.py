@@ -352,11 +352,12 @@ class BlendSource:
         KSrc.step_delta_into(sr.delta, rows, sub.root_pos, sub.root_yaw)
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
-    def step_every_row(self, sr, rows, w, dt, s, held, deadzone, direction):
+    def step_every_row(self, sr, rows, w, dt, step_dt, s, held, deadzone, direction):
         """A direction blend that every row of crowd state `s` plays, none held, at one rate:
-        `drive` and `step`, then the phase and root step into the slots (held (N, 2) the
-        slots holding it), in one kernel call (KSrc.direction_step_into) instead of five;
-        direction (N,) scratch for the move directions. w: the weights, in place."""
+        `drive` over dt and `step` of step_dt, then the phase and root step into the slots
+        (held (N, 2) the slots holding it), in one kernel call (KSrc.direction_step_into)
+        instead of five; direction (N,) scratch for the move directions. w: the weights, in
+        place."""
         st, bs = sr.state, self.set
         KSrc.direction_step_into(
             direction, w, sr.direction, sr.direction_rate, float(self.spec.halflife),
@@ -364,7 +365,7 @@ class BlendSource:
             st.root_pos, st.root_yaw, bs.knot_u, bs.knot_t, bs.synced, bs.span_begin,
             bs.span_end, bs.traj, bs.first, bs.count, bs.t0, bs.frame_time, sr.delta, rows,
             held, s.move, s.facing, s.root_yaw, deadzone, s.slot_time, s.delta, s.slot_clip,
-            s.weight_mid, dt)
+            s.weight_mid, dt, step_dt)
 
     def pose_every_row(self, sr, rows, w, s, k, held):
         """`pose` of every row of crowd state `s`, then the posture and contacts into the

@@ -1149,6 +1149,8 @@ class Crowd:
         if not (self._rated or self._analog):
             return ((slice(None), 1.0),)
         rates = self.s.cadence[rows, slot] if self._analog else self.s.play_rate[rows]
+        if len(rates) == 1:     # one row, one group (np.unique's sort and the masks: ~10 us)
+            return ((slice(None), float(rates[0])),)
         return [(rates == r, float(r)) for r in np.unique(rates)]
 
     def _peek(self, k, rows, held, slot):
@@ -1193,11 +1195,13 @@ class Crowd:
                 continue
             go, first = self._goes[k]
             sr = self.rows[k]
-            if (go.size == self.n and src.space is None and not (self._rated or self._analog)
-                    and self._whole and self._weight_views[k] is not None):   # in one call
-                src.step_every_row(sr, rows, self._weight_views[k], dt, s, held_slot,
-                                   self._deadzone, self._directions)
-                continue
+            if (go.size == self.n and src.space is None and self._whole
+                    and self._weight_views[k] is not None):
+                rates = self._by_rate(go, first)
+                if len(rates) == 1:      # one rate: in one call
+                    src.step_every_row(sr, rows, self._weight_views[k], dt, rates[0][1] * dt, s,
+                                       held_slot, self._deadzone, self._directions)
+                    continue
             if go.size:
                 w = self._weights(k, go)
                 if src.space is None:      # a direction blend follows the direction alone

@@ -194,17 +194,18 @@ def direction_step_into(direction, w, spring, spring_rate, halflife, around, aro
                         times, prev_times, wrap, root_pos, root_yaw, knot_u, knot_t, synced,
                         span_begin, span_end, traj, first, count, t0, frame_time, step, rows,
                         held, move, facing, heading, deadzone, slot_time, delta, slot_clip,
-                        weight_mid, dt):
+                        weight_mid, dt, step_dt):
     """A direction blend that every row plays (rows (N,) in order, none held, all at one
-    rate) stepped in one call: the move directions (into `direction`), the spring and the
-    weights w (`direction_drive_into`), the BlendState's step from the origin (blend.
-    advance_into), its root step (`step_delta_into`), then phase and step into the slots
-    (`source_slots_into`): the calls the stages make one by one otherwise, in their order."""
+    rate) stepped in one call: the move directions (into `direction`), the spring over dt
+    and the weights w (`direction_drive_into`), the BlendState's step of step_dt (dt at the
+    rows' rate) from the origin (blend.advance_into), its root step (`step_delta_into`),
+    then phase and step into the slots (`source_slots_into`): the calls the stages make one
+    by one otherwise, in their order."""
     move_direction_into(direction, rows, move, facing, heading, deadzone)
     direction_drive_into(w, spring, spring_rate, rows, direction, halflife, dt, around,
                          around_dir)
     advance_into(phase, times, prev_times, wrap, root_pos, root_yaw, w, knot_u, knot_t, synced,
-                 span_begin, span_end, traj, first, count, t0, frame_time, dt, True)
+                 span_begin, span_end, traj, first, count, t0, frame_time, step_dt, True)
     step_delta_into(step, rows, root_pos, root_yaw)
     source_slots_into(slot_time, delta, rows, held, slot_clip, weight_mid, phase, step)
 
