@@ -306,8 +306,8 @@ class BlendSource:
     def enter(self, sr, rows, w, phase):
         """Start playing at phases: clip times from them and the posture. (The root step
         comes with the first step: a source is only held, end-pose, after it has played.)"""
-        sub = sr.take(rows)
-        sub.phase = np.ascontiguousarray(phase, np.float64)
+        sub = sr.view(rows)
+        sub.phase[:] = phase
         self.set.advance_checked(sub, w, 0.0)             # clip times at the phase, nothing moves
         self._pose(sub, w)
         sr.put(rows, sub)
@@ -348,10 +348,34 @@ class BlendSource:
         phase and last root step.) Stepped in place, the state's root is left at the step,
         which `pose` zeroes again, as it is in a copy's rows."""
         sub = sr.view(rows)
-        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set.advance_checked(sub, w, dt)
+        self.set.advance_checked(sub, w, dt, from_zero=True)
         KSrc.step_delta_into(sr.delta, rows, sub.root_pos, sub.root_yaw)
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
+
+    def step_every_row(self, sr, rows, w, dt, step_dt, s, held, deadzone, direction):
+        """A direction blend that every row of crowd state `s` plays, none held, at one rate:
+        `drive` over dt and `step` of step_dt, then the phase and root step into the slots
+        (held (N, 2) the slots holding it), in one kernel call (KSrc.direction_step_into)
+        instead of five; direction (N,) scratch for the move directions. w: the weights, in
+        place."""
+        st, bs = sr.state, self.set
+        KSrc.direction_step_into(
+            direction, w, sr.direction, sr.direction_rate, float(self.spec.halflife),
+            self.around, self.around_dir, st.phase, st.times, st.prev_times, st.wrap,
+            st.root_pos, st.root_yaw, bs.knot_u, bs.knot_t, bs.synced, bs.span_begin,
+            bs.span_end, bs.traj, bs.first, bs.count, bs.t0, bs.frame_time, sr.delta, rows,
+            held, s.move, s.facing, s.root_yaw, deadzone, s.slot_time, s.delta, s.slot_clip,
+            s.weight_mid, dt, step_dt)
+
+    def pose_every_row(self, sr, rows, w, s, k, held):
+        """`pose` of every row of crowd state `s`, then the posture and contacts into the
+        slots holding source k (held (N, 2)), in one kernel call (KSrc.posed_into)."""
+        st, bs = sr.state, self.set
+        KSrc.posed_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held, st.rot, st.pos,
+                        st.clip_rot, st.clip_pos, st.contacts, st.root_pos, st.root_yaw,
+                        st.phase, st.times, w, bs.frames_rot, bs.frames_pos, bs.first,
+                        bs.count, bs.t0, bs.frame_time, bs.body_root, bs.knot_u, bs.stance,
+                        bs.labels)
 
     def pose(self, sr, rows, w):
         """The motion-root relative postures at the current phases into sr.state.rot / pos."""
@@ -369,17 +393,14 @@ class BlendSource:
             part = _Rows()
             for name in _STATE_FIELDS:
                 setattr(part, name, getattr(sub, name)[go])
-            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
-            self.set.advance_checked(part, w[go], dt)
+            self.set.advance_checked(part, w[go], dt, from_zero=True)
             delta[go] = np.column_stack([part.root_pos[:, 0], part.root_pos[:, 2], part.root_yaw])
-            part.root_pos[:], part.root_yaw[:] = 0.0, 0.0
             self._pose(part, w[go])
             sub.rot[go], sub.pos[go] = part.rot, part.pos
         return sub.rot, sub.pos, delta
 
     def _pose(self, sub, w):
-        sub.root_pos[:], sub.root_yaw[:] = 0.0, 0.0
-        self.set.pose_checked(sub, w)
+        self.set.pose_checked(sub, w, from_zero=True)
 
     # ---------------------------------------------------------------- what readers show
     def label(self, w):
