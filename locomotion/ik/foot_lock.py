@@ -229,13 +229,14 @@ class FootLock:
         # Unless the analog stage slowed some row (`warped`), every slot plays at the play rate
         # (s.cadence holds it only while the stage runs: a library without a walk has none)
         pace = clip_pace(bufs, self.pace, self.single) if warped else bufs.play_rate
+        contacts = self._contact(contacts)     # (`run` without its checks and `locked`)
         if ground is None:
-            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, pace=pace, warped=warped)
+            self._solve(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos,
+                        contacts, dt, parallel, None, None, pace, None, warped, None)
         else:
             g, nrm, band, flat = ground()
-            self.run(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos, contacts,
-                     dt, False, parallel, g, nrm, pace, band, warped, flat)
+            self._solve(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos,
+                        contacts, dt, parallel, g, nrm, pace, band, warped, flat)
 
     def pivot_body(self, bufs, dt, parallel=False):
         """The first half of the hook: the body turns about last step's held feet."""
@@ -282,14 +283,33 @@ class FootLock:
             N = self.num_characters
             if c.shape not in ((2,), (N, 2)) or (c.ndim == 1 and N != 1):
                 raise ValueError(f"contacts must be ({N}, 2) bool, got shape {c.shape}")
+        contact = self._contact(contacts)
+        if check and ground is not None:
+            N = self.num_characters
+            for name, a, w in (("ground", ground, 4), ("normal", normal, 3)):
+                if not (isinstance(a, np.ndarray) and a.dtype == np.float64
+                        and a.flags.c_contiguous and a.shape == (N, 2, w)):
+                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, {w}) array")
+        self._solve(rot_ls, pos_ls, rot_ws, pos_ws, contact, dt, parallel, ground, normal, pace,
+                    drop_band, warped, flat)
+        return self.locked
+
+    def _contact(self, contacts):
+        """contacts as an (N, 2) bool C-contiguous array: itself when it is one (read in
+        place: the controller's labels), else copied into scratch."""
         contact = self.contact
         if (isinstance(contacts, np.ndarray) and contacts.dtype == np.bool_
                 and contacts.shape == contact.shape and contacts.flags.c_contiguous):
-            contact = contacts     # read in place (the controller's labels)
-        elif self.num_characters == 1 and len(contacts) == 2 and np.ndim(contacts[0]) == 0:
+            return contacts
+        if self.num_characters == 1 and len(contacts) == 2 and np.ndim(contacts[0]) == 0:
             contact[0, 0], contact[0, 1] = contacts[0], contacts[1]
         else:
             np.copyto(contact, contacts)
+        return contact
+
+    def _solve(self, rot_ls, pos_ls, rot_ws, pos_ws, contact, dt, parallel, ground, normal, pace,
+               drop_band, warped, flat):
+        """`run` on checked arguments, contact (N, 2) bool C-contiguous."""
         foot_lock = K.foot_lock_into_par if parallel else K.foot_lock_into
         args = (rot_ls, pos_ls, rot_ws, pos_ws, self.phase, self.phase_time, self.keep,
                 self.keep_from, self.lag, self.pin_point, self.corr, self.corr_vel,
@@ -304,12 +324,7 @@ class FootLock:
         pace = np.ones(N) if pace is None else np.ascontiguousarray(pace, np.float64)
         if ground is None:
             foot_lock(*args, stride_off, pace)
-            return self.locked
-        if check:
-            for name, a, w in (("ground", ground, 4), ("normal", normal, 3)):
-                if not (isinstance(a, np.ndarray) and a.dtype == np.float64
-                        and a.flags.c_contiguous and a.shape == (N, 2, w)):
-                    raise ValueError(f"{name} must be a C-contiguous float64 ({N}, 2, {w}) array")
+            return
         if self.floor.shape[0] != N:
             self.floor, self.tilt = np.zeros((N, 2, 2)), np.zeros((N, 2, 4))
         on_ground = K.foot_lock_ground_into_par if parallel else K.foot_lock_ground_into
@@ -317,7 +332,6 @@ class FootLock:
         flat = np.zeros(N, np.bool_) if flat is None else np.ascontiguousarray(flat, np.bool_)
         on_ground(*args, ground, normal, self.floor, self.tilt, self.max_tilt, stride_off, pace,
                   band, flat)
-        return self.locked
 
     @property
     def locked(self):
