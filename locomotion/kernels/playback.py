@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from .chunks import all_rows, chunk_rows, num_chunks
+from .refs import last_use
 from .spring import smoothstep, spring_follow, wrap_angle
 
 EMPTY = -1
@@ -91,14 +92,16 @@ MIN_CLIP_TURN = 0.5               # rad: a clip turning less is not scaled
 @njit(cache=True, inline="always")
 def _window_clip(c, n, src_f, src_w):
     """The clip whose blend windows time a "window" transition: a source's heaviest member."""
-    if c >= 0:
-        return c
-    s = -2 - c
-    best, k_best = -1.0, 0
-    for k in range(src_w.shape[2]):
-        if src_w[n, s, k] > best:
-            best, k_best = src_w[n, s, k], k
-    return int(src_f[s, k_best, F_CLIP])
+    clip = c
+    if c < 0:
+        s = -2 - c
+        best, k_best = -1.0, 0
+        for k in range(src_w.shape[2]):
+            if src_w[n, s, k] > best:
+                best, k_best = src_w[n, s, k], k
+        clip = int(src_f[s, k_best, F_CLIP])
+    last_use(src_f, src_w)
+    return clip
 
 
 @njit(cache=True, inline="always")
@@ -106,40 +109,52 @@ def _mark(c, k, n, ct, src_f, src_w):
     """Blend-window mark k (MARKS order) of what a slot plays: a source's is that of its
     heaviest synchronised member, in phase."""
     if c >= 0:
-        return ct[c, C_BEGIN + k]
-    s = -2 - c
-    best, k_best = -1.0, 0
-    for j in range(src_w.shape[2]):
-        w = src_w[n, s, j] * src_f[s, j, F_SYNCED]
-        if w > best:
-            best, k_best = w, j
-    return src_f[s, k_best, F_BEGIN + k]
+        mark = ct[c, C_BEGIN + k]
+    else:
+        s = -2 - c
+        best, k_best = -1.0, 0
+        for j in range(src_w.shape[2]):
+            w = src_w[n, s, j] * src_f[s, j, F_SYNCED]
+            if w > best:
+                best, k_best = w, j
+        mark = src_f[s, k_best, F_BEGIN + k]
+    last_use(ct, src_f, src_w)
+    return mark
 
 
 @njit(cache=True, inline="always")
 def _cycle(c, ct, src_period):
     if c >= 0:
-        return ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
-    return 0.0, src_period[-2 - c]
+        b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
+    else:
+        b, e = 0.0, src_period[-2 - c]
+    last_use(ct, src_period)
+    return b, e
 
 
 @njit(cache=True, inline="always")
 def _seamless(c, ct):
-    return c < 0 or ct[c, C_SEAMLESS] != 0.0
+    seamless = c < 0 or ct[c, C_SEAMLESS] != 0.0
+    last_use(ct)
+    return seamless
 
 
 @njit(cache=True, inline="always")
 def _locomotion(c, ct):
-    return c < 0 or ct[c, C_LOCOMOTION] != 0.0
+    locomotion = c < 0 or ct[c, C_LOCOMOTION] != 0.0
+    last_use(ct)
+    return locomotion
 
 
 @njit(cache=True, inline="always")
 def _direction(c, n, ct, src_f, src_w):
     if c >= 0:
-        return ct[c, C_DIRECTION]
-    s, d = -2 - c, 0.0
-    for k in range(src_w.shape[2]):
-        d += src_w[n, s, k] * src_f[s, k, F_DIRECTION]
+        d = ct[c, C_DIRECTION]
+    else:
+        s, d = -2 - c, 0.0
+        for k in range(src_w.shape[2]):
+            d += src_w[n, s, k] * src_f[s, k, F_DIRECTION]
+    last_use(ct, src_f, src_w)
     return d
 
 
@@ -147,34 +162,41 @@ def _direction(c, n, ct, src_f, src_w):
 def _phase_keys(c, n, ct, src_f, src_w, src_period):
     """(ok, R lift, L lift, next R lift) of the stride: a source's blended one."""
     if c >= 0:
-        return ct[c, C_HAS_PHASE] != 0.0, ct[c, C_R0], ct[c, C_L0], ct[c, C_R1]
-    s = -2 - c
-    total, r, left = 0.0, 0.0, 0.0
-    for k in range(src_w.shape[2]):
-        w = src_w[n, s, k] * src_f[s, k, F_HAS_LIFTS]
-        total += w
-        r += w * src_f[s, k, F_LIFT_R]
-        left += w * src_f[s, k, F_LIFT_L]
-    if total <= 0.0:
-        return False, 0.0, 0.0, 0.0
-    r, left, period = r / total, left / total, src_period[s]
-    return True, r, r + (left - r) % period, r + period
+        ok, r0, l0, r1 = ct[c, C_HAS_PHASE] != 0.0, ct[c, C_R0], ct[c, C_L0], ct[c, C_R1]
+    else:
+        s = -2 - c
+        total, r, left = 0.0, 0.0, 0.0
+        for k in range(src_w.shape[2]):
+            w = src_w[n, s, k] * src_f[s, k, F_HAS_LIFTS]
+            total += w
+            r += w * src_f[s, k, F_LIFT_R]
+            left += w * src_f[s, k, F_LIFT_L]
+        # no branch on total: callers branch on ok, and a branch here kept the reference
+        # counts (refs.py); no lifts (total 0) gives NaN keys, not ok
+        ok = not total <= 0.0
+        r, left, period = r / total, left / total, src_period[s]
+        r0, l0, r1 = r, r + (left - r) % period, r + period
+    last_use(ct, src_f, src_w, src_period)
+    return ok, r0, l0, r1
 
 
 @njit(cache=True, inline="always")
 def _seconds_per_unit(c, n, phase, src_f, src_w, src_seg):
     """Seconds one unit of slot time lasts: 1 for a clip, the blended duration of the
     current segment for a source (whose slot time is its phase)."""
-    if c >= 0:
-        return 1.0
-    s = -2 - c
-    seg = min(max(int(phase), 0), src_seg.shape[2] - 1)
-    total, acc = 0.0, 0.0
-    for k in range(src_w.shape[2]):
-        w = src_w[n, s, k] * src_f[s, k, F_SYNCED]
-        total += w
-        acc += w * src_seg[s, k, seg]
-    return acc / total if total > 0.0 else 1.0
+    spu = 1.0
+    if c < 0:
+        s = -2 - c
+        seg = min(max(int(phase), 0), src_seg.shape[2] - 1)
+        total, acc = 0.0, 0.0
+        for k in range(src_w.shape[2]):
+            w = src_w[n, s, k] * src_f[s, k, F_SYNCED]
+            total += w
+            acc += w * src_seg[s, k, seg]
+        if total > 0.0:
+            spu = acc / total
+    last_use(src_f, src_w, src_seg)
+    return spu
 
 
 @njit(cache=True, inline="always")
@@ -185,9 +207,11 @@ def _source_down(s, n, foot, src_f, src_w, src_period):
         w = src_w[n, s, k] * src_f[s, k, F_KNOWN_L + 2 * foot]
         total += w
         acc += w * src_f[s, k, F_STANCE_L + 2 * foot]
-    if total <= 0.0:
-        return False, 0.0
-    return True, (acc / total) % src_period[s]
+    ok, phase = False, 0.0
+    if not total <= 0.0:
+        ok, phase = True, (acc / total) % src_period[s]
+    last_use(src_f, src_w, src_period)
+    return ok, phase
 
 
 # ---------------------------------------------------------------- transition timing
@@ -246,15 +270,19 @@ def loop_mark(begin, end, duration, window):
 def _loop_settings(c, ct, loop_set):
     """The loop's settings row for clip c: the seam's (inertialized) for a clip that cannot
     loop by crossfade."""
-    return loop_set if ct[c, C_LOOPABLE] != 0.0 else loop_set + 2
+    loopable = ct[c, C_LOOPABLE] != 0.0
+    return loop_set if loopable else loop_set + 2
 
 
 @njit(cache=True, inline="always")
 def _loop_window(c, ct, st, loop_set):
-    if st[loop_set, S_MODE] == INERTIALIZE:
-        return 0.0
-    d = st[loop_set, S_DURATION]
-    return window_duration(c, c, ct) if d == WINDOW else d
+    window = 0.0
+    if st[loop_set, S_MODE] != INERTIALIZE:
+        window = st[loop_set, S_DURATION]
+        if window == WINDOW:
+            window = window_duration(c, c, ct)
+    last_use(ct, st)
+    return window
 
 
 # ---------------------------------------------------------------- steering and conditions
@@ -380,9 +408,11 @@ def heading_step(error, rate, halflife, max_rate, dt):
 def desired_heading(mx, mz, facing, steer, heading, travel, steering):
     """The held facing (a "facing" state with one given), the move direction less the clip's
     travel direction, or with no input the current heading (the turn winds down)."""
+    deadzone = steering[ST_DEADZONE]
+    last_use(steering)
     if steer == STEER_FACING and not math.isnan(facing):
         return facing
-    if math.hypot(mx, mz) > steering[ST_DEADZONE]:
+    if math.hypot(mx, mz) > deadzone:
         return math.atan2(mx, mz) - travel
     return heading
 
@@ -390,7 +420,8 @@ def desired_heading(mx, mz, facing, steer, heading, travel, steering):
 # ---------------------------------------------------------------- slots
 @njit(cache=True, inline="always")
 def dominant(n, slot_clip, weight):
-    return 1 if slot_clip[n, 1] != EMPTY and weight[n] >= 0.5 else 0
+    # no branch: a caller branching on a branchy helper's result keeps its reference counts
+    return int((slot_clip[n, 1] != EMPTY) & (weight[n] >= 0.5))
 
 
 @njit(cache=True, inline="always")
@@ -400,19 +431,19 @@ def _set_slot(n, s, c, t, loop, rate, slot_clip, slot_time, slot_loop, slot_rate
 
 
 @njit(cache=True, inline="always")
-def _clear_slot1(n, slot_clip, weight, fade_on):
+def _clear_slot1(n, slot_clip, weight, fade):
     slot_clip[n, 1] = EMPTY
     weight[n] = 0.0
-    fade_on[n] = 0
+    fade[n, 0] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight, fade_on):
+def _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight, fade):
     """Slot 1's clip, time, loop and rate move into slot 0; slot 1 empties."""
     slot_clip[n, 0], slot_time[n, 0] = slot_clip[n, 1], slot_time[n, 1]
     slot_loop[n, 0], slot_rate[n, 0] = slot_loop[n, 1], slot_rate[n, 1]
     last_times[n, 0, 0], last_times[n, 0, 1] = last_times[n, 1, 0], last_times[n, 1, 1]
-    _clear_slot1(n, slot_clip, weight, fade_on)
+    _clear_slot1(n, slot_clip, weight, fade)
 
 
 @njit(cache=True, inline="always")
@@ -426,7 +457,7 @@ def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
 
 
 # ---------------------------------------------------------------- stage 2-4a: decide
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _decide_rows(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                 queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                 slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run, facing,
@@ -576,10 +607,10 @@ def decide_switch_into(go, go_late, go_entry, prep, state, time_in_state, resume
 @njit(cache=True, inline="always")
 def _request(n, pend, pend_armed, state, clip, settings, loop):
     """Ask for a switch (replacing a different pending one); armed once time has passed."""
-    if pend[n, 0] and pend[n, 1] == state and pend[n, 2] == clip:
-        return
-    pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = 1, state, clip, settings, loop
-    pend_armed[n] = 0
+    if not (pend[n, 0] and pend[n, 1] == state and pend[n, 2] == clip):
+        pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = 1, state, clip, settings, loop
+        pend_armed[n] = 0
+    last_use(pend, pend_armed)
 
 
 @njit(cache=True, inline="always")
@@ -596,14 +627,18 @@ def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip, state_lo
     conditions hold, or -1 (none, or it leads to s_now: stay). A one-shot state leaves by
     a "*" transition only once its clip is done."""
     waiting = state_loop[s_now] == 0 and (bits >> B_CLIP_DONE) & 1 == 0
+    chosen = -1
     for t in range(tr.shape[0]):
         target = tr[t, TR_TARGET]
         if not tr_from[t, s_now] or state_clip[target] == EMPTY or (waiting and tr[t, TR_WILD]):
             continue
         if (time_in_state >= tr_min[t] and (bits & tr[t, TR_REQUIRE]) == tr[t, TR_REQUIRE]
                 and (bits & tr[t, TR_FORBID]) == 0):
-            return -1 if target == s_now else t
-    return -1
+            if target != s_now:
+                chosen = t
+            break
+    last_use(tr, tr_from, tr_min, state_clip, state_loop)
+    return chosen
 
 
 @njit(cache=True, inline="always")
@@ -615,27 +650,29 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
     queue_state, queue_set = state_clip.shape[0], tr.shape[0] + 1
     play_set, cancel_set = tr.shape[0] + 3, tr.shape[0] + 4
     s_now = state[n]
+    cancelled = False
     if cancel[n]:
         cancel[n] = 0
-        queued = s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state)
+        cancelled = s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state)
         queue_len[n] = 0
-        if queued:
+        if cancelled:
             r = resume[n]
             pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = (
                 1, r, state_clip[r], cancel_set, state_loop[r])
             pend_armed[n], latch[n] = 0, 0
-            return
-    if cut[n]:
+    # one exit, an if/elif chain: the arrays' references end in one place (refs.py)
+    if cancelled:
+        pass
+    elif cut[n]:
         cut[n] = 0
         if s_now != queue_state and state_loop[s_now] != 0:   # a one-shot is not resumed
             resume[n] = s_now
         pend[n, 0], pend[n, 1], pend[n, 2], pend[n, 3], pend[n, 4] = (
             1, queue_state, _pop(n, queue, queue_head, queue_len), play_set, 0)
         pend_armed[n], latch[n] = 0, 0
-        return
-    if pend[n, 0] and latch[n]:
-        return      # a trigger's transition waits for its sync point
-    if s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state):
+    elif pend[n, 0] and latch[n]:
+        pass        # a trigger's transition waits for its sync point
+    elif s_now == queue_state or (pend[n, 0] and pend[n, 1] == queue_state):
         if not pend[n, 0]:
             if queue_len[n] > 0:
                 _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
@@ -643,25 +680,26 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
             else:
                 r = resume[n]
                 _request(n, pend, pend_armed, r, state_clip[r], queue_set, state_loop[r])
-        return
-    if queue_len[n] > 0:
+    elif queue_len[n] > 0:
         if state_loop[s_now] != 0:
             resume[n] = s_now
         _request(n, pend, pend_armed, queue_state, _pop(n, queue, queue_head, queue_len),
                  queue_set, 0)
-        return
-    t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip, state_loop)
-    if t < 0:
-        pend[n, 0] = 0
     else:
-        target = tr[t, TR_TARGET]
-        _request(n, pend, pend_armed, target, state_clip[target], tr[t, TR_SETTINGS],
-                 state_loop[target])
-        for p in range(param.shape[0]):     # the triggers it needs are consumed
-            b = int(param[p, PT_BIT])
-            if param[p, PT_TRIGGER] != 0.0 and b >= 0 and (tr[t, TR_REQUIRE] >> b) & 1:
-                params[n, p] = 0.0
-                latch[n] = 1
+        t = choose(s_now, bits, time_in_state[n], tr, tr_from, tr_min, state_clip, state_loop)
+        if t < 0:
+            pend[n, 0] = 0
+        else:
+            target = tr[t, TR_TARGET]
+            _request(n, pend, pend_armed, target, state_clip[target], tr[t, TR_SETTINGS],
+                     state_loop[target])
+            for p in range(param.shape[0]):     # the triggers it needs are consumed
+                b = int(param[p, PT_BIT])
+                if param[p, PT_TRIGGER] != 0.0 and b >= 0 and (tr[t, TR_REQUIRE] >> b) & 1:
+                    params[n, p] = 0.0
+                    latch[n] = 1
+    last_use(state, time_in_state, resume, pend, pend_armed, queue, queue_head, queue_len, st,
+             tr, tr_from, tr_min, state_clip, state_loop, params, param, latch, cut, cancel)
 
 
 @njit(cache=True, inline="always")
@@ -671,41 +709,45 @@ def _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop, weight, l
     during the last step, and how long ago. Only time after the request counts (armed)."""
     settings = pend[n, 3]
     sync = st[settings, S_SYNC]
+    mode = st[settings, S_MODE]
+    passed, late = True, 0.0
     if sync == SYNC_NONE or sync == SYNC_PHASE:
-        return True, 0.0
-    if not pend_armed[n]:
-        return False, 0.0
-    s = dominant(n, slot_clip, weight)
-    c = slot_clip[n, s]
-    t0, t1 = last_times[n, s, 0], last_times[n, s, 1]
-    wrap = _seamless(c, ct) and slot_loop[n, s] != 0
-    b, e = _cycle(c, ct, src_period)
-    spu = _seconds_per_unit(c, n, slot_time[n, s], src_f, src_w, src_seg)
-    found, best = False, 0.0
-    if sync == SYNC_FOOT:
-        if c >= 0:
-            at, count = int(ct[c, C_DOWNS_AT]), int(ct[c, C_DOWNS_N])
-            if count == 0:
-                return True, 0.0
-            for k in range(at, at + count):
-                ok, x = crossed(t0, t1, downs[k], wrap, b, e)
-                if ok and (not found or x > best):
-                    found, best = True, x
-        else:
-            any_down = False
-            for foot in range(2):
-                ok, m = _source_down(-2 - c, n, foot, src_f, src_w, src_period)
-                if ok:
-                    any_down = True
-                    ok, x = crossed(t0, t1, m, wrap, b, e)
+        pass
+    elif not pend_armed[n]:
+        passed = False
+    else:
+        s = dominant(n, slot_clip, weight)
+        c = slot_clip[n, s]
+        t0, t1 = last_times[n, s, 0], last_times[n, s, 1]
+        wrap = _seamless(c, ct) and slot_loop[n, s] != 0
+        b, e = _cycle(c, ct, src_period)
+        spu = _seconds_per_unit(c, n, slot_time[n, s], src_f, src_w, src_seg)
+        if sync == SYNC_FOOT:
+            found, best, any_down = False, 0.0, False
+            if c >= 0:
+                at, count = int(ct[c, C_DOWNS_AT]), int(ct[c, C_DOWNS_N])
+                any_down = count > 0
+                for k in range(at, at + count):
+                    ok, x = crossed(t0, t1, downs[k], wrap, b, e)
                     if ok and (not found or x > best):
                         found, best = True, x
-            if not any_down:
-                return True, 0.0
-        return found, best * spu
-    mark = _mark(c, 3 if st[settings, S_MODE] == ENDPOSE else 2, n, ct, src_f, src_w)
-    ok, x = crossed(t0, t1, mark, wrap, b, e)
-    return ok, x * spu
+            else:
+                for foot in range(2):
+                    ok, m = _source_down(-2 - c, n, foot, src_f, src_w, src_period)
+                    if ok:
+                        any_down = True
+                        ok, x = crossed(t0, t1, m, wrap, b, e)
+                        if ok and (not found or x > best):
+                            found, best = True, x
+            if any_down:      # none: no foot plant to wait for
+                passed, late = found, best * spu
+        else:
+            ok, x = crossed(t0, t1, _mark(c, 3 if mode == ENDPOSE else 2, n, ct, src_f, src_w),
+                            wrap, b, e)
+            passed, late = ok, x * spu
+    last_use(pend, pend_armed, slot_clip, slot_time, slot_loop, weight, last_times, ct, downs, st,
+             src_f, src_w, src_seg, src_period)
+    return passed, late
 
 
 @njit(cache=True, inline="always")
@@ -714,20 +756,20 @@ def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, l
     """A looping clip that does not wrap by itself is connected to itself near its cycle end:
     the new instance enters at the same gait phase one cycle earlier."""
     c = slot_clip[n, 0]
-    if fade[n, 0] != 0.0 or slot_loop[n, 0] == 0 or _seamless(c, ct):
-        return
-    b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
-    leave, enter = loop_mark(b, e, ct[c, C_DURATION],
-                             _loop_window(c, ct, st, _loop_settings(c, ct, loop_set)))
-    t0, t = last_times[n, 0, 0], slot_time[n, 0]
-    if t >= leave:
-        go[n] = GO_LOOP
-        go_late[n] = t - max(leave, t0) if t0 < t else 0.0
-        go_entry[n] = enter + (t - leave)
+    if fade[n, 0] == 0.0 and slot_loop[n, 0] != 0 and not _seamless(c, ct):
+        b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
+        leave, enter = loop_mark(b, e, ct[c, C_DURATION],
+                                 _loop_window(c, ct, st, _loop_settings(c, ct, loop_set)))
+        t0, t = last_times[n, 0, 0], slot_time[n, 0]
+        if t >= leave:
+            go[n] = GO_LOOP
+            go_late[n] = t - max(leave, t0) if t0 < t else 0.0
+            go_entry[n] = enter + (t - leave)
+    last_use(go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times, ct, st)
 
 
 # ---------------------------------------------------------------- stage 4b: switch
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _switch_rows(rec, enter_src, changed, prev_state, go, go_late, go_entry, state,
                  time_in_state, pend, fade, fade_curve, slot_clip, slot_time, slot_loop,
                  slot_rate, weight, last_times, ct, st, src_f, src_w, src_seg, src_period,
@@ -818,6 +860,7 @@ def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, sr
             t -= period
     elif e > b:
         t = b + (t - b) % (e - b)
+    last_use(slot_clip, slot_time, weight, ct, st, src_f, src_w, src_seg, src_period)
     return t
 
 
@@ -836,56 +879,66 @@ def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_s
     if duration == PLAY_FADE:
         duration = play_fade
     rec[n] = settings + 1
+    # a new switch while a fade runs: back to the clip being left, the fade reverses
+    # (no branch in the test: `_reverse_fade`)
+    fading = fade[n, 0] != 0.0
+    reverse = (fading & (not loop_fade) & (fade[n, 4] == 0.0) & (c == slot_clip[n, 0])
+               & (mode == OVERLAP) & (slot_rate[n, 0] != 0.0))
+    # one exit, an if/elif chain: the arrays' references end in one place (refs.py)
     if mode == INERTIALIZE:
         _set_slot(n, 0, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
                   last_times)
-        _clear_slot1(n, slot_clip, weight, fade[:, 0])
+        _clear_slot1(n, slot_clip, weight, fade)
         if c < 0:
             enter_src[n] = -2 - c
-        return
-    if fade[n, 0] != 0.0 and _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve,
-                                        slot_clip, slot_time, slot_loop, slot_rate, weight,
-                                        last_times, st):
-        return
-    if c < 0 and slot_clip[n, 0] == c:
-        slot_rate[n, 0] = 1.0   # one blend state per character: the kept one resumes
-        return
-    if duration == WINDOW:
-        duration = window_duration(prev, _window_clip(c, n, src_f, src_w), ct)
-    _set_slot(n, 1, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
-              last_times)
-    if c < 0:
-        enter_src[n] = -2 - c
-    if mode == ENDPOSE:
-        slot_rate[n, 0] = 0.0
-    fade[n, 0], fade[n, 1], fade[n, 2], fade[n, 3], fade[n, 4] = 1.0, duration, late, 0.0, loop_fade
-    fade_curve[n] = int(st[settings, S_CURVE])
-    weight[n] = fade_weight(duration, fade_curve[n], 0.0, late)
+    elif reverse:
+        _reverse_fade(n, settings, duration, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                      slot_rate, weight, last_times, st)
+    else:
+        if fading:
+            _keep_dominant(n, fade, slot_clip, slot_time, slot_loop, slot_rate, weight,
+                           last_times)
+        if c < 0 and slot_clip[n, 0] == c:
+            slot_rate[n, 0] = 1.0   # one blend state per character: the kept one resumes
+        else:
+            if duration == WINDOW:
+                duration = window_duration(prev, _window_clip(c, n, src_f, src_w), ct)
+            _set_slot(n, 1, c, entry, loop, 1.0, slot_clip, slot_time, slot_loop, slot_rate,
+                      last_times)
+            if c < 0:
+                enter_src[n] = -2 - c
+            if mode == ENDPOSE:
+                slot_rate[n, 0] = 0.0
+            fade[n, 0], fade[n, 1], fade[n, 2] = 1.0, duration, late
+            fade[n, 3], fade[n, 4] = 0.0, loop_fade
+            fade_curve[n] = int(st[settings, S_CURVE])
+            weight[n] = fade_weight(duration, fade_curve[n], 0.0, late)
+    last_use(rec, enter_src, fade, fade_curve, slot_clip, slot_time, slot_loop, slot_rate, weight,
+             last_times, ct, st, src_f, src_w, src_seg, src_period)
 
 
 @njit(cache=True, inline="always")
-def _interrupt(n, c, settings, duration, loop_fade, fade, fade_curve, slot_clip, slot_time,
-               slot_loop, slot_rate, weight, last_times, st):
-    """A new switch while a fade runs. Back to the clip being left: reverse the fade from
-    1 - w. Otherwise keep the dominant slot alone (the recorded offset absorbs the dropped
-    part) and let the caller start a fresh fade. True when the reversal handled it."""
+def _reverse_fade(n, settings, duration, fade, fade_curve, slot_clip, slot_time, slot_loop,
+                  slot_rate, weight, last_times, st):
+    """A switch back to the clip a running fade leaves: the fade reverses from 1 - w."""
     w = weight[n]
-    if (not loop_fade and fade[n, 4] == 0.0 and c == slot_clip[n, 0]
-            and st[settings, S_MODE] == OVERLAP and slot_rate[n, 0] != 0.0):
-        _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times)
-        if duration == WINDOW:
-            duration = fade[n, 1]
-        fade[n, 0], fade[n, 1], fade[n, 2] = 1.0, duration, 0.0
-        fade[n, 3], fade[n, 4] = 1.0 - w, 0.0
-        fade_curve[n] = int(st[settings, S_CURVE])
-        weight[n] = fade_weight(duration, fade_curve[n], 1.0 - w, 0.0)
-        return True
+    _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times)
+    duration = fade[n, 1] if duration == WINDOW else duration
+    fade[n, 0], fade[n, 1], fade[n, 2] = 1.0, duration, 0.0
+    fade[n, 3], fade[n, 4] = 1.0 - w, 0.0
+    fade_curve[n] = int(st[settings, S_CURVE])
+    weight[n] = fade_weight(duration, fade_curve[n], 1.0 - w, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _keep_dominant(n, fade, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times):
+    """Another switch while a fade runs: the dominant slot stays alone (the recorded offset
+    absorbs the dropped part) and the caller starts a fresh fade."""
     if dominant(n, slot_clip, weight) == 1:
-        _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight,
-                       fade[:, 0])
+        _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight, fade)
     else:
-        _clear_slot1(n, slot_clip, weight, fade[:, 0])
-    return False
+        _clear_slot1(n, slot_clip, weight, fade)
+    last_use(fade, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times)
 
 
 # ---------------------------------------------------------------- stage 5 and 12
@@ -1038,7 +1091,7 @@ def _publish_rows(contacts, planted, time_in_state, last_delta, delta, fade, slo
         last_times[n, 0, 1], last_times[n, 1, 1] = slot_time[n, 0], slot_time[n, 1]
         if fade[n, 0] != 0.0 and fade[n, 2] >= fade[n, 1] - 1e-9:
             _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight,
-                           fade[:, 0])
+                           fade)
         time_in_state[n] += dt
         last_delta[n, 0], last_delta[n, 1], last_delta[n, 2] = delta[n, 0], delta[n, 1], delta[n, 2]
     return feet
