@@ -138,6 +138,26 @@ def test_without_strafe_clips_a_sideways_input_turns_and_walks(library):
     assert c.root_position[0] > 2.0
 
 
+def test_without_a_walk_no_clip_ends_into_a_freeze(library):
+    """No walk: start_walk and the turns on the spot would end with nowhere to go on (their
+    clip_done leads to walk) and freeze there while the stick is held; they are dropped, so
+    the character stands, and runs when asked."""
+    lib = ClipLibrary(library.skeleton, [c for c in library if c.name != "walk"])
+    c = Controller(lib)
+    states = set()
+    for _ in range(300):
+        c.step(Input((0, 1)))
+        states.add(c.state)
+    assert states == {"idle"}
+    for _ in range(120):
+        c.step(Input((0, 1), run=True))
+    assert c.state == "run" and c.root_velocity[2] > 2.0
+    with_walk = Controller(library)
+    for _ in range(120):
+        with_walk.step(Input((0, 1)))
+    assert with_walk.state in ("start_walk", "walk")
+
+
 def test_reset_starts_over(ctrl):
     for _ in range(60):
         ctrl.step(Input((0, 1)))

@@ -56,7 +56,9 @@ A machine is one JSON document (see `default_machine.json`, which users copy and
 Each tick the transitions whose `from` matches the current state are tried in order and the
 first whose conditions hold wins; if it leads to the current state the character stays.
 Transitions into a state the library has no clip for are skipped, so a missing role degrades
-to the next rule (no strafe clips: the character turns and walks instead); a blend space
+to the next rule (no strafe clips: the character turns and walks instead). So are those into
+a non-looping state whose clip, once done, could only go on into such states (no walk: no
+start_walk, which would end and freeze with the stick held); a blend space
 drops the clips the library lacks and is skipped when fewer than two remain.
 Validation happens once, on load, and every error names its field.
 """
@@ -326,7 +328,7 @@ class Machine:
                 tr[k, KP.TR_REQUIRE if wanted else KP.TR_FORBID] |= 1 << self.condition_bit(name)
             tr_from[k] = 1 if t.sources == ("*",) else [n in t.sources for n in names]
             tr_min[k] = t.min_time
-        clips = [clip_of(n) for n in names]
+        clips = self._without_dead_ends(names, [clip_of(n) for n in names])
         st = self.steering
         steering = np.zeros(KP.STEERING_COLUMNS)
         steering[[KP.ST_DEADZONE, KP.ST_TURN_ENTER, KP.ST_TURN_EXIT, KP.ST_MAX_RATE,
@@ -341,6 +343,23 @@ class Machine:
             frozen(steering), frozen(param),
             frozen(cmp.reshape(-1, KP.CMP_COLUMNS)),
             frozen([self.states[n].loop for n in names], np.int64))
+
+    def _without_dead_ends(self, names, clips):
+        """clips (what plays each state, None: nothing) with the non-looping states whose
+        clip, once done, can only go on into states nothing plays set to None as well: a
+        start_walk without a walk would end and freeze there with the stick still held.
+        (Repeated: dropping one can leave another with no way on; the initial state stays.)"""
+        clips, dropped = list(clips), True
+        while dropped:
+            dropped = False
+            for i, name in enumerate(names):
+                if clips[i] is None or self.states[name].loop or name == self.initial:
+                    continue
+                ons = [t.target for t in self.transitions if ("clip_done", True) in t.when
+                       and (t.sources == ("*",) or name in t.sources) and t.target != name]
+                if ons and all(clips[names.index(t)] is None for t in ons):
+                    clips[i], dropped = None, True
+        return clips
 
     def choose(self, state, conditions, time_in_state, available):
         """The transition the compiled machine takes now from `state` (None: stay), with
