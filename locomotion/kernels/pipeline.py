@@ -313,10 +313,12 @@ def _decay_row(off, vel, n, y, e, dt):
 def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off_pos_vel,
                             pose_rot, pose_pos, halflife, dt, start, stop):
     N, J = out_rot.shape[0], out_rot.shape[1]
-    # the springs of a character as one flat row each (contiguous: the loops vectorise)
+    # a character's springs and joints as one flat row each: contiguous, constant strides,
+    # so the loops vectorise (a (N, J, 3) index strides by the runtime shape)
     rot, rot_vel = off_rot.reshape(N, J * 3), off_rot_vel.reshape(N, J * 3)
     pos, pos_vel = off_pos.reshape(N, J * 3), off_pos_vel.reshape(N, J * 3)
     pose_flat, out_flat = pose_pos.reshape(N, J * 3), out_pos.reshape(N, J * 3)
+    pose_q, out_q = pose_rot.reshape(N, J * 4), out_rot.reshape(N, J * 4)
     a2, k, c = np.empty(J), np.empty(J), np.empty(J)
     for n in range(start, stop):
         y = damping(halflife[n])
@@ -327,15 +329,16 @@ def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off
             out_flat[n, m] = pose_flat[n, m] + pos[n, m]
         if not turning:     # every exp would be the identity
             for j in range(J):
-                out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-                    1.0, 0.0, 0.0, 0.0,
-                    pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+                (out_q[n, 4 * j], out_q[n, 4 * j + 1], out_q[n, 4 * j + 2],
+                 out_q[n, 4 * j + 3]) = q_mul(
+                    1.0, 0.0, 0.0, 0.0, pose_q[n, 4 * j], pose_q[n, 4 * j + 1],
+                    pose_q[n, 4 * j + 2], pose_q[n, 4 * j + 3])
             continue
         # q_exp of every joint, its series in a loop of its own (vectorised over the joints)
         # and the rare angle past its range redone as q_exp does
         big = False
         for j in range(J):
-            x, y_, z = off_rot[n, j, 0], off_rot[n, j, 1], off_rot[n, j, 2]
+            x, y_, z = rot[n, 3 * j], rot[n, 3 * j + 1], rot[n, 3 * j + 2]
             a2[j] = x * x + y_ * y_ + z * z
             big |= a2[j] > HALF_PI2
         for j in range(J):
@@ -346,9 +349,11 @@ def _inertialize_apply_rows(out_rot, out_pos, off_rot, off_rot_vel, off_pos, off
                     a = math.sqrt(a2[j])
                     k[j], c[j] = math.sin(a) / a, math.cos(a)
         for j in range(J):
-            out_rot[n, j, 0], out_rot[n, j, 1], out_rot[n, j, 2], out_rot[n, j, 3] = q_mul(
-                c[j], off_rot[n, j, 0] * k[j], off_rot[n, j, 1] * k[j], off_rot[n, j, 2] * k[j],
-                pose_rot[n, j, 0], pose_rot[n, j, 1], pose_rot[n, j, 2], pose_rot[n, j, 3])
+            (out_q[n, 4 * j], out_q[n, 4 * j + 1], out_q[n, 4 * j + 2],
+             out_q[n, 4 * j + 3]) = q_mul(
+                c[j], rot[n, 3 * j] * k[j], rot[n, 3 * j + 1] * k[j], rot[n, 3 * j + 2] * k[j],
+                pose_q[n, 4 * j], pose_q[n, 4 * j + 1], pose_q[n, 4 * j + 2],
+                pose_q[n, 4 * j + 3])
 
 
 @njit(cache=True)
