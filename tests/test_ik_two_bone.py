@@ -379,3 +379,27 @@ def test_mocap_animated_targets_reproduce_the_clip(walk):
     assert job.run(rot, np.ascontiguousarray(walk.translations), Rw, Xw).all()
     np.testing.assert_allclose(Xw, X, atol=1e-6)
     assert np.abs(np.abs(np.sum(rot * walk.rotations, axis=-1)) - 1).max() < 1e-9
+
+
+def test_leg_pair_rows_match_the_legs_one_after_the_other():
+    """The foot lock's interleaved solve of two legs gives legs_ik_rows' bits."""
+    from locomotion.kernels.ik import leg_pair_ik_rows, legs_ik_rows
+    rng = np.random.default_rng(11)
+    sk = legs_skeleton()
+    N = 200
+    rot, pos = posed(rng, sk, N)
+    R, X = fk(sk, rot, pos)
+    legs = np.array([(1, 2, 3, 5), (5, 6, 7, 9)], np.int32)
+    target = targets_at(rng, X[:, [1, 5]], 0.3, 1.0)
+    pole = rng.normal(0.0, 1.0, (N, 2, 3))
+    goal = np.ascontiguousarray(R[:, [3, 7]])
+    weight = rng.uniform(-0.5, 1.5, (N, 2))
+    axes = np.array([(1.0, 0.0, 0.0), (1.0, 0.0, 0.0)])
+    outs = []
+    for rows in (legs_ik_rows, leg_pair_ik_rows):
+        r, Rw, Xw, reached = rot.copy(), R.copy(), X.copy(), np.zeros((N, 2), np.bool_)
+        rows(r, Rw, Xw, reached, pos, sk.parents.astype(np.int32), target, pole, goal, weight,
+             legs, axes, 0.97, 0.015, np.int64(0), N)
+        outs.append((r, Rw, Xw, reached))
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)

@@ -107,6 +107,9 @@ class FootLock:
         self.skeleton, self.legs = skeleton, tuple(legs)
         self.parents = parents
         self.leg_joints = np.array([(g.hip, g.knee, g.ankle, g.stop) for g in legs], np.int32)
+        (h0, _, _, s0), (h1, _, _, s1) = self.leg_joints
+        if h0 < s1 and h1 < s0:     # the kernels solve the two legs interleaved
+            raise ValueError(f"the legs' joints [{h0}, {s0}) and [{h1}, {s1}) overlap")
         self.toes = np.array(toes, np.int64)
         self.knee_axes = np.array([g.knee_axis for g in legs], np.float64)
         self.rest = np.ascontiguousarray(rest, dtype=np.float64).reshape(2, 2)

@@ -51,7 +51,7 @@ import numpy as np
 from numba import njit, prange
 
 from .chunks import all_rows, chunk_rows, num_chunks
-from .ik import legs_ik_rows
+from .ik import leg_pair_ik_rows
 from .spring import damping, h_rotate, smoothstep, snap, snap_h, spring_decay_by
 from .quat import q_mul, q_rotate
 from .refs import last_use
@@ -520,8 +520,8 @@ def _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, kee
         for leg in range(legs.shape[0]):
             _pole(pole, pos_ws, rot_ws, knee_axis, n, leg, legs[leg, 0], legs[leg, 1],
                   legs[leg, 2])
-    legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
-                 foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST, start, stop)
+    leg_pair_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
+                     foot_goal, foot_weight, legs, knee_axis, soften, MIN_REST, start, stop)
 
 
 @njit(cache=True, error_model="numpy")
@@ -547,16 +547,21 @@ def foot_lock_into(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep
     (kernels/stride.py `stride_feet_into`), or (0, L, 2): none. pace (N,): the rate the
     characters' clips play at (the phases' times run at it: a slowed clip lands and lifts its
     feet as at full rate). The floor is y = 0 (`foot_lock_ground_into`: uneven ground)."""
+    n = rot_ls.shape[0]
     L = legs.shape[0]
+    ground, normal = np.zeros((0, L, 3)), np.zeros((0, L, 3))
+    floor, tilt = np.zeros((0, L, 2)), np.zeros((0, L, 4))
     no_band, no_flat = np.zeros((0, 2)), np.zeros(0, np.bool_)    # the flat floor: any drop
-    _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
-                    pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
-                    primed, out_reached, target, pole, foot_goal, foot_weight, contact,
-                    parents, legs, toes, knee_axis, rest, body, body_stop, radius,
-                    max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
-                    np.zeros((0, L, 3)), np.zeros((0, L, 3)), np.zeros((0, L, 2)),
-                    np.zeros((0, L, 4)), 0.0, stride_off, pace, no_band, no_flat,
-                    *all_rows(rot_ls.shape[0]))
+    # chunk by chunk as the _par twin: the legs' solve finds its rows still in the cache
+    for c in range(num_chunks(n)):
+        start, stop = chunk_rows(n, c)
+        _foot_lock_rows(rot_ls, pos_ls, rot_ws, pos_ws, phase, phase_time, keep, keep_from, lag,
+                        pin_point, corr, corr_vel, prev_anim, was_contact, fresh, drop, drop_vel,
+                        primed, out_reached, target, pole, foot_goal, foot_weight, contact,
+                        parents, legs, toes, knee_axis, rest, body, body_stop, radius,
+                        max_lag, near_m, step_max, max_drop, soften, halflife, drop_halflife, dt,
+                        ground, normal, floor, tilt, 0.0, stride_off, pace, no_band, no_flat,
+                        start, stop)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)

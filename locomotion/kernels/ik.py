@@ -309,7 +309,18 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
     The knee turns only about its hinge (knee_axis in the knee's frame, positive = flexion),
     solved exactly in 3D: |thigh + R(phi) shin|^2 = base + 2 r cos(phi - psi), phi = psi + bend
     with bend >= 0, so the knee never flips or over-straightens. The hip then turns the ankle
-    onto the target and twists about hip->target so the knee points towards the pole."""
+    onto the target and twists about hip->target so the knee points towards the pole.
+    In stages (`_leg_reach` ... `_leg_twist`), which two legs can run interleaved
+    (`leg_pair_ik_rows`)."""
+    sp = _leg_span(_leg_reach(a, b, c, knee_rot, t, knee_axis), soften, min_rest)
+    kn = _leg_knee(sp)
+    am = _leg_pole_weight(sp, _leg_aim(sp, kn), pole)
+    return _leg_twist(am), kn[1], kn[2], kn[3], sp[9]
+
+
+@njit(cache=True, inline="always")
+def _leg_reach(a, b, c, knee_rot, t, knee_axis):
+    """Two-bone stage 1: the knee's hinge, the leg's reach about it, the target's distance."""
     h = _qr(knee_rot, knee_axis)
     thigh, shin = _sub(b, a), _sub(c, b)
     along = _dot(h, shin)
@@ -319,7 +330,13 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
     r = math.sqrt(q_b * q_b + q_c * q_c)
     base = _dot(thigh, thigh) + _dot(shin, shin) + 2.0 * q_a
     to_t = _sub(t, a)
-    d = math.sqrt(_dot(to_t, to_t))
+    return h, thigh, shin, q_b, q_c, r, base, to_t, math.sqrt(_dot(to_t, to_t))
+
+
+@njit(cache=True, inline="always")
+def _leg_span(re, soften, min_rest):
+    """Two-bone stage 2: the distance the leg is asked to span (and whether it is exact)."""
+    h, thigh, shin, q_b, q_c, r, base, to_t, d = re
     d_max = math.sqrt(max(base + 2.0 * r, 0.0))
     # the soft zone starts at soften * full reach, or at the leg's current extension if that
     # is farther: a target where the (animated) ankle already is comes out exact, so turning
@@ -329,6 +346,13 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
     ext = _axpy(1.0, thigh, shin)
     start = min((1.0 - min_rest) * d_max, max(soften * d_max, math.sqrt(_dot(ext, ext))))
     span, reached = _soften(d, math.sqrt(max(base - 2.0 * r, 0.0)), d_max, start)
+    return h, thigh, shin, q_b, q_c, r, base, to_t, d, reached, span
+
+
+@njit(cache=True, inline="always")
+def _leg_knee(sp):
+    """Two-bone stage 3: the knee's turn, (cos, sin) of its half angle."""
+    h, thigh, shin, q_b, q_c, r, base, to_t, d, reached, span = sp
     # phi = psi + bend, psi = atan2(q_c, q_b), bend = acos(cos_bend) in [0, pi], taken as
     # (cos, sin) pairs by the angle-sum rule, then halved for the quaternion: no libm call
     c_half, s_half = 1.0, 0.0
@@ -338,13 +362,30 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
         cpsi, spsi = q_b / r, q_c / r
         c_half, s_half = half_angle(cpsi * cb - spsi * sb, spsi * cb + cpsi * sb)
     knee_q = (c_half, h[0] * s_half, h[1] * s_half, h[2] * s_half)
-    to_c = _axpy(1.0, _qr(knee_q, shin), thigh)  # hip -> ankle after the knee turned
+    return _axpy(1.0, _qr(knee_q, shin), thigh), knee_q, c_half, s_half  # hip -> ankle now
+
+
+@njit(cache=True, inline="always")
+def _leg_aim(sp, kn):
+    """Two-bone stage 4: the hip's turn of the ankle onto the goal (the target, or as near
+    as the leg spans)."""
+    to_t, d, span = sp[7], sp[8], sp[10]
+    to_c = kn[0]
     if d > EPS:
         goal = (to_t[0] * span / d, to_t[1] * span / d, to_t[2] * span / d)
     else:
         goal = to_c
-    hip_q = _arc(to_c, goal)
+    return _arc(to_c, goal), goal
+
+
+@njit(cache=True, inline="always")
+def _leg_pole_weight(sp, am, pole):
+    """Two-bone stage 5: what the twist about hip->goal that turns the knee towards the
+    pole needs, and its weight."""
+    thigh = sp[1]
+    hip_q, goal = am
     g = math.sqrt(_dot(goal, goal))
+    u, kp, pp, w = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
     if g > EPS:  # twist about hip->goal so the knee's offset from that line faces the pole
         u = (goal[0] / g, goal[1] / g, goal[2] / g)
         k = _qr(hip_q, thigh)
@@ -354,18 +395,25 @@ def _two_bone(a, b, c, knee_rot, t, pole, knee_axis, soften, min_rest):
         # reliable direction (a straight leg): fade the twist out instead of switching it off
         fade = POLE_FADE * math.sqrt(_dot(thigh, thigh))
         w = smoothstep(math.sqrt(_dot(kp, kp)) / fade) * smoothstep(math.sqrt(_dot(pp, pp)) / fade)
-        if w > 0.0:
-            sin_t, cos_t = _dot(u, _cross(kp, pp)), _dot(kp, pp)
-            if w >= 1.0:  # the whole twist: (cos, sin) of it halved, as for the knee
-                n = math.sqrt(sin_t * sin_t + cos_t * cos_t)
-                tw = (1.0, 0.0, 0.0, 0.0)
-                if n > 0.0:
-                    ch, sh = half_angle(cos_t / n, sin_t / n)
-                    tw = (ch, u[0] * sh, u[1] * sh, u[2] * sh)
-            else:
-                tw = _axis_angle(u, w * math.atan2(sin_t, cos_t))
-            hip_q = _qn(_qm(tw, hip_q))
-    return hip_q, knee_q, c_half, s_half, reached
+    return hip_q, u, kp, pp, w
+
+
+@njit(cache=True, inline="always")
+def _leg_twist(pw):
+    """Two-bone stage 6: the hip's rotation with the twist towards the pole (weight w)."""
+    hip_q, u, kp, pp, w = pw
+    if w > 0.0:
+        sin_t, cos_t = _dot(u, _cross(kp, pp)), _dot(kp, pp)
+        if w >= 1.0:  # the whole twist: (cos, sin) of it halved, as for the knee
+            n = math.sqrt(sin_t * sin_t + cos_t * cos_t)
+            tw = (1.0, 0.0, 0.0, 0.0)
+            if n > 0.0:
+                ch, sh = half_angle(cos_t / n, sin_t / n)
+                tw = (ch, u[0] * sh, u[1] * sh, u[2] * sh)
+        else:
+            tw = _axis_angle(u, w * math.atan2(sin_t, cos_t))
+        hip_q = _qn(_qm(tw, hip_q))
+    return hip_q
 
 
 @njit(cache=True, inline="always")
@@ -444,6 +492,80 @@ def legs_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, p
             for j in range(hip, legs[leg, 3]):
                 fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, j)
             out_reached[n, leg] = reached
+
+
+@njit(cache=True, inline="always")
+def _leg_reach_at(rot_ws, pos_ws, target, knee_axis, n, leg, hip, knee, ankle):
+    """`_leg_reach` of leg `leg` of character n, read from the posed buffers."""
+    return _leg_reach(
+        (pos_ws[n, hip, 0], pos_ws[n, hip, 1], pos_ws[n, hip, 2]),
+        (pos_ws[n, knee, 0], pos_ws[n, knee, 1], pos_ws[n, knee, 2]),
+        (pos_ws[n, ankle, 0], pos_ws[n, ankle, 1], pos_ws[n, ankle, 2]),
+        (rot_ws[n, knee, 0], rot_ws[n, knee, 1], rot_ws[n, knee, 2], rot_ws[n, knee, 3]),
+        (target[n, leg, 0], target[n, leg, 1], target[n, leg, 2]),
+        (knee_axis[leg, 0], knee_axis[leg, 1], knee_axis[leg, 2]))
+
+
+@njit(cache=True, inline="always")
+def _leg_pole(pole, n, leg):
+    return pole[n, leg, 0], pole[n, leg, 1], pole[n, leg, 2]
+
+
+@njit(cache=True, inline="always")
+def _leg_foot(rot_ws, foot_goal, foot_weight, n, leg, ankle, hip_q, knee_q):
+    """`_foot_delta` of leg `leg` of character n."""
+    return _foot_delta(
+        hip_q, knee_q,
+        (rot_ws[n, ankle, 0], rot_ws[n, ankle, 1], rot_ws[n, ankle, 2], rot_ws[n, ankle, 3]),
+        (foot_goal[n, leg, 0], foot_goal[n, leg, 1], foot_goal[n, leg, 2], foot_goal[n, leg, 3]),
+        foot_weight[n, leg])
+
+
+@njit(cache=True, inline="always")
+def _leg_apply(rot_ls, rot_ws, n, hip, knee, ankle, axis, hip_q, kn, fd):
+    """The solve's local corrections, post-multiplied onto the leg's local rotations."""
+    hr = (rot_ws[n, hip, 0], rot_ws[n, hip, 1], rot_ws[n, hip, 2], rot_ws[n, hip, 3])
+    s_half = kn[3]
+    _post_mul(rot_ls, n, hip, _qm(_qc(hr), _qm(hip_q, hr)))
+    _post_mul(rot_ls, n, knee, (kn[2], axis[0] * s_half, axis[1] * s_half, axis[2] * s_half))
+    _post_mul(rot_ls, n, ankle, fd)
+
+
+@njit(cache=True, error_model="numpy")
+def leg_pair_ik_rows(rot_ls, rot_ws, pos_ws, out_reached, pos_ls, parents, target, pole,
+                     foot_goal, foot_weight, legs, knee_axis, soften, min_rest, start, stop):
+    """`legs_ik_rows` for two legs whose subtrees [hip, stop) are disjoint (the foot lock's):
+    the same results, the two solves run interleaved stage by stage. Each is a long chain of
+    square roots and divisions; interleaved, the CPU works on one leg while the other
+    waits (~1.3x the speed of one after the other, 10k characters, this 2-core machine;
+    two characters at a time, four chains, spilled registers and was slower)."""
+    h0, k0, a0, e0 = legs[0, 0], legs[0, 1], legs[0, 2], legs[0, 3]
+    h1, k1, a1, e1 = legs[1, 0], legs[1, 1], legs[1, 2], legs[1, 3]
+    x0 = (knee_axis[0, 0], knee_axis[0, 1], knee_axis[0, 2])
+    x1 = (knee_axis[1, 0], knee_axis[1, 1], knee_axis[1, 2])
+    for n in range(start, stop):
+        re0 = _leg_reach_at(rot_ws, pos_ws, target, knee_axis, n, 0, h0, k0, a0)
+        re1 = _leg_reach_at(rot_ws, pos_ws, target, knee_axis, n, 1, h1, k1, a1)
+        sp0 = _leg_span(re0, soften, min_rest)
+        sp1 = _leg_span(re1, soften, min_rest)
+        kn0 = _leg_knee(sp0)
+        kn1 = _leg_knee(sp1)
+        am0 = _leg_aim(sp0, kn0)
+        am1 = _leg_aim(sp1, kn1)
+        pw0 = _leg_pole_weight(sp0, am0, _leg_pole(pole, n, 0))
+        pw1 = _leg_pole_weight(sp1, am1, _leg_pole(pole, n, 1))
+        hq0 = _leg_twist(pw0)
+        hq1 = _leg_twist(pw1)
+        fd0 = _leg_foot(rot_ws, foot_goal, foot_weight, n, 0, a0, hq0, kn0[1])
+        fd1 = _leg_foot(rot_ws, foot_goal, foot_weight, n, 1, a1, hq1, kn1[1])
+        _leg_apply(rot_ls, rot_ws, n, h0, k0, a0, x0, hq0, kn0, fd0)
+        _leg_apply(rot_ls, rot_ws, n, h1, k1, a1, x1, hq1, kn1, fd1)
+        for k in range(max(e0 - h0, e1 - h1)):    # the legs' subtrees, joint by joint
+            if h0 + k < e0:
+                fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, h0 + k)
+            if h1 + k < e1:
+                fk_joint(rot_ws, pos_ws, rot_ls, pos_ls, parents, n, h1 + k)
+        out_reached[n, 0], out_reached[n, 1] = sp0[9], sp1[9]
 
 
 @njit(cache=True)
