@@ -168,6 +168,6 @@ def test_kernel_calls_time_every_kernel_a_crowd_step_calls(builtin_library):
     names = set(kc.by_name)
     assert {"sample_slots_into", "blend_slots_into", "inertialize_apply_into",
             "connect_into", "fk_into", "foot_lock_into", "publish_into"} <= names
-    assert names & {"decide_into", "decide_switch_into"}    # serially in one call
+    assert names & {"decide_into", "decide_switch_bound"}    # serially in one call
     assert 0 < kc.seconds < wall and kc.count >= 5 * len(names)
     assert wrapper_overhead(2000) >= 0

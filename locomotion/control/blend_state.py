@@ -42,6 +42,7 @@ from ..blend.blend_space import AXES, blend_features
 from ..blend.cycles import phase_of
 from ..blend.interp import BlendSet
 from ..errors import LocomotionError
+from ..kernels import bound as KB
 from ..kernels import playback as KP
 from ..kernels import sources as KSrc
 
@@ -98,6 +99,9 @@ class SourceRows:
         self.turn, self.turn_rate = np.zeros(n), np.zeros(n)
         self.direction, self.direction_rate = np.zeros(n), np.zeros(n)
         self.delta = np.zeros((n, 3))
+        # the every-row calls' arguments, bound at their first step (kernels/bound.py): the
+        # arrays stay put from then on (the crowd's layout re-homed them before)
+        self.step_bound = self.pose_bound = None
 
     def take(self, rows):
         """The rows' BlendState as a new, contiguous one."""
@@ -358,24 +362,28 @@ class BlendSource:
         (held (N, 2) the slots holding it), in one kernel call (KSrc.direction_step_into)
         instead of five; direction (N,) scratch for the move directions. w: the weights, in
         place."""
-        st, bs = sr.state, self.set
-        KSrc.direction_step_into(
-            direction, w, sr.direction, sr.direction_rate, float(self.spec.halflife),
-            self.around, self.around_dir, st.phase, st.times, st.prev_times, st.wrap,
-            st.root_pos, st.root_yaw, bs.knot_u, bs.knot_t, bs.synced, bs.span_begin,
-            bs.span_end, bs.traj, bs.first, bs.count, bs.t0, bs.frame_time, sr.delta, rows,
-            held, s.move, s.facing, s.root_yaw, deadzone, s.slot_time, s.delta, s.slot_clip,
-            s.weight_mid, dt, step_dt)
+        if sr.step_bound is None:
+            st, bs = sr.state, self.set
+            sr.step_bound = KB.bind_direction_step(
+                direction, w, sr.direction, sr.direction_rate, float(self.spec.halflife),
+                self.around, self.around_dir, st.phase, st.times, st.prev_times, st.wrap,
+                st.root_pos, st.root_yaw, bs.knot_u, bs.knot_t, bs.synced, bs.span_begin,
+                bs.span_end, bs.traj, bs.first, bs.count, bs.t0, bs.frame_time, sr.delta,
+                rows, held, s.move, s.facing, s.root_yaw, deadzone, s.slot_time, s.delta,
+                s.slot_clip, s.weight_mid, dt)
+        KB.direction_step_bound(sr.step_bound, step_dt)
 
     def pose_every_row(self, sr, rows, w, s, k, held):
         """`pose` of every row of crowd state `s`, then the posture and contacts into the
         slots holding source k (held (N, 2)), in one kernel call (KSrc.posed_into)."""
-        st, bs = sr.state, self.set
-        KSrc.posed_into(s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held, st.rot, st.pos,
-                        st.clip_rot, st.clip_pos, st.contacts, st.root_pos, st.root_yaw,
-                        st.phase, st.times, w, bs.frames_rot, bs.frames_pos, bs.first,
-                        bs.count, bs.t0, bs.frame_time, bs.body_root, bs.knot_u, bs.stance,
-                        bs.labels)
+        if sr.pose_bound is None:
+            st, bs = sr.state, self.set
+            sr.pose_bound = KB.bind_posed(
+                s.slot_rot, s.slot_pos, s.src_contacts, k, rows, held, st.rot, st.pos,
+                st.clip_rot, st.clip_pos, st.contacts, st.root_pos, st.root_yaw, st.phase,
+                st.times, w, bs.frames_rot, bs.frames_pos, bs.first, bs.count, bs.t0,
+                bs.frame_time, bs.body_root, bs.knot_u, bs.stance, bs.labels)
+        KB.posed_bound(sr.pose_bound)
 
     def pose(self, sr, rows, w):
         """The motion-root relative postures at the current phases into sr.state.rot / pos."""
@@ -387,8 +395,13 @@ class BlendSource:
         """(rot, pos, delta) of the rows one step on and the root step to it, from a copy:
         what inertialization needs of a new motion (held rows keep pose and step)."""
         sub = sr.take(rows)
-        delta = sr.delta[rows].copy()
+        delta = sr.delta[rows]        # (a copy: rows index it)
         go = ~np.asarray(held, bool)
+        if go.all():      # every row goes on: the copy itself steps
+            self.set.advance_checked(sub, w, dt, from_zero=True)
+            delta = np.column_stack([sub.root_pos[:, 0], sub.root_pos[:, 2], sub.root_yaw])
+            self._pose(sub, w)        # (from the origin: the root step is taken first)
+            return sub.rot, sub.pos, delta
         if go.any():
             part = _Rows()
             for name in _STATE_FIELDS:

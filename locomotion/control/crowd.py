@@ -58,6 +58,7 @@ from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
 from ..kernels import warp as KW
+from ..kernels import bound as KB
 from ..kernels import sources as KSrc
 from ..kernels import switch as KSw
 from ..kernels.sample import render_into
@@ -88,6 +89,7 @@ MIN_PLAY_RATE, MAX_PLAY_RATE = 0.25, 2.0
 WARP_HALFLIFE = 0.1        # s: the orientation warp's easing
 MAX_WARP_DEG = 45.0        # the most the lower body turns away from the chest
 _WARP_LIMIT = np.radians(MAX_WARP_DEG)
+PLAY_VIEWS = 64            # counts of rows playing the sources whose views are kept
 
 
 class WorldPose:
@@ -303,6 +305,7 @@ class Crowd:
         self._play_counts = np.zeros((S, 2), np.int64)
         self._nobody = [_NOT_PLAYING] * S
         self._plays = self._goes = self._nobody
+        self._play_views = {}       # `_find_playing`'s views by counts
         self._sourcing = False      # some row plays a source this step (`_find_playing`)
         self._directions = np.zeros(N)    # a direction blend's move directions (scratch)
         self._whole = True    # a source every row plays goes in one call (warm-up: both ways)
@@ -344,6 +347,9 @@ class Crowd:
         self._decide_switch_args = self._decide_args + (
             self._trigger_cols, s.rec, s.enter_src, s.changed, s.prev_state, s.fade_curve,
             s.slot_rate, t.loop_settings, s.play_fade)
+        # serial: one struct to unbox per step instead of 59 arrays (kernels/bound.py)
+        self._decide_bound = None if self.parallel else KB.bind_decide(
+            *self._decide_switch_args)
 
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
@@ -865,7 +871,7 @@ class Crowd:
         if self._walled:
             self._walled = placement.slide_along_walls(s)
         if k.decide_switch is not None:    # serial: decide, triggers and switch in one call
-            switched = k.decide_switch(*self._decide_switch_args)
+            switched = k.decide_switch(self._decide_bound)
             preps = switched < 0
         else:
             preps, switched = k.decide(*self._decide_args), -1
@@ -1051,6 +1057,8 @@ class Crowd:
                 st = self.rows[k].state
                 for slot in (0, 1):
                     m = held_slot[sel, slot]
+                    if not m.any():     # (a switch mostly has it in one slot)
+                        continue
                     now_rot[sel[m], slot], now_pos[sel[m], slot] = st.rot[r[m]], st.pos[r[m]]
                     next_rot[sel[m], slot], next_pos[sel[m], slot] = rot[m], pos[m]
         kn.switch_record(s.off_rot, s.off_rot_vel, s.off_pos, s.off_pos_vel, s.rel_rot,
@@ -1129,9 +1137,14 @@ class Crowd:
             rows = np.flatnonzero(s.prep == k)
             if rows.size:
                 w = self._weights(k, rows)
-                speed = np.hypot(s.last_delta[rows, 0], s.last_delta[rows, 1]) / self.dt
-                src.prepare(self.rows[k], rows, w, speed, s.heading_rate[rows],
-                            np.nan_to_num(self._move_direction(rows)))
+                speed = turn = direction = None      # (what this kind of source starts from)
+                if src.space is None:
+                    direction = self._move_direction(rows)
+                    direction[np.isnan(direction)] = 0.0   # np.nan_to_num (never infinite)
+                else:
+                    speed = np.hypot(s.last_delta[rows, 0], s.last_delta[rows, 1]) / self.dt
+                    turn = s.heading_rate[rows]
+                src.prepare(self.rows[k], rows, w, speed, turn, direction)
                 self._keep_weights(k, rows, w)
 
     def _enter_sources(self):
@@ -1148,19 +1161,22 @@ class Crowd:
         unless a play rate was set or a character is slowed)."""
         if not (self._rated or self._analog):
             return ((slice(None), 1.0),)
+        if len(rows) == 1:     # one row, one group (fancy indexing, np.unique, masks: ~10 us)
+            n = rows[0]
+            return ((slice(None), float(self.s.cadence[n, slot[0]] if self._analog
+                                        else self.s.play_rate[n])),)
         rates = self.s.cadence[rows, slot] if self._analog else self.s.play_rate[rows]
-        if len(rates) == 1:     # one row, one group (np.unique's sort and the masks: ~10 us)
-            return ((slice(None), float(rates[0])),)
         return [(rates == r, float(r)) for r in np.unique(rates)]
 
     def _peek(self, k, rows, held, slot):
         """Source k's `peek` (posture and root step one step on) at the rows' rates."""
         src, w, dt = self.sources[k], self._weights(k, rows), self.dt
-        if not (self._rated or self._analog):
-            return src.peek(self.rows[k], rows, w, held, dt)
+        groups = self._by_rate(rows, slot)
+        if len(groups) == 1:      # every row at one rate (and 1.0 * dt is dt)
+            return src.peek(self.rows[k], rows, w, held, groups[0][1] * dt)
         J = self.skeleton.num_joints
         rot, pos, delta = identity((len(rows), J)), np.zeros((len(rows), J, 3)), np.zeros((len(rows), 3))
-        for part, rate in self._by_rate(rows, slot):
+        for part, rate in groups:
             rot[part], pos[part], delta[part] = src.peek(self.rows[k], rows[part], w[part],
                                                          held[part], rate * dt)
         return rot, pos, delta
@@ -1175,11 +1191,18 @@ class Crowd:
             self._sourcing = False
             return
         self._sourcing = True
-        counts = self._play_counts.tolist()
-        self._plays = [(self._play_rows[k, :c], self._play_held[k, :c])
-                       for k, (c, _) in enumerate(counts)]
-        self._goes = [(self._go_rows[k, :g], self._go_first[k, :g])
-                      for k, (_, g) in enumerate(counts)]
+        # the views depend on the counts alone: made once per counts seen (a few, mostly)
+        key = self._play_counts.tobytes()
+        views = self._play_views.get(key)
+        if views is None:
+            counts = self._play_counts.tolist()
+            views = ([(self._play_rows[k, :c], self._play_held[k, :c])
+                      for k, (c, _) in enumerate(counts)],
+                     [(self._go_rows[k, :g], self._go_first[k, :g])
+                      for k, (_, g) in enumerate(counts)])
+            if len(self._play_views) < PLAY_VIEWS:
+                self._play_views[key] = views
+        self._plays, self._goes = views
 
     def _playing(self, k):
         """Rows playing source k, and whether each has it in slot 0 / slot 1."""
@@ -1306,7 +1329,7 @@ def _kernels(parallel):
         switch=pick(KP, "switch_into"), match_travel=pick(KT, "match_travel_into"),
         advance_fade=pick(KP, "advance_fade_into"), root_step=pick(KP, "root_step_into"),
         contacts=pick(KP, "contacts_into"), publish=pick(KP, "publish_into"),
-        decide_switch=None if parallel else KP.decide_switch_into)
+        decide_switch=None if parallel else KB.decide_switch_bound)
 
 
 _NOT_PLAYING = (np.zeros(0, np.int64), np.zeros((0, 2), np.bool_))
