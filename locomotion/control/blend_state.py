@@ -356,12 +356,12 @@ class BlendSource:
         KSrc.step_delta_into(sr.delta, rows, sub.root_pos, sub.root_yaw)
         sr.put(rows, sub, ("phase", "times", "prev_times", "wrap"))
 
-    def step_every_row(self, sr, rows, w, dt, step_dt, s, held, deadzone, direction):
-        """A direction blend that every row of crowd state `s` plays, none held, at one rate:
-        `drive` over dt and `step` of step_dt, then the phase and root step into the slots
-        (held (N, 2) the slots holding it), in one kernel call (KSrc.direction_step_into)
-        instead of five; direction (N,) scratch for the move directions. w: the weights, in
-        place."""
+    def step_every_row(self, sr, rows, w, dt, step_dt, s, held, deadzone, direction, k):
+        """A direction blend (source k) that every row of crowd state `s` plays, none held,
+        at one rate: `drive` over dt and `step` of step_dt, then the phase and root step into
+        the slots (held (N, 2) the slots holding it), then `pose_every_row`, in one kernel
+        call (KSrc.direction_step_into, KSrc.posed_into) instead of six; direction (N,)
+        scratch for the move directions. w: the weights, in place."""
         if sr.step_bound is None:
             st, bs = sr.state, self.set
             sr.step_bound = KB.bind_direction_step(
@@ -371,11 +371,16 @@ class BlendSource:
                 bs.span_end, bs.traj, bs.first, bs.count, bs.t0, bs.frame_time, sr.delta,
                 rows, held, s.move, s.facing, s.root_yaw, deadzone, s.slot_time, s.delta,
                 s.slot_clip, s.weight_mid, dt)
-        KB.direction_step_bound(sr.step_bound, step_dt)
+        KB.direction_step_posed_bound(sr.step_bound, self._pose_bound(sr, rows, w, s, k, held),
+                                      step_dt)
 
     def pose_every_row(self, sr, rows, w, s, k, held):
         """`pose` of every row of crowd state `s`, then the posture and contacts into the
         slots holding source k (held (N, 2)), in one kernel call (KSrc.posed_into)."""
+        KB.posed_bound(self._pose_bound(sr, rows, w, s, k, held))
+
+    def _pose_bound(self, sr, rows, w, s, k, held):
+        """`pose_every_row`'s arguments, bound at the first call."""
         if sr.pose_bound is None:
             st, bs = sr.state, self.set
             sr.pose_bound = KB.bind_posed(
@@ -383,7 +388,7 @@ class BlendSource:
                 st.clip_rot, st.clip_pos, st.contacts, st.root_pos, st.root_yaw, st.phase,
                 st.times, w, bs.frames_rot, bs.frames_pos, bs.first, bs.count, bs.t0,
                 bs.frame_time, bs.body_root, bs.knot_u, bs.stance, bs.labels)
-        KB.posed_bound(sr.pose_bound)
+        return sr.pose_bound
 
     def pose(self, sr, rows, w):
         """The motion-root relative postures at the current phases into sr.state.rot / pos."""

@@ -13,7 +13,8 @@ blend-space state adds a few batched calls per source):
                               switch), fades advanced, the input magnitude's cadence
                               and stride (control/analog.py), root motion, the motion
                               root moved
-  2. sample                   both slots' clips (blend sources: their N-way blends)
+  2. sample                   both slots' clips (blend sources: their N-way blends; a
+                              direction blend every row plays is posed as it steps, in 1)
   3. blend                    the slots' crossfade
   4. inertialize              offsets decayed (snapped to 0 once negligible) and added
   5. connect                  placed in the world: yaw and ground translation only (and
@@ -195,7 +196,6 @@ class Crowd:
         self.layout = snapshot.Layout(self)    # the per-character arrays, in one buffer
         self._weight_views = [_contiguous(self.s.src_w[:, k, :len(src.set.names)])
                               for k, src in enumerate(self.sources)]
-        self._bind_decide()
         self.listeners, self.watch = events.Listeners(), events.Watch()
         self._watching = False     # someone listens to clip_end or notify
         self._listening = False    # someone listens at all
@@ -204,6 +204,7 @@ class Crowd:
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
         self._switching = None     # _record's buffers (_switch_buffers)
         self._source_buffers()
+        self._bind_decide()
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
         # some layer or look-at may be on (set by play_layer, look_at, restore; cleared by the
         # layer stage once it finds none): an idle stage costs one attribute test
@@ -306,6 +307,7 @@ class Crowd:
         self._nobody = [_NOT_PLAYING] * S
         self._plays = self._goes = self._nobody
         self._play_views = {}       # `_find_playing`'s views by counts
+        self._posed = []            # sources posed by `_advance_sources` this step
         self._sourcing = False      # some row plays a source this step (`_find_playing`)
         self._directions = np.zeros(N)    # a direction blend's move directions (scratch)
         self._whole = True    # a source every row plays goes in one call (warm-up: both ways)
@@ -347,9 +349,11 @@ class Crowd:
         self._decide_switch_args = self._decide_args + (
             self._trigger_cols, s.rec, s.enter_src, s.changed, s.prev_state, s.fade_curve,
             s.slot_rate, t.loop_settings, s.play_fade)
-        # serial: one struct to unbox per step instead of 59 arrays (kernels/bound.py)
+        # serial: one struct to unbox per step instead of 59 arrays (kernels/bound.py), which
+        # finds the rows playing the sources too
         self._decide_bound = None if self.parallel else KB.bind_decide(
-            *self._decide_switch_args)
+            *self._decide_switch_args, self._play_rows, self._play_held, self._go_rows,
+            self._go_first, self._play_counts)
 
     def _warm_up(self):
         """Run the step (every kernel, a switch included) once on this crowd's buffers, so
@@ -871,7 +875,7 @@ class Crowd:
         if self._walled:
             self._walled = placement.slide_along_walls(s)
         if k.decide_switch is not None:    # serial: decide, triggers and switch in one call
-            switched = k.decide_switch(self._decide_bound)
+            switched, playing = k.decide_switch(self._decide_bound)
             preps = switched < 0
         else:
             preps, switched = k.decide(*self._decide_args), -1
@@ -886,10 +890,11 @@ class Crowd:
                                 s.slot_rate, s.weight, s.last_times, store.table, t.settings,
                                 self.src_f, s.src_w, self.src_seg, self.src_period,
                                 t.loop_settings, s.play_fade)
+            playing = -1
         if self.sources:
             if switched:      # only a switch enters a source
                 self._enter_sources()
-            self._find_playing()
+            self._find_playing(playing)
         hidden = np.count_nonzero(s.hidden_step) != 0
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
@@ -1181,12 +1186,16 @@ class Crowd:
                                                          held[part], rate * dt)
         return rot, pos, delta
 
-    def _find_playing(self):
+    def _find_playing(self, playing=-1):
         """The rows playing each source, once the step's switches are made (the slots' clips
-        and rates hold until the step is published), and those of them not held."""
+        and rates hold until the step is published), and those of them not held; `playing`
+        how many play one, when decide_switch_bound found them (-1: found here)."""
         s = self.s
-        if not KSrc.playing_into(self._play_rows, self._play_held, self._go_rows, self._go_first,
-                                 self._play_counts, s.slot_clip, s.slot_rate):
+        if playing < 0:
+            playing = KSrc.playing_into(self._play_rows, self._play_held, self._go_rows,
+                                        self._go_first, self._play_counts, s.slot_clip,
+                                        s.slot_rate)
+        if not playing:
             self._plays = self._goes = self._nobody
             self._sourcing = False
             return
@@ -1212,6 +1221,7 @@ class Crowd:
         """Step the blend sources playing: weights from the input's speed and the steering's
         turn rate, phase into the slot times, root step added to the slots' delta."""
         s, dt = self.s, self.dt
+        posed = self._posed = []
         for k, src in enumerate(self.sources):
             rows, held_slot = self._playing(k)
             if not rows.size:
@@ -1221,9 +1231,10 @@ class Crowd:
             if (go.size == self.n and src.space is None and self._whole
                     and self._weight_views[k] is not None):
                 rates = self._by_rate(go, first)
-                if len(rates) == 1:      # one rate: in one call
+                if len(rates) == 1:      # one rate: stepped and posed in one call
                     src.step_every_row(sr, rows, self._weight_views[k], dt, rates[0][1] * dt, s,
-                                       held_slot, self._deadzone, self._directions)
+                                       held_slot, self._deadzone, self._directions, k)
+                    posed.append(k)
                     continue
             if go.size:
                 w = self._weights(k, go)
@@ -1274,7 +1285,7 @@ class Crowd:
         s = self.s
         for k, src in enumerate(self.sources):
             rows, held_slot = self._playing(k)
-            if not rows.size:
+            if not rows.size or k in self._posed:     # (posed as it stepped)
                 continue
             if rows.size == self.n and self._whole and self._weight_views[k] is not None:
                 src.pose_every_row(self.rows[k], rows, self._weight_views[k], s, k, held_slot)

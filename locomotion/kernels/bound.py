@@ -3,7 +3,7 @@ structref that the step passes instead (a Controller's step is mostly call overh
 checks and unboxes each array argument, ~0.1-0.3 us apiece, and decide_switch_into takes 59).
 
     b = bind_decide(go, go_late, ..., play_fade)     # once, when the crowd is made
-    switched = decide_switch_bound(b)                # each step: one argument to unbox
+    switched, playing = decide_switch_bound(b)       # each step: one argument to unbox
 
 A bound struct holds the arrays themselves (views of the crowd's buffers, written in place),
 so it stays valid as long as no array is re-homed (replaced by another object); the crowd
@@ -15,7 +15,7 @@ from numba.core.extending import overload
 from numba.experimental import structref
 
 from .playback import decide_switch_into
-from .sources import direction_step_into, posed_into
+from .sources import direction_step_into, playing_into, posed_into
 
 
 @structref.register
@@ -54,7 +54,8 @@ _DECIDE = bundler((
     "state_clip", "state_steer", "steering", "src_f", "src_w", "src_seg", "src_period",
     "params", "param", "cmp", "state_loop", "latch", "cut", "cancel", "contacts",
     "last_delta", "clip_turn", "turn_scale", "dt", "triggers", "rec", "enter_src", "changed",
-    "prev_state", "fade_curve", "slot_rate", "loop_set", "play_fade"))
+    "prev_state", "fade_curve", "slot_rate", "loop_set", "play_fade", "play_rows", "play_held",
+    "go_rows", "go_first", "play_counts"))
 
 
 @njit(cache=True)
@@ -64,8 +65,10 @@ def bind_decide(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                 facing, ct, downs, st, tr, tr_from, tr_min, state_clip, state_steer, steering,
                 src_f, src_w, src_seg, src_period, params, param, cmp, state_loop, latch, cut,
                 cancel, contacts, last_delta, clip_turn, turn_scale, dt, triggers, rec,
-                enter_src, changed, prev_state, fade_curve, slot_rate, loop_set, play_fade):
-    """decide_switch_into's arguments (in its order) bound for `decide_switch_bound`."""
+                enter_src, changed, prev_state, fade_curve, slot_rate, loop_set, play_fade,
+                play_rows, play_held, go_rows, go_first, play_counts):
+    """decide_switch_into's arguments (in its order), then playing_into's outputs, bound for
+    `decide_switch_bound`."""
     return _DECIDE(go, go_late, go_entry, prep, state, time_in_state, resume, pend, pend_armed,
                    queue, queue_head, queue_len, conds_out, heading_step_out, heading_rate, fade,
                    slot_clip, slot_time, slot_loop, weight, last_times, root_yaw, move, run,
@@ -73,13 +76,15 @@ def bind_decide(go, go_late, go_entry, prep, state, time_in_state, resume, pend,
                    steering, src_f, src_w, src_seg, src_period, params, param, cmp, state_loop,
                    latch, cut, cancel, contacts, last_delta, clip_turn, turn_scale, dt,
                    triggers, rec, enter_src, changed, prev_state, fade_curve, slot_rate,
-                   loop_set, play_fade)
+                   loop_set, play_fade, play_rows, play_held, go_rows, go_first, play_counts)
 
 
 @njit(cache=True)
 def decide_switch_bound(b):
-    """decide_switch_into on bound arguments (`bind_decide`)."""
-    return decide_switch_into(
+    """decide_switch_into on bound arguments (`bind_decide`): (how many switch, or -1: some
+    character prepares a blend source first; then how many play some source, by
+    sources.playing_into once the switches are made, else 0: the crowd finds them later)."""
+    switched = decide_switch_into(
         b.go, b.go_late, b.go_entry, b.prep, b.state, b.time_in_state, b.resume, b.pend,
         b.pend_armed, b.queue, b.queue_head, b.queue_len, b.conds_out, b.heading_step_out,
         b.heading_rate, b.fade, b.slot_clip, b.slot_time, b.slot_loop, b.weight, b.last_times,
@@ -88,6 +93,11 @@ def decide_switch_bound(b):
         b.params, b.param, b.cmp, b.state_loop, b.latch, b.cut, b.cancel, b.contacts,
         b.last_delta, b.clip_turn, b.turn_scale, b.dt, b.triggers, b.rec, b.enter_src,
         b.changed, b.prev_state, b.fade_curve, b.slot_rate, b.loop_set, b.play_fade)
+    playing = 0
+    if switched >= 0 and b.play_counts.shape[0]:
+        playing = playing_into(b.play_rows, b.play_held, b.go_rows, b.go_first, b.play_counts,
+                               b.slot_clip, b.slot_rate)
+    return switched, playing
 
 
 _DIRECTION_STEP = bundler((
@@ -147,3 +157,11 @@ def posed_bound(b):
                b.clip_rot, b.clip_pos, b.contacts, b.root_pos, b.root_yaw, b.phase, b.times,
                b.w, b.frames_rot, b.frames_pos, b.first, b.count, b.t0, b.frame_time,
                b.body_root, b.knot_u, b.stance, b.labels)
+
+
+@njit(cache=True)
+def direction_step_posed_bound(b, p, step_dt):
+    """`direction_step_bound` then `posed_bound` of the same source: stepped and posed in one
+    call (nothing between the two reads or writes what the other does)."""
+    direction_step_bound(b, step_dt)
+    posed_bound(p)
