@@ -2,6 +2,10 @@
 state machine, pending switches and their sync points, crossfades, loops) over columns of N
 characters, so a step is a fixed, short list of kernel calls whatever N is.
 
+The helpers are ordinary njit functions, which LLVM inlines: numba's own inlining
+(inline="always") of this many helpers into decide's rows took about 40 % of its compile
+time and changed neither its speed nor its bits.
+
 Tables (shared, frozen; built by control/store.py and control/machine.py):
   ct (C, C_COLUMNS)    per clip: frame time, duration, cycle, seamless, locomotion, blend
                        windows (MARKS), gait phase keys (R lift, L lift, next R lift),
@@ -89,7 +93,7 @@ MIN_CLIP_TURN = 0.5               # rad: a clip turning less is not scaled
 
 
 # ---------------------------------------------------------------- what a slot plays
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _window_clip(c, n, src_f, src_w):
     """The clip whose blend windows time a "window" transition: a source's heaviest member."""
     clip = c
@@ -104,7 +108,7 @@ def _window_clip(c, n, src_f, src_w):
     return clip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _mark(c, k, n, ct, src_f, src_w):
     """Blend-window mark k (MARKS order) of what a slot plays: a source's is that of its
     heaviest synchronised member, in phase."""
@@ -122,7 +126,7 @@ def _mark(c, k, n, ct, src_f, src_w):
     return mark
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _cycle(c, ct, src_period):
     if c >= 0:
         b, e = ct[c, C_CYCLE_BEGIN], ct[c, C_CYCLE_END]
@@ -132,21 +136,21 @@ def _cycle(c, ct, src_period):
     return b, e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _seamless(c, ct):
     seamless = c < 0 or ct[c, C_SEAMLESS] != 0.0
     last_use(ct)
     return seamless
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _locomotion(c, ct):
     locomotion = c < 0 or ct[c, C_LOCOMOTION] != 0.0
     last_use(ct)
     return locomotion
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _direction(c, n, ct, src_f, src_w):
     if c >= 0:
         d = ct[c, C_DIRECTION]
@@ -158,7 +162,7 @@ def _direction(c, n, ct, src_f, src_w):
     return d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _phase_keys(c, n, ct, src_f, src_w, src_period):
     """(ok, R lift, L lift, next R lift) of the stride: a source's blended one."""
     if c >= 0:
@@ -180,7 +184,7 @@ def _phase_keys(c, n, ct, src_f, src_w, src_period):
     return ok, r0, l0, r1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _seconds_per_unit(c, n, phase, src_f, src_w, src_seg):
     """Seconds one unit of slot time lasts: 1 for a clip, the blended duration of the
     current segment for a source (whose slot time is its phase)."""
@@ -199,7 +203,7 @@ def _seconds_per_unit(c, n, phase, src_f, src_w, src_seg):
     return spu
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _source_down(s, n, foot, src_f, src_w, src_period):
     """(ok, phase) of a source's blended foot plant (foot 0 left, 1 right)."""
     total, acc = 0.0, 0.0
@@ -215,7 +219,7 @@ def _source_down(s, n, foot, src_f, src_w, src_period):
 
 
 # ---------------------------------------------------------------- transition timing
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def fade_weight(duration, curve, w_start, elapsed):
     """Monotone w_start -> 1 over the duration, linear or smoothstep."""
     if duration <= 0.0:
@@ -224,7 +228,7 @@ def fade_weight(duration, curve, w_start, elapsed):
     return w_start + (1.0 - w_start) * (u if curve == LINEAR else smoothstep(u))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def window_duration(prev, nxt, ct):
     """Overlap window from the blend windows: the previous clip's [blend_begin, end], no
     longer than the next clip's [begin, blend_end]."""
@@ -233,19 +237,19 @@ def window_duration(prev, nxt, ct):
     return max(0.0, min(a, b) if b > 0.0 else a)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def gait_phase(r0, l0, r1, t):
     """Phase in [0, 1) of time t: 0 at a right-foot lift, 0.5 at the left lift."""
     u = (t - r0) % (r1 - r0) + r0
     return 0.5 * (u - r0) / (l0 - r0) if u < l0 else 0.5 + 0.5 * (u - l0) / (r1 - l0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def time_at_phase(r0, l0, r1, phase):
     return r0 + 2.0 * phase * (l0 - r0) if phase < 0.5 else l0 + 2.0 * (phase - 0.5) * (r1 - l0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def crossed(t0, t1, mark, wrap, begin, end):
     """(ok, how long ago): whether time moving t0 -> t1 in one step passed `mark`; with
     `wrap` the step may have wrapped from the cycle's end to its begin."""
@@ -258,7 +262,7 @@ def crossed(t0, t1, mark, wrap, begin, end):
     return False, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def loop_mark(begin, end, duration, window):
     """(leave_at, enter_at) for a clip connected to itself with a crossfade of `window` s:
     both instances play the same gait phase during the blend, centred as the frames allow."""
@@ -266,7 +270,7 @@ def loop_mark(begin, end, duration, window):
     return end - a, begin - a
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _loop_settings(c, ct, loop_set):
     """The loop's settings row for clip c: the seam's (inertialized) for a clip that cannot
     loop by crossfade."""
@@ -274,7 +278,7 @@ def _loop_settings(c, ct, loop_set):
     return loop_set if loopable else loop_set + 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _loop_window(c, ct, st, loop_set):
     window = 0.0
     if st[loop_set, S_MODE] != INERTIALIZE:
@@ -286,7 +290,7 @@ def _loop_window(c, ct, st, loop_set):
 
 
 # ---------------------------------------------------------------- steering and conditions
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _sector(mx, mz, reference):
     """0 forward, 1 left, 2 right, 3 back: where a move points relative to a heading."""
     rel = wrap_angle(math.atan2(mx, mz) - reference)
@@ -297,7 +301,7 @@ def _sector(mx, mz, reference):
     return 1 if rel > 0.0 else 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def turn_side(rate, left_down, right_down):
     """+1 (left) or -1: the way to turn for an input straight back. A heading already turning
     keeps turning its way; else the foot in contact decides (the free foot opens the turn:
@@ -309,7 +313,7 @@ def turn_side(rate, left_down, right_down):
     return 1.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def sided(err, side):
     """A heading error, its sign `side`'s within REVERSE_TIE of straight back."""
     if abs(err) > math.pi - REVERSE_TIE:
@@ -317,14 +321,14 @@ def sided(err, side):
     return err
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def turn_error(mx, mz, heading, travel, side):
     """How far the input turns from the travel direction (the heading plus the clip's
     `travel`), as the steering turns, `side`'s way for an input straight back."""
     return sided(wrap_angle(math.atan2(mx, mz) - heading - travel), side)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def turn_share(err, clip_turn):
     """The share of its clip's turn a clip-steered state turns the heading by: the turn asked
     for over the clip's, within TURN_SCALE (1: a clip that barely turns, or the other way)."""
@@ -333,7 +337,7 @@ def turn_share(err, clip_turn):
     return min(max(err / clip_turn, TURN_SCALE[0]), TURN_SCALE[1])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def conditions(mx, mz, run, facing, heading, steering, clip_done, travel=0.0, side=1.0,
                rate=0.0):
     """The machine's condition bits from the input and heading (facing NaN: not locked).
@@ -366,7 +370,7 @@ def conditions(mx, mz, run, facing, heading, steering, clip_done, travel=0.0, si
     return bits
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _compare(x, op, value):
     if op == OP_LT:
         return x < value
@@ -381,7 +385,7 @@ def _compare(x, op, value):
     return x != value
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def parameter_bits(n, params, param, cmp):
     """The condition bits of character n's parameters (set when non-zero) and comparisons."""
     bits = 0
@@ -395,7 +399,7 @@ def parameter_bits(n, params, param, cmp):
     return bits
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def heading_step(error, rate, halflife, max_rate, dt):
     """(heading change, new turn rate) over dt: a critically damped spring pulls the heading
     onto the target `error` rad ahead, its rate capped at max_rate."""
@@ -404,7 +408,7 @@ def heading_step(error, rate, halflife, max_rate, dt):
     return max(-limit, min(limit, delta)), max(-max_rate, min(max_rate, rate))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def desired_heading(mx, mz, facing, steer, heading, travel, steering):
     """The held facing (a "facing" state with one given), the move direction less the clip's
     travel direction, or with no input the current heading (the turn winds down)."""
@@ -418,26 +422,26 @@ def desired_heading(mx, mz, facing, steer, heading, travel, steering):
 
 
 # ---------------------------------------------------------------- slots
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def dominant(n, slot_clip, weight):
     # no branch: a caller branching on a branchy helper's result keeps its reference counts
     return int((slot_clip[n, 1] != EMPTY) & (weight[n] >= 0.5))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _set_slot(n, s, c, t, loop, rate, slot_clip, slot_time, slot_loop, slot_rate, last_times):
     slot_clip[n, s], slot_time[n, s], slot_loop[n, s], slot_rate[n, s] = c, t, loop, rate
     last_times[n, s, 0], last_times[n, s, 1] = t, t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _clear_slot1(n, slot_clip, weight, fade):
     slot_clip[n, 1] = EMPTY
     weight[n] = 0.0
     fade[n, 0] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, weight, fade):
     """Slot 1's clip, time, loop and rate move into slot 0; slot 1 empties."""
     slot_clip[n, 0], slot_time[n, 0] = slot_clip[n, 1], slot_time[n, 1]
@@ -446,7 +450,7 @@ def _promote_slot1(n, slot_clip, slot_time, slot_loop, slot_rate, last_times, we
     _clear_slot1(n, slot_clip, weight, fade)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _swap_slots(n, slot_clip, slot_time, slot_loop, slot_rate, last_times):
     slot_clip[n, 0], slot_clip[n, 1] = slot_clip[n, 1], slot_clip[n, 0]
     slot_time[n, 0], slot_time[n, 1] = slot_time[n, 1], slot_time[n, 0]
@@ -604,7 +608,7 @@ def decide_switch_into(go, go_late, go_entry, prep, state, time_in_state, resume
                         src_period, loop_set, play_fade, start, stop)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _request(n, pend, pend_armed, state, clip, settings, loop):
     """Ask for a switch (replacing a different pending one); armed once time has passed."""
     if not (pend[n, 0] and pend[n, 1] == state and pend[n, 2] == clip):
@@ -613,7 +617,7 @@ def _request(n, pend, pend_armed, state, clip, settings, loop):
     last_use(pend, pend_armed)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _pop(n, queue, queue_head, queue_len):
     c = queue[n, queue_head[n]]
     queue_head[n] = (queue_head[n] + 1) % queue.shape[1]
@@ -621,7 +625,7 @@ def _pop(n, queue, queue_head, queue_len):
     return c
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip, state_loop):
     """The first transition from s_now whose target the library can play and whose
     conditions hold, or -1 (none, or it leads to s_now: stay). A one-shot state leaves by
@@ -641,7 +645,7 @@ def choose(s_now, bits, time_in_state, tr, tr_from, tr_min, state_clip, state_lo
     return chosen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, queue_head,
              queue_len, st, tr, tr_from, tr_min, state_clip, state_loop, params, param, latch,
              cut, cancel):
@@ -702,7 +706,7 @@ def _machine(n, bits, state, time_in_state, resume, pend, pend_armed, queue, que
              tr, tr_from, tr_min, state_clip, state_loop, params, param, latch, cut, cancel)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop, weight, last_times, ct,
                  downs, st, src_f, src_w, src_seg, src_period):
     """(ok, seconds): whether the pending request's sync point passed in the clip shown most
@@ -750,7 +754,7 @@ def _sync_excess(n, pend, pend_armed, slot_clip, slot_time, slot_loop, weight, l
     return passed, late
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _loop_due(n, go, go_late, go_entry, fade, slot_clip, slot_time, slot_loop, last_times, ct,
               st, loop_set):
     """A looping clip that does not wrap by itself is connected to itself near its cycle end:
@@ -834,7 +838,7 @@ def switch_into_par(rec, enter_src, changed, prev_state, go, go_late, go_entry, 
     return switched
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, src_w, src_seg,
            src_period, loop_set):
     """Time at which clip c enters now, `late` s after its sync point: its begin or the shown
@@ -864,7 +868,7 @@ def _entry(n, c, settings, late, slot_clip, slot_time, weight, ct, st, src_f, sr
     return t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_src, fade,
            fade_curve, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times, ct, st,
            src_f, src_w, src_seg, src_period, loop_set, play_fade):
@@ -917,7 +921,7 @@ def _begin(n, c, settings, late, loop, has_entry, entry, loop_fade, rec, enter_s
              last_times, ct, st, src_f, src_w, src_seg, src_period)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _reverse_fade(n, settings, duration, fade, fade_curve, slot_clip, slot_time, slot_loop,
                   slot_rate, weight, last_times, st):
     """A switch back to the clip a running fade leaves: the fade reverses from 1 - w."""
@@ -930,7 +934,7 @@ def _reverse_fade(n, settings, duration, fade, fade_curve, slot_clip, slot_time,
     weight[n] = fade_weight(duration, fade_curve[n], 1.0 - w, 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _keep_dominant(n, fade, slot_clip, slot_time, slot_loop, slot_rate, weight, last_times):
     """Another switch while a fade runs: the dominant slot stays alone (the recorded offset
     absorbs the dropped part) and the caller starts a fresh fade."""
