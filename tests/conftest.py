@@ -17,11 +17,19 @@ INSTALL_CHECK = pytest.StashKey()
 WHEEL_TEST = "test_install.py::test_the_wheel_installed_in_a_fresh_venv_runs_from_another_folder"
 
 
+def pytest_collection_modifyitems(items):
+    """The wheel test first: under pytest-xdist (the suite's default, `-n auto`) it runs the
+    install check in its worker while the other workers run the rest, so it must not start
+    last and leave them waiting."""
+    items.sort(key=lambda item: not item.nodeid.endswith(WHEEL_TEST))
+
+
 def pytest_collection_finish(session):
-    """When the wheel test is selected, start its install check now, in the background
-    (tests/install_check.py: a minute or more of pip and a cold compile in child processes,
-    on the second core): the test then waits for the result."""
-    if not (os.environ.get("LOCOMOTION_INSTALL_CHECKED") or session.config.option.collectonly) \
+    """Without workers (`-n 0`), when the wheel test is selected, start its
+    install check now, in the background (tests/install_check.py: a minute or more of pip and
+    a cold compile in child processes, on the second core): the test then waits for it."""
+    if not (os.environ.get("LOCOMOTION_INSTALL_CHECKED") or session.config.option.collectonly
+            or os.environ.get("PYTEST_XDIST_WORKER")) \
             and any(item.nodeid.endswith(WHEEL_TEST) for item in session.items):
         import install_check
         session.config.stash[INSTALL_CHECK] = install_check.Background()
