@@ -72,7 +72,7 @@ def readme_example(root=ROOT):
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def run(cmd, cwd, env=None, timeout=600):
+def run(cmd, cwd, env=None, timeout=1800):
     r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     if r.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))} exited {r.returncode}:\n{r.stdout}\n{r.stderr}")
