@@ -44,14 +44,15 @@ class Analog:
         self.dt = crowd.dt
         self.parallel = crowd.parallel
 
-    def scales(self, s):
+    def scales(self, s, scaled_rate):
         """This step's slot cadences (s.cadence) and stride factors (s.stride) from the
-        input; whether any character is slowed."""
+        input, the slots' rates times the cadences into scaled_rate (N, 2); whether any
+        character is slowed."""
         # looked up per call (not held): the profiler times the kernels it finds in modules
         analog_into = KS.analog_into_par if self.parallel else KS.analog_into
         return analog_into(s.cadence, s.stride, s.analog, s.move, s.run, s.slot_clip,
                            s.slot_loop, s.weight, s.play_rate, self.floor, self.src_ratio,
-                           self.deadzone, KS.HALFLIFE, self.dt)
+                           self.deadzone, KS.HALFLIFE, self.dt, s.slot_rate, scaled_rate)
 
     @staticmethod
     def move_feet(s, lock, parallel):

@@ -200,6 +200,7 @@ class Crowd:
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
+                                                    # (x cadences: Analog.scales writes it)
         self._switching = None     # _record's buffers (_switch_buffers)
         self._source_buffers()
         self._look_scratch = None   # (N, P, 4 / 3) the look-at chain's world transforms
@@ -211,8 +212,10 @@ class Crowd:
         self.analog = Analog.of(self)   # None: no walk to scale speeds from
         self._analog = False       # some character is slowed by its input's magnitude
         self._walled = False       # some character was pushed back by a correction
+        self._hidden = True        # some teleport's hidden step may be left (s.hidden_step)
         self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
+        self._feet = np.asarray(self.store.feet)     # (left, right) ankle joints
         self.keeps_footsteps = True    # False: footsteps() stays empty (a Controller's events)
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -687,6 +690,7 @@ class Crowd:
         are doing: state, clip phase, fade, foot-lock decisions (locked feet move along).
         The render interpolation is cleared, so nothing smears across the jump."""
         placement.teleport(self, self._rows(i), position, heading)
+        self._hidden = True
 
     def correct(self, i, position):
         """The game's collision result for the last step: the selected characters' motion
@@ -710,7 +714,7 @@ class Crowd:
         rows = None if i is None else self._rows(i)
         flags, clock = snapshot.restore(self, data, rows)
         self.watch.forget(self.s, slice(None) if rows is None else rows)
-        self._layering = self._warping = True
+        self._layering = self._warping = self._hidden = True
         if rows is None:
             self.steps, self.time, self.clock.accumulator = clock
             self._footsteps.clear()
@@ -880,11 +884,14 @@ class Crowd:
                                 s.slot_rate, s.weight, s.last_times, store.table, t.settings,
                                 self.src_f, s.src_w, self.src_seg, self.src_period,
                                 t.loop_settings, s.play_fade)
+        # the rows that switch (only they record offsets or enter a source)
+        switching = np.flatnonzero(s.rec) if switched else None
         if self.sources:
-            if switched:      # only a switch enters a source
-                self._enter_sources()
+            if switched:
+                self._enter_sources(switching)
             self._find_playing()
-        hidden = np.count_nonzero(s.hidden_step) != 0
+        hidden = self._hidden and np.count_nonzero(s.hidden_step) != 0
+        self._hidden = False       # root_step spends the hidden steps
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
             if hidden:         # a teleport's rows: from where the last step started, moved
@@ -895,17 +902,16 @@ class Crowd:
                            s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
                            s.root_pos, came_from, s.rec, store.matched, store.travel,
                            store.clip_start, store.clip_frames, store.clip_dt, dt)
-        if self.analog is not None:
-            self._analog = self.analog.scales(s)
+        if self.analog is not None:     # (the slots' rates x cadences into _scaled_rate)
+            self._analog = self.analog.scales(s, self._scaled_rate)
         if switched:
-            self._record(np.flatnonzero(s.rec))
+            self._record(switching)
         k.advance_fade(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times, s.slot_time,
                        dt)
         # the slots' rates times the play rates (and the analog cadences), for this stage only
-        scale = s.cadence if self._analog else s.play_rate[:, None] if self._rated else None
-        rate = s.slot_rate
-        if scale is not None:
-            rate = np.multiply(rate, scale, out=self._scaled_rate)
+        rate = self._scaled_rate if self._analog or self._rated else s.slot_rate
+        if self._rated and self.analog is None:
+            np.multiply(s.slot_rate, s.play_rate[:, None], out=rate)
         k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
@@ -1013,8 +1019,9 @@ class Crowd:
         self.steps += 1
         self.time = self.steps * self.dt
         if planted and self.keeps_footsteps:
-            who, foot = np.nonzero(s.planted)
-            feet = np.asarray(self.store.feet)[foot]
+            # np.nonzero's order, from the flat indices: a fifth of its cost over (N, 2)
+            who, foot = np.divmod(np.flatnonzero(s.planted), 2)
+            feet = self._feet[foot]
             self._footsteps.append((who, foot, s.world_pos[who, feet]))
             if len(self._footsteps) > FOOTSTEP_STEPS:
                 del self._footsteps[0]
@@ -1134,10 +1141,12 @@ class Crowd:
                             np.nan_to_num(self._move_direction(rows)))
                 self._keep_weights(k, rows, w)
 
-    def _enter_sources(self):
+    def _enter_sources(self, switching):
+        """Enter the blend sources the switching rows (those with s.rec set) switch to."""
         s = self.s
+        entering = s.enter_src[switching]
         for k, src in enumerate(self.sources):
-            rows = np.flatnonzero(s.enter_src == k)
+            rows = switching[entering == k]
             if rows.size:
                 slot = (s.slot_clip[rows, 1] == src.code).astype(np.int64)
                 src.enter(self.rows[k], rows, self._weights(k, rows), s.slot_time[rows, slot])
@@ -1278,7 +1287,8 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
                               f"{shown(v)}") from None
     if a.shape != shape:
         raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
-    if (np.abs(a) <= bound).all():
+    # two reductions, no temporaries (NaN fails both: checked below)
+    if not a.size or (-bound <= a.min() and a.max() <= bound):
         return a
     bad = ~(np.abs(a) <= bound)
     if nan:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..io.bvh import body_root
 from ..kernels import foot_lock as K
+from ..kernels import stride as KS
 from ..kernels.fk import fk_into
 from .ground import rest_heights
 from .two_bone import legs_of, subtree_stop
@@ -49,20 +50,15 @@ PIVOT_HALFLIFE = 0.5   # s, the body drifts back onto the motion root this fast
 DROP_HALFLIFE = 0.03   # s, the pelvis follows the drop it needs on a spring this fast
 # per-character arrays each step overwrites before reading: no part of a snapshot
 SCRATCH = ("contact", "reached", "target", "pole", "foot_goal", "foot_weight", "stride_off",
-           "pace", "single")
+           "pace")
 MAX_TILT = 25.0        # degrees: on uneven ground a sole turns to the normal at most this far
 
 
-def clip_pace(s, out, single):
+def clip_pace(s, out):
     """Into `out` (N,): the rate crowd state `s`'s characters' clips play at this step while
     the analog stage slows some (s.cadence: its cadence x the play rate per slot), its slots'
-    rates by their blend weights; `single` (N,) bool scratch."""
-    c0, c1 = s.cadence[:, 0], s.cadence[:, 1]
-    np.subtract(c1, c0, out=out)
-    np.multiply(s.weight, out, out=out)
-    np.add(c0, out, out=out)
-    np.equal(s.slot_clip[:, 1], -1, out=single)
-    np.copyto(out, c0, where=single)
+    rates by their blend weights."""
+    KS.clip_pace_into(out, s.cadence, s.weight, s.slot_clip)
     return out
 
 
@@ -149,7 +145,7 @@ class FootLock:
         self.foot_weight = np.zeros((N, 2))
         self.stride_off = np.zeros((N, 2, 2))   # the stride warp's feet shifts (kernels/stride.py)
         self._no_stride = np.zeros((0, 2, 2))
-        self.pace, self.single = np.ones(N), np.zeros(N, np.bool_)   # clip_pace's
+        self.pace = np.ones(N)   # clip_pace's
         # uneven ground's scratch, allocated on first use
         self.floor, self.tilt = np.zeros((0, 2, 2)), np.zeros((0, 2, 4))
 
@@ -228,7 +224,7 @@ class FootLock:
         # feet land and lift at the clips' pace: a slowed clip plants them as at full rate.
         # Unless the analog stage slowed some row (`warped`), every slot plays at the play rate
         # (s.cadence holds it only while the stage runs: a library without a walk has none)
-        pace = clip_pace(bufs, self.pace, self.single) if warped else bufs.play_rate
+        pace = clip_pace(bufs, self.pace) if warped else bufs.play_rate
         contacts = self._contact(contacts)     # (`run` without its checks and `locked`)
         if ground is None:
             self._solve(bufs.local_rot, bufs.local_pos, bufs.world_rot, bufs.world_pos,

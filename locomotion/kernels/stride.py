@@ -65,7 +65,8 @@ def _scaled(c, loop, clip_floor, src_ratio):
 
 @njit(cache=True)
 def _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
-                 clip_floor, src_ratio, deadzone, halflife, dt, start, stop):
+                 clip_floor, src_ratio, deadzone, halflife, dt, slot_rate, scaled_rate, start,
+                 stop):
     scaled = False
     for n in range(start, stop):
         single = slot_clip[n, 1] == -1
@@ -108,27 +109,31 @@ def _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop, weigh
             w = 1.0 if single else (weight[n] if s == 1 else 1.0 - weight[n])
             short += w * (1.0 - sigma / pace)
         stride[n] = 1.0 - short
+        for s in range(2):
+            scaled_rate[n, s] = slot_rate[n, s] * cadence[n, s]
     return scaled
 
 
 @njit(cache=True)
 def analog_into(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
-                clip_floor, src_ratio, deadzone, halflife, dt):
+                clip_floor, src_ratio, deadzone, halflife, dt, slot_rate, scaled_rate):
     """Per character the slots' rate factors cadence (N, 2) (cadence x play rate) and the
     stride factor (N,), the springs in analog (N, A_COLUMNS) advanced. clip_floor (C,) the
     sigma floor with run held of each clip, 0 for a clip that is not scaled; src_ratio (S,)
     per blend source the walk's speed over its slowest member's (0: not scaled), whose
     cadence is rounded to 1 / CADENCE_STEPS (a source steps its rows by groups of one
-    rate) and its stride makes up the rest. weight (N,) slot 1's weight. Returns whether
-    any character's sigma differs from 1."""
+    rate) and its stride makes up the rest. weight (N,) slot 1's weight. Also the slots'
+    rates (N, 2) times their cadences into scaled_rate (N, 2): the rates root motion plays
+    at (for an unscaled row the play rate's product). Returns whether any character's sigma
+    differs from 1."""
     return _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop, weight,
-                        play_rate, clip_floor, src_ratio, deadzone, halflife, dt,
-                        *all_rows(cadence.shape[0]))
+                        play_rate, clip_floor, src_ratio, deadzone, halflife, dt, slot_rate,
+                        scaled_rate, *all_rows(cadence.shape[0]))
 
 
 @njit(cache=True, parallel=True)
 def analog_into_par(cadence, stride, analog, move, run, slot_clip, slot_loop, weight, play_rate,
-                    clip_floor, src_ratio, deadzone, halflife, dt):
+                    clip_floor, src_ratio, deadzone, halflife, dt, slot_rate, scaled_rate):
     """`analog_into` with the characters spread over threads."""
     n = cadence.shape[0]
     chunk_scaled = np.zeros(num_chunks(n), np.bool_)
@@ -136,8 +141,19 @@ def analog_into_par(cadence, stride, analog, move, run, slot_clip, slot_loop, we
         start, stop = chunk_rows(n, c)
         chunk_scaled[c] = _analog_rows(cadence, stride, analog, move, run, slot_clip, slot_loop,
                                        weight, play_rate, clip_floor, src_ratio, deadzone,
-                                       halflife, dt, start, stop)
+                                       halflife, dt, slot_rate, scaled_rate, start, stop)
     return chunk_scaled.any()
+
+
+@njit(cache=True)
+def clip_pace_into(pace, cadence, weight, slot_clip):
+    """Into pace (N,): the rate each character's clips play at this step, its slots'
+    cadences (N, 2) by slot 1's weight (N,), slot 0's alone while slot 1 is empty (what the
+    foot lock's landing and lifting times follow); numpy's arithmetic, operation for
+    operation: c0 + w (c1 - c0)."""
+    for n in range(pace.shape[0]):
+        c0 = cadence[n, 0]
+        pace[n] = c0 if slot_clip[n, 1] == -1 else c0 + weight[n] * (cadence[n, 1] - c0)
 
 
 @njit(cache=True, inline="always")
