@@ -57,6 +57,7 @@ from ..kernels import layers as KL
 from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
+from ..kernels import rows as KR
 from ..kernels import warp as KW
 from ..kernels import sources as KSrc
 from ..kernels import switch as KSw
@@ -215,7 +216,8 @@ class Crowd:
         self._hidden = True        # some teleport's hidden step may be left (s.hidden_step)
         self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
-        self._feet = np.asarray(self.store.feet)     # (left, right) ankle joints
+        self._feet = np.array(self.store.feet, np.int64)     # (left, right) ankle joints
+        self._locked = np.zeros((self.n, 2), np.bool_)      # the feet the foot lock holds
         self.keeps_footsteps = True    # False: footsteps() stays empty (a Controller's events)
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -370,6 +372,13 @@ class Crowd:
             self._step(go, np.full(self.n, False), np.full(self.n, np.nan))
         self.render_pose(0.5)
         self.footsteps()
+        # the bookkeeping kernels the steps may not have reached (none planted, none switched)
+        s = self.s
+        KR.footsteps(s.planted, s.world_pos, self._feet)
+        KR.switch_rows(s.rec, s.enter_src, s.slot_clip)
+        if self.foot_lock is not None:
+            self.foot_lock.locked_into(self._locked)
+        rows_of(np.zeros((1, 2)), (1, 2), "move", MAX_MOVE, broadcast=False)
 
     # ---------------------------------------------------------------- selection helpers
     def _rows(self, i):
@@ -884,10 +893,10 @@ class Crowd:
                                 s.slot_rate, s.weight, s.last_times, store.table, t.settings,
                                 self.src_f, s.src_w, self.src_seg, self.src_period,
                                 t.loop_settings, s.play_fade)
-        # the rows that switch (only they record offsets or enter a source)
-        switching = np.flatnonzero(s.rec) if switched else None
+        if switched:      # the rows that switch: only they record offsets or enter a source
+            switching, entering, sourced = KR.switch_rows(s.rec, s.enter_src, s.slot_clip)
         if self.sources:
-            if switched:
+            if switched and entering:
                 self._enter_sources(switching)
             self._find_playing()
         hidden = self._hidden and np.count_nonzero(s.hidden_step) != 0
@@ -905,7 +914,7 @@ class Crowd:
         if self.analog is not None:     # (the slots' rates x cadences into _scaled_rate)
             self._analog = self.analog.scales(s, self._scaled_rate)
         if switched:
-            self._record(switching)
+            self._record(switching, sourced)
         k.advance_fade(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times, s.slot_time,
                        dt)
         # the slots' rates times the play rates (and the analog cadences), for this stage only
@@ -918,7 +927,7 @@ class Crowd:
         if self._clip_steered:
             KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self._matching:
-            np.copyto(s.travel_time, s.slot_time)
+            KR.copy_into(s.travel_time, s.slot_time)
         if self._sourcing:
             self._advance_sources()
         if self._watching:
@@ -1015,22 +1024,21 @@ class Crowd:
         planted = self.k.publish(s.contacts, s.planted, s.time_in_state, s.last_delta, s.delta,
                                  s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate,
                                  s.weight, s.last_times,
-                                 self.foot_lock.locked if locking else s.labels, self.dt)
+                                 self.foot_lock.locked_into(self._locked) if locking else
+                                 s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
         if planted and self.keeps_footsteps:
-            # np.nonzero's order, from the flat indices: a fifth of its cost over (N, 2)
-            who, foot = np.divmod(np.flatnonzero(s.planted), 2)
-            feet = self._feet[foot]
-            self._footsteps.append((who, foot, s.world_pos[who, feet]))
+            self._footsteps.append(KR.footsteps(s.planted, s.world_pos, self._feet))
             if len(self._footsteps) > FOOTSTEP_STEPS:
                 del self._footsteps[0]
 
     # ---------------------------------------------------------------- switches
-    def _record(self, rows):
+    def _record(self, rows, sourced):
         """Inertialize the rows that switched this step: offset = what was shown - the new
         motion, for the posture and its velocity (the new motion taken one step on: a clip
-        entered at its first frame has no past), and the root's ground velocity."""
+        entered at its first frame has no past), and the root's ground velocity. sourced:
+        some of the rows plays a blend source in a slot."""
         s, store, dt, kn = self.s, self.store, self.dt, self.k
         (now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos,
          clip, times, rate, scaled, loop, w, ahead_delta, ahead_time) = self._switch_buffers(
@@ -1044,7 +1052,7 @@ class Crowd:
                          KSw.RATE_PLAY if self._rated else KSw.RATE_AS_IS,
                          store.rel_rot, store.rel_pos, store.rel_arc, store.traj,
                          store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap, dt)
-        if self.sources and np.count_nonzero(clip < -1):
+        if self.sources and sourced:
             for k, src in enumerate(self.sources):
                 held_slot = clip == src.code
                 sel = np.flatnonzero(held_slot[:, 0] | held_slot[:, 1])
@@ -1287,8 +1295,10 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
                               f"{shown(v)}") from None
     if a.shape != shape:
         raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
-    # two reductions, no temporaries (NaN fails both: checked below)
-    if not a.size or (-bound <= a.min() and a.max() <= bound):
+    if a.flags.c_contiguous and a.flags.writeable:    # (one kernel type: no compile)
+        if KR.within(a.reshape(-1), bound):
+            return a
+    elif (np.abs(a) <= bound).all():
         return a
     bad = ~(np.abs(a) <= bound)
     if nan:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..io.bvh import body_root
 from ..kernels import foot_lock as K
+from ..kernels import rows as KR
 from ..kernels import stride as KS
 from ..kernels.fk import fk_into
 from .ground import rest_heights
@@ -333,6 +334,11 @@ class FootLock:
     def locked(self):
         """(N, 2) bool: which feet are pinned now."""
         return self.phase == K.LOCKED
+
+    def locked_into(self, out):
+        """`locked` into out (N, 2) bool (a kernel's pass, no new array); returns out."""
+        KR.equal_into(out, self.phase, K.LOCKED)
+        return out
 
     def warm_up(self, parallel=False):
         """Compile (or load numba's cache for) the kernels on a rest pose, the `_par` twins
