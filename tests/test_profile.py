@@ -166,8 +166,10 @@ def test_kernel_calls_time_every_kernel_a_crowd_step_calls(builtin_library):
         wall = time.perf_counter() - t0
     assert P.sample_slots_into is real and kc.wrapped == 0      # everything restored
     names = set(kc.by_name)
-    assert {"sample_slots_into", "blend_slots_into", "inertialize_apply_into",
-            "connect_into", "fk_into", "foot_lock_into", "publish_into"} <= names
+    every_step = {"sample_slots_into", "blend_slots_into", "inertialize_apply_into",
+                  "connect_into", "fk_into", "foot_lock_into", "publish_into"}
+    assert every_step <= names
     assert names & {"decide_into", "decide_switch_into"}    # serially in one call
-    assert 0 < kc.seconds < wall and kc.count >= 5 * len(names)
+    # (some kernels run only on the steps that need them: a switch's, a footstep's)
+    assert 0 < kc.seconds < wall and kc.count >= 5 * len(every_step)
     assert wrapper_overhead(2000) >= 0
