@@ -58,6 +58,7 @@ from ..kernels import layers as KL
 from ..kernels import lean as KLean
 from ..kernels import pipeline as P
 from ..kernels import playback as KP
+from ..kernels import rows as KR
 from ..kernels import warp as KW
 from ..kernels import bound as KB
 from ..kernels import sources as KSrc
@@ -202,6 +203,7 @@ class Crowd:
         self.stage_seconds = dict.fromkeys(STAGES + ("total",), 0.0)
         self._no_facing = np.full(self.n, np.nan)
         self._scaled_rate = np.zeros((self.n, 2))   # root motion's slot rates x play rates
+                                                    # (x cadences: Analog.scales writes it)
         self._switching = None     # _record's buffers (_switch_buffers)
         self._source_buffers()
         self._bind_decide()
@@ -214,8 +216,11 @@ class Crowd:
         self.analog = Analog.of(self)   # None: no walk to scale speeds from
         self._analog = False       # some character is slowed by its input's magnitude
         self._walled = False       # some character was pushed back by a correction
+        self._hidden = True        # some teleport's hidden step may be left (s.hidden_step)
         self._matching = bool(self.store.matched.any())   # the library has starts or stops
         self._footsteps = []
+        self._feet = np.array(self.store.feet, np.int64)     # (left, right) ankle joints
+        self._locked = np.zeros((self.n, 2), np.bool_)      # the feet the foot lock holds
         self.keeps_footsteps = True    # False: footsteps() stays empty (a Controller's events)
         self.steps, self.time = 0, 0.0
         self.clock = FixedStep(self.dt)
@@ -377,6 +382,13 @@ class Crowd:
             self._step(go, np.full(self.n, False), np.full(self.n, np.nan))
         self.render_pose(0.5)
         self.footsteps()
+        # the bookkeeping kernels the steps may not have reached (none planted, none switched)
+        s = self.s
+        KR.footsteps(s.planted, s.world_pos, self._feet)
+        KR.switch_rows(s.rec, s.enter_src, s.slot_clip)
+        if self.foot_lock is not None:
+            self.foot_lock.locked_into(self._locked)
+        rows_of(np.zeros((1, 2)), (1, 2), "move", MAX_MOVE, broadcast=False)
 
     # ---------------------------------------------------------------- selection helpers
     def _rows(self, i):
@@ -697,6 +709,7 @@ class Crowd:
         are doing: state, clip phase, fade, foot-lock decisions (locked feet move along).
         The render interpolation is cleared, so nothing smears across the jump."""
         placement.teleport(self, self._rows(i), position, heading)
+        self._hidden = True
 
     def correct(self, i, position):
         """The game's collision result for the last step: the selected characters' motion
@@ -720,7 +733,7 @@ class Crowd:
         rows = None if i is None else self._rows(i)
         flags, clock = snapshot.restore(self, data, rows)
         self.watch.forget(self.s, slice(None) if rows is None else rows)
-        self._layering = self._warping = True
+        self._layering = self._warping = self._hidden = True
         if rows is None:
             self.steps, self.time, self.clock.accumulator = clock
             self._footsteps.clear()
@@ -891,11 +904,14 @@ class Crowd:
                                 self.src_f, s.src_w, self.src_seg, self.src_period,
                                 t.loop_settings, s.play_fade)
             playing = -1
+        if switched:      # the rows that switch: only they record offsets or enter a source
+            switching, entering, sourced = KR.switch_rows(s.rec, s.enter_src, s.slot_clip)
         if self.sources:
-            if switched:      # only a switch enters a source
-                self._enter_sources()
+            if switched and entering:
+                self._enter_sources(switching)
             self._find_playing(playing)
-        hidden = np.count_nonzero(s.hidden_step) != 0
+        hidden = self._hidden and np.count_nonzero(s.hidden_step) != 0
+        self._hidden = False       # root_step spends the hidden steps
         if self._matching:     # starts and stops play by distance (before the switch offsets)
             came_from = s.prev_root_pos
             if hidden:         # a teleport's rows: from where the last step started, moved
@@ -906,24 +922,23 @@ class Crowd:
                            s.slot_clip, s.slot_rate, s.weight, s.last_delta, s.root_off,
                            s.root_pos, came_from, s.rec, store.matched, store.travel,
                            store.clip_start, store.clip_frames, store.clip_dt, dt)
-        if self.analog is not None:
-            self._analog = self.analog.scales(s)
+        if self.analog is not None:     # (the slots' rates x cadences into _scaled_rate)
+            self._analog = self.analog.scales(s, self._scaled_rate)
         if switched:
-            self._record(np.flatnonzero(s.rec))
+            self._record(switching, sourced)
         k.advance_fade(s.weight_mid, s.weight, s.fade, s.fade_curve, s.last_times, s.slot_time,
                        dt)
         # the slots' rates times the play rates (and the analog cadences), for this stage only
-        scale = s.cadence if self._analog else s.play_rate[:, None] if self._rated else None
-        rate = s.slot_rate
-        if scale is not None:
-            rate = np.multiply(rate, scale, out=self._scaled_rate)
+        rate = self._scaled_rate if self._analog or self._rated else s.slot_rate
+        if self._rated and self.analog is None:
+            np.multiply(s.slot_rate, s.play_rate[:, None], out=rate)
         k.root_motion(s.delta, s.slot_time, s.slot_time, s.slot_clip, rate,
                            s.slot_loop, s.weight_mid, store.traj, store.clip_start,
                            store.clip_frames, store.clip_dt, store.clip_wrap, dt)
         if self._clip_steered:
             KP.scale_turn_into(s.delta, s.turn_scale, s.state, t.state_steer)
         if self._matching:
-            np.copyto(s.travel_time, s.slot_time)
+            KR.copy_into(s.travel_time, s.slot_time)
         if self._sourcing:
             self._advance_sources()
         if self._watching:
@@ -1020,21 +1035,21 @@ class Crowd:
         planted = self.k.publish(s.contacts, s.planted, s.time_in_state, s.last_delta, s.delta,
                                  s.fade, s.slot_clip, s.slot_time, s.slot_loop, s.slot_rate,
                                  s.weight, s.last_times,
-                                 self.foot_lock.locked if locking else s.labels, self.dt)
+                                 self.foot_lock.locked_into(self._locked) if locking else
+                                 s.labels, self.dt)
         self.steps += 1
         self.time = self.steps * self.dt
         if planted and self.keeps_footsteps:
-            who, foot = np.nonzero(s.planted)
-            feet = np.asarray(self.store.feet)[foot]
-            self._footsteps.append((who, foot, s.world_pos[who, feet]))
+            self._footsteps.append(KR.footsteps(s.planted, s.world_pos, self._feet))
             if len(self._footsteps) > FOOTSTEP_STEPS:
                 del self._footsteps[0]
 
     # ---------------------------------------------------------------- switches
-    def _record(self, rows):
+    def _record(self, rows, sourced):
         """Inertialize the rows that switched this step: offset = what was shown - the new
         motion, for the posture and its velocity (the new motion taken one step on: a clip
-        entered at its first frame has no past), and the root's ground velocity."""
+        entered at its first frame has no past), and the root's ground velocity. sourced:
+        some of the rows plays a blend source in a slot."""
         s, store, dt, kn = self.s, self.store, self.dt, self.k
         (now_rot, now_pos, next_rot, next_pos, dst_rot, dst_pos, next_dst_rot, next_dst_pos,
          clip, times, rate, scaled, loop, w, ahead_delta, ahead_time) = self._switch_buffers(
@@ -1048,7 +1063,7 @@ class Crowd:
                          KSw.RATE_PLAY if self._rated else KSw.RATE_AS_IS,
                          store.rel_rot, store.rel_pos, store.rel_arc, store.traj,
                          store.clip_start, store.clip_frames, store.clip_dt, store.clip_wrap, dt)
-        if self.sources and np.count_nonzero(clip < -1):
+        if self.sources and sourced:
             for k, src in enumerate(self.sources):
                 held_slot = clip == src.code
                 sel = np.flatnonzero(held_slot[:, 0] | held_slot[:, 1])
@@ -1152,10 +1167,12 @@ class Crowd:
                 src.prepare(self.rows[k], rows, w, speed, turn, direction)
                 self._keep_weights(k, rows, w)
 
-    def _enter_sources(self):
+    def _enter_sources(self, switching):
+        """Enter the blend sources the switching rows (those with s.rec set) switch to."""
         s = self.s
+        entering = s.enter_src[switching]
         for k, src in enumerate(self.sources):
-            rows = np.flatnonzero(s.enter_src == k)
+            rows = switching[entering == k]
             if rows.size:
                 slot = (s.slot_clip[rows, 1] == src.code).astype(np.int64)
                 src.enter(self.rows[k], rows, self._weights(k, rows), s.slot_time[rows, slot])
@@ -1312,7 +1329,10 @@ def rows_of(v, shape, where, bound, broadcast=True, nan=False):
                               f"{shown(v)}") from None
     if a.shape != shape:
         raise LocomotionError(where, f"must have shape {shape}, got {a.shape}")
-    if (np.abs(a) <= bound).all():
+    if a.flags.c_contiguous and a.flags.writeable:    # (one kernel type: no compile)
+        if KR.within(a.reshape(-1), bound):
+            return a
+    elif (np.abs(a) <= bound).all():
         return a
     bad = ~(np.abs(a) <= bound)
     if nan:
